@@ -1,0 +1,13 @@
+# Dependencies through their own CMake packages (find_package CONFIG), versions from Versions.cmake.
+find_package(Eigen3 ${MOCAP_EIGEN_MIN_VERSION} REQUIRED CONFIG)
+find_package(TBB ${MOCAP_TBB_MIN_VERSION} REQUIRED CONFIG)
+find_package(fmt ${MOCAP_FMT_MIN_VERSION} REQUIRED CONFIG)
+find_package(tomlplusplus ${MOCAP_TOMLPLUSPLUS_MIN_VERSION} REQUIRED CONFIG)
+find_package(OpenCV ${MOCAP_OPENCV_MIN_VERSION} REQUIRED CONFIG COMPONENTS core imgproc imgcodecs video calib3d)
+find_package(embree ${MOCAP_EMBREE_MIN_VERSION} REQUIRED CONFIG)
+find_package(CLI11 ${MOCAP_CLI11_MIN_VERSION} REQUIRED CONFIG)
+find_package(Random123 ${MOCAP_RANDOM123_MIN_VERSION} REQUIRED MODULE)
+if(BUILD_TESTING)
+  find_package(doctest ${MOCAP_DOCTEST_MIN_VERSION} REQUIRED CONFIG)
+endif()
+find_package(Threads REQUIRED)

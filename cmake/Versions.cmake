@@ -1,0 +1,15 @@
+# Every dependency's minimum version, in one place. All come from Debian 12 packages.
+set(MOCAP_EMBREE_MIN_VERSION      3.13)     # libembree-dev
+set(MOCAP_TBB_MIN_VERSION         2021.5)   # libtbb-dev (oneTBB)
+set(MOCAP_EIGEN_MIN_VERSION       3.4)      # libeigen3-dev
+set(MOCAP_OPENCV_MIN_VERSION      4.6)      # libopencv-dev
+set(MOCAP_FMT_MIN_VERSION         9.1)      # libfmt-dev
+set(MOCAP_DOCTEST_MIN_VERSION     2.4)      # doctest-dev
+set(MOCAP_TOMLPLUSPLUS_MIN_VERSION 3.3)     # libtomlplusplus-dev
+set(MOCAP_CLI11_MIN_VERSION       2.1)      # libcli11-dev
+set(MOCAP_RANDOM123_MIN_VERSION   1.14)     # librandom123-dev (header only, counter-based RNG)
+
+# The Debian packages that provide them; scripts/setup.sh installs this list.
+set(MOCAP_DEBIAN_PACKAGES
+  cmake ninja-build g++ libembree-dev libtbb-dev libeigen3-dev libopencv-dev libfmt-dev
+  doctest-dev libtomlplusplus-dev libcli11-dev librandom123-dev)

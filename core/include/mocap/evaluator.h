@@ -1,0 +1,56 @@
+// The particle evaluator: the core, not each plugin, scores batches of particles.
+//
+// A Likelihood scores one pose; the evaluator runs it over a batch with tbb::parallel_for,
+// one scratch object per worker thread (no allocation per particle). Each weight depends only
+// on its pose, so results are identical on any number of threads.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+
+namespace mocap {
+
+/// Per-thread working memory of a likelihood.
+class LikelihoodScratch {
+ public:
+  virtual ~LikelihoodScratch() = default;
+};
+
+class Likelihood {
+ public:
+  virtual ~Likelihood() = default;
+  virtual std::unique_ptr<LikelihoodScratch> make_scratch() const = 0;
+  /// log w(q, Z) of pose q (BodyModel::dof_count() values), scored with the links of SHBM
+  /// level `level` of the hierarchy the likelihood was built with (-1: every link).
+  virtual double log_weight(const double* q, int level, LikelihoodScratch& scratch) const = 0;
+};
+
+class ParticleEvaluator {
+ public:
+  /// threads <= 0: as many as the machine has.
+  explicit ParticleEvaluator(int threads = 0);
+  ~ParticleEvaluator();
+  ParticleEvaluator(const ParticleEvaluator&) = delete;
+  ParticleEvaluator& operator=(const ParticleEvaluator&) = delete;
+
+  /// The likelihood for the frames that follow (not owned). Scratch is kept while the same
+  /// object stays set.
+  void set_likelihood(const Likelihood* likelihood);
+  const Likelihood* likelihood() const;
+
+  /// poses: one column per particle. log_weights is resized to poses.cols().
+  void evaluate(const Eigen::MatrixXd& poses, int level, Eigen::VectorXd& log_weights);
+
+  int threads() const;
+  /// Poses scored since construction or the last reset_count().
+  std::int64_t evaluations() const;
+  void reset_count();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mocap

@@ -1,0 +1,53 @@
+// The tracker interface. A tracker (SPF, APF, HS-APF, or yours) derives from mocap::Filter,
+// and is exported from a plugin with MOCAP_EXPORT_FILTER (mocap/plugin.h).
+//
+// Per frame the host binds the evaluator to that frame's voxel grid and calls step(); the
+// filter draws its random numbers from mocap::Rng keyed by (setup.seed, frame, stage,
+// particle) and scores particles only through the evaluator.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <string>
+
+namespace mocap {
+
+class BodyModel;
+class Config;
+class Logger;
+class ParticleEvaluator;
+class Shbm;
+
+/// What a filter is created with. The pointers outlive the filter.
+struct FilterSetup {
+  const BodyModel* body = nullptr;
+  const Shbm* shbm = nullptr;       // the hierarchy in use (HS-APF uses it; others may ignore it)
+  const Config* options = nullptr;  // the run config's [filter] table; read keys with get<T>()
+  std::uint64_t seed = 0;
+  Logger* log = nullptr;
+};
+
+struct FrameContext {
+  int frame = 0;
+  ParticleEvaluator* evaluator = nullptr;  // bound to this frame's data
+};
+
+struct Estimate {
+  Eigen::VectorXd pose;           // the state estimate X_t
+  std::int64_t evaluations = 0;   // likelihood evaluations spent on this frame
+  double best_log_weight = 0;     // log w of the best particle (of the most detailed model)
+  bool degenerate = false;        // every weight vanished; the filter recovered (see note)
+  std::string note;               // anything the user should hear about this frame
+};
+
+class Filter {
+ public:
+  virtual ~Filter() = default;
+  /// Start (or restart) from this pose: spread the particles around it.
+  virtual void reset(const Eigen::VectorXd& initial_pose) = 0;
+  /// Filter one frame.
+  virtual Estimate step(const FrameContext& frame) = 0;
+};
+
+}  // namespace mocap

@@ -1,0 +1,43 @@
+// Barr's super-ellipsoid, the flesh of one body link.
+//
+// In the link's frame, with q = (p - centre) / semi_axes component-wise,
+//   F(q) = (|q_x|^(2/e2) + |q_y|^(2/e2))^(e2/e1) + |q_z|^(2/e1)
+// and the solid is F <= 1. e1 shapes the profile along z, e2 the cross-section; e1 = e2 = 1
+// is an ellipsoid, exponents towards 0 give a box. Exponents are limited to (0, 2], where the
+// solid is convex (every line meets it in one interval, which span rasterization relies on).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cmath>
+
+namespace mocap {
+
+struct SuperEllipsoid {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();     // in the link frame, metres
+  Eigen::Vector3d semi_axes = Eigen::Vector3d::Ones();  // a1, a2, a3 > 0, metres
+  double e1 = 1, e2 = 1;                                // exponents in (0, 2]
+
+  bool is_ellipsoid() const { return e1 == 1.0 && e2 == 1.0; }
+
+  /// Barr's inside-outside function of a point given relative to the centre, in the link's
+  /// axes (not normalised). The one definition of "inside" that every rasterizer tests.
+  double inside_outside(const Eigen::Vector3d& rel) const {
+    const double x = rel.x() / semi_axes.x(), y = rel.y() / semi_axes.y(), z = rel.z() / semi_axes.z();
+    double xy;
+    if (e2 == 1.0) {
+      xy = x * x + y * y;
+    } else {
+      xy = std::pow(std::abs(x), 2.0 / e2) + std::pow(std::abs(y), 2.0 / e2);
+    }
+    const double xy_term = e1 == e2 ? xy : std::pow(xy, e2 / e1);
+    const double z_term = e1 == 1.0 ? z * z : std::pow(std::abs(z), 2.0 / e1);
+    return xy_term + z_term;
+  }
+  bool contains(const Eigen::Vector3d& rel) const { return inside_outside(rel) <= 1.0; }
+
+  /// Closed-form volume: 2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) (Jaklic et al. 2000).
+  double volume() const;
+};
+
+}  // namespace mocap

@@ -1,0 +1,218 @@
+#include "mocap/body_model.h"
+
+#include "mocap/config.h"
+#include "mocap/error.h"
+
+#include <Eigen/Geometry>
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace mocap {
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+void parse_axis(const Config& c, const std::string& axis, Dof& d) {
+  std::string a = axis;
+  d.sign = 1;
+  if (!a.empty() && (a[0] == '-' || a[0] == '+')) {
+    d.sign = a[0] == '-' ? -1 : 1;
+    a = a.substr(1);
+  }
+  if (a == "tx") d.type = DofType::Tx;
+  else if (a == "ty") d.type = DofType::Ty;
+  else if (a == "tz") d.type = DofType::Tz;
+  else if (a == "x" || a == "rx") d.type = DofType::Rx;
+  else if (a == "y" || a == "ry") d.type = DofType::Ry;
+  else if (a == "z" || a == "rz") d.type = DofType::Rz;
+  else c.fail("axis", fmt::format("'{}' is not one of x, y, z (rotations, optionally '-x') or tx, ty, tz", axis));
+}
+
+Eigen::Matrix3d axis_rotation(DofType t, double angle) {
+  double s = std::sin(angle), c = std::cos(angle);
+  Eigen::Matrix3d R;
+  switch (t) {
+    case DofType::Rx: R << 1, 0, 0, 0, c, -s, 0, s, c; break;
+    case DofType::Ry: R << c, 0, s, 0, 1, 0, -s, 0, c; break;
+    default: R << c, -s, 0, s, c, 0, 0, 0, 1; break;
+  }
+  return R;
+}
+
+}  // namespace
+
+double SuperEllipsoid::volume() const {
+  return 2 * semi_axes.prod() * e1 * e2 * std::beta(e1 / 2 + 1, e1) * std::beta(e2 / 2, e2 / 2);
+}
+
+BodyModel BodyModel::load(const std::filesystem::path& file) { return from_config(Config::load(file)); }
+
+BodyModel BodyModel::from_config(const Config& cfg) {
+  BodyModel b;
+  b.name_ = cfg.get<std::string>("name", "body");
+  const auto links = cfg.tables("link");
+  if (links.empty()) cfg.fail("link", "a body file needs at least one [[link]]");
+  for (const auto& lc : links) {
+    Link l;
+    l.name = lc.require<std::string>("name");
+    if (b.link_index(l.name) >= 0) lc.fail("name", fmt::format("link '{}' is defined twice", l.name));
+    const std::string parent = lc.get<std::string>("parent", "");
+    if (parent.empty()) {
+      if (!b.links_.empty()) lc.fail("parent", "only the first link may be the root (no parent)");
+    } else {
+      l.parent = b.link_index(parent);
+      if (l.parent < 0) lc.fail("parent", fmt::format("parent '{}' is not a link defined above this one", parent));
+    }
+    l.offset = lc.get<Eigen::Vector3d>("offset", Eigen::Vector3d::Zero());
+    const int link_id = int(b.links_.size());
+    for (const auto& dc : lc.tables("dof")) {
+      Dof d;
+      d.name = dc.require<std::string>("name");
+      if (b.dof_index(d.name) >= 0) dc.fail("name", fmt::format("DoF '{}' is defined twice", d.name));
+      parse_axis(dc, dc.require<std::string>("axis"), d);
+      const double unit = d.rotational() ? kDeg : 1.0;
+      d.min = dc.require<double>("min") * unit;
+      d.max = dc.require<double>("max") * unit;
+      if (!(d.min <= d.max)) dc.fail("max", "max must not be below min");
+      if (d.rotational() && (d.min < -std::numbers::pi - 1e-9 || d.max > std::numbers::pi + 1e-9))
+        dc.fail("min", "rotation limits must lie within [-180, 180] degrees");
+      d.motion = dc.require<double>("motion") * unit;
+      if (!(d.motion > 0)) dc.fail("motion", "the largest expected motion per frame must be positive");
+      if (!d.rotational() && l.parent >= 0) dc.fail("axis", "only the root link may translate");
+      d.link = link_id;
+      l.dofs.push_back(int(b.dofs_.size()));
+      b.dofs_.push_back(std::move(d));
+    }
+    if (lc.has("shape")) {
+      const Config sc = lc.table("shape");
+      SuperEllipsoid s;
+      s.centre = sc.get<Eigen::Vector3d>("centre", Eigen::Vector3d::Zero());
+      s.semi_axes = sc.require<Eigen::Vector3d>("semi_axes");
+      if (!(s.semi_axes.minCoeff() > 0)) sc.fail("semi_axes", "every semi-axis must be positive");
+      const auto ex = sc.get<std::vector<double>>("exponents", {1.0, 1.0});
+      if (ex.size() != 2) sc.fail("exponents", "expected two exponents [e1, e2]");
+      s.e1 = ex[0];
+      s.e2 = ex[1];
+      if (!(s.e1 > 0 && s.e1 <= 2 && s.e2 > 0 && s.e2 <= 2))
+        sc.fail("exponents", fmt::format("exponents must lie in (0, 2] (convex shapes), got [{}, {}]", s.e1, s.e2));
+      l.shape = s;
+    }
+    b.links_.push_back(std::move(l));
+  }
+  const Config jc = cfg.table("joints");
+  for (std::size_t j = 0; j < kJointNames.size(); ++j) {
+    const std::string jn(kJointNames[j]);
+    if (!jc.has(jn)) jc.fail(jn, "every HumanEva joint must be placed (pelvis, thorax, head, shoulders, elbows, "
+                                 "wrists, hips, knees, ankles)");
+    const Config one = jc.table(jn);
+    JointSite s;
+    s.name = jn;
+    const std::string ln = one.require<std::string>("link");
+    s.link = b.link_index(ln);
+    if (s.link < 0) one.fail("link", fmt::format("'{}' is not a link of this body", ln));
+    s.at = one.get<Eigen::Vector3d>("at", Eigen::Vector3d::Zero());
+    b.joints_[j] = s;
+  }
+  const auto levels = cfg.tables("shbm");
+  b.shbm_ = levels.empty() ? Shbm::single(b) : Shbm::from_config(levels, b);
+  cfg.check_unused();
+  return b;
+}
+
+int BodyModel::dof_index(std::string_view name) const {
+  for (std::size_t i = 0; i < dofs_.size(); ++i)
+    if (dofs_[i].name == name) return int(i);
+  return -1;
+}
+
+int BodyModel::link_index(std::string_view name) const {
+  for (std::size_t i = 0; i < links_.size(); ++i)
+    if (links_[i].name == name) return int(i);
+  return -1;
+}
+
+Eigen::VectorXd BodyModel::zero_pose() const { return clamp(Eigen::VectorXd::Zero(dof_count())); }
+
+Eigen::VectorXd BodyModel::standing_pose(double x, double y, double ankle_height) const {
+  Eigen::VectorXd q = zero_pose();
+  const auto joints = joint_positions(q);
+  double lowest = joints[0].z();
+  for (const auto& p : joints) lowest = std::min(lowest, p.z());
+  Eigen::Vector3d lift(x, y, ankle_height - lowest);
+  for (const int d : links_[0].dofs) {
+    const Dof& dof = dofs_[std::size_t(d)];
+    const int axis = dof.type == DofType::Tx ? 0 : dof.type == DofType::Ty ? 1 : dof.type == DofType::Tz ? 2 : -1;
+    if (axis >= 0) q[d] += dof.sign * lift[axis];
+  }
+  return clamp(q);
+}
+
+Eigen::VectorXd BodyModel::clamp(const Eigen::VectorXd& q) const {
+  Eigen::VectorXd out = q;
+  for (int i = 0; i < dof_count(); ++i) out[i] = std::clamp(q[i], dofs_[std::size_t(i)].min, dofs_[std::size_t(i)].max);
+  return out;
+}
+
+bool BodyModel::within_limits(const Eigen::VectorXd& q) const {
+  if (q.size() != dof_count()) return false;
+  for (int i = 0; i < dof_count(); ++i)
+    if (!(q[i] >= dofs_[std::size_t(i)].min && q[i] <= dofs_[std::size_t(i)].max)) return false;
+  return true;
+}
+
+void BodyModel::check_pose(const Eigen::VectorXd& q, std::string_view what) const {
+  if (q.size() != dof_count())
+    throw Error(fmt::format("{}: pose has {} values, body '{}' has {} DoFs", what, q.size(), name_, dof_count()));
+  for (int i = 0; i < dof_count(); ++i)
+    if (!std::isfinite(q[i]))
+      throw Error(fmt::format("{}: pose value {} ({}) is not finite", what, i, dofs_[std::size_t(i)].name));
+}
+
+void BodyModel::forward(const double* q, LinkPose* out) const {
+  for (std::size_t l = 0; l < links_.size(); ++l) {
+    const Link& link = links_[l];
+    Eigen::Vector3d t = link.offset;
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    for (const int d : link.dofs) {
+      const Dof& dof = dofs_[std::size_t(d)];
+      const double v = dof.sign * q[d];
+      switch (dof.type) {
+        case DofType::Tx: t.x() += v; break;
+        case DofType::Ty: t.y() += v; break;
+        case DofType::Tz: t.z() += v; break;
+        default: R = R * axis_rotation(dof.type, v); break;
+      }
+    }
+    if (link.parent < 0) {
+      out[l].R = R;
+      out[l].p = t;
+    } else {
+      const LinkPose& P = out[link.parent];
+      out[l].R = P.R * R;
+      out[l].p = P.p + P.R * t;
+    }
+  }
+}
+
+std::vector<LinkPose> BodyModel::forward(const Eigen::VectorXd& q) const {
+  check_pose(q, "forward kinematics");
+  std::vector<LinkPose> out(links_.size());
+  forward(q.data(), out.data());
+  return out;
+}
+
+JointPositions BodyModel::joint_positions(const std::vector<LinkPose>& links) const {
+  JointPositions j;
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const LinkPose& L = links.at(std::size_t(joints_[i].link));
+    j[i] = L.p + L.R * joints_[i].at;
+  }
+  return j;
+}
+
+JointPositions BodyModel::joint_positions(const Eigen::VectorXd& q) const { return joint_positions(forward(q)); }
+
+}  // namespace mocap

@@ -1,0 +1,201 @@
+// Calibration file readers: Bouguet .cal (HumanEva-I, PARSEC bodytrack) and OpenCV FileStorage.
+#include "mocap/atomic_file.h"
+#include "mocap/camera.h"
+#include "mocap/error.h"
+
+#include <Eigen/Geometry>
+#include <fmt/format.h>
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace mocap {
+
+namespace {
+
+struct Number {
+  double value;
+  int line;
+};
+
+std::vector<Number> read_numbers(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open the calibration file (missing or unreadable)", file.string()));
+  std::vector<Number> out;
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    std::size_t i = 0;
+    while (i < line.size()) {
+      while (i < line.size() && (std::isspace(static_cast<unsigned char>(line[i])) || line[i] == ',')) ++i;
+      if (i >= line.size()) break;
+      std::size_t j = i;
+      while (j < line.size() && !std::isspace(static_cast<unsigned char>(line[j])) && line[j] != ',') ++j;
+      std::string tok = line.substr(i, j - i);
+      double v = 0;
+      // strtod accepts what Bouguet's toolbox writes (e.g. "1.2e+003").
+      char* end = nullptr;
+      v = std::strtod(tok.c_str(), &end);
+      if (end != tok.c_str() + tok.size() || tok.empty())
+        throw Error(fmt::format("{}:{}: '{}' is not a number", file.string(), lineno, tok));
+      if (!std::isfinite(v))
+        throw Error(fmt::format("{}:{}: '{}' is not a finite number", file.string(), lineno, tok));
+      out.push_back({v, lineno});
+      i = j;
+    }
+  }
+  if (in.bad()) throw Error(fmt::format("{}: read error", file.string()));
+  return out;
+}
+
+}  // namespace
+
+Camera read_bouguet_cal(const std::filesystem::path& file, double unit_scale, int width, int height) {
+  const auto nums = read_numbers(file);
+  if (nums.size() != 22 && nums.size() != 25)
+    throw Error(fmt::format(
+        "{}: a Bouguet .cal file holds 22 numbers (HumanEva-I) or 25 (bodytrack, with the Rodrigues vector); "
+        "this one holds {}",
+        file.string(), nums.size()));
+  auto v = [&](int i) { return nums[static_cast<std::size_t>(i)].value; };
+  Camera c;
+  c.name = file.stem().string();
+  c.width = width;
+  c.height = height;
+  c.fx = v(0);
+  c.fy = v(1);
+  c.cx = v(2);
+  c.cy = v(3);
+  c.skew = v(4);
+  for (int k = 0; k < 5; ++k) c.kc[static_cast<std::size_t>(k)] = v(5 + k);
+  for (int r = 0; r < 3; ++r)
+    for (int col = 0; col < 3; ++col) c.R(r, col) = v(10 + 3 * r + col);
+  c.T = Eigen::Vector3d(v(19), v(20), v(21)) * unit_scale;
+  c.validate(file.string());
+  if (nums.size() == 25) {
+    const Eigen::Vector3d om(v(22), v(23), v(24));
+    const double angle = om.norm();
+    const Eigen::Matrix3d Rom =
+        angle > 0 ? Eigen::AngleAxisd(angle, om / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    const double diff = (Rom - c.R).cwiseAbs().maxCoeff();
+    if (diff > 1e-4)
+      throw Error(fmt::format("{}:{}: the Rodrigues vector (numbers 23-25) disagrees with R (numbers 11-19) by {:.3g}",
+                              file.string(), nums[22].line, diff));
+  }
+  return c;
+}
+
+namespace {
+
+cv::Mat read_mat(const cv::FileStorage& fs, const std::string& key, const std::filesystem::path& file) {
+  cv::Mat m;
+  cv::FileNode n = fs[key];
+  if (n.empty()) return m;
+  try {
+    n >> m;
+  } catch (const cv::Exception& e) {
+    throw Error(fmt::format("{}: key '{}' is not a matrix ({})", file.string(), key, e.msg));
+  }
+  if (!m.empty()) m.convertTo(m, CV_64F);
+  return m;
+}
+
+}  // namespace
+
+Camera read_opencv_camera(const std::filesystem::path& file) {
+  if (!std::filesystem::exists(file))
+    throw Error(fmt::format("{}: cannot open the calibration file (missing)", file.string()));
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(file.string(), cv::FileStorage::READ))
+      throw Error(fmt::format("{}: cannot open the calibration file (unreadable)", file.string()));
+  } catch (const cv::Exception& e) {
+    throw Error(fmt::format("{}: not a valid OpenCV calibration file: {}", file.string(), e.msg));
+  }
+  Camera c;
+  c.name = file.stem().string();
+  try {
+    c.width = static_cast<int>(fs["image_width"].empty() ? 0 : static_cast<int>(fs["image_width"]));
+    c.height = static_cast<int>(fs["image_height"].empty() ? 0 : static_cast<int>(fs["image_height"]));
+  } catch (const cv::Exception& e) {
+    throw Error(fmt::format("{}: image_width/image_height: {}", file.string(), e.msg));
+  }
+  cv::Mat K = read_mat(fs, "camera_matrix", file);
+  if (K.rows != 3 || K.cols != 3)
+    throw Error(fmt::format("{}: key 'camera_matrix' must be a 3x3 matrix", file.string()));
+  c.fx = K.at<double>(0, 0);
+  c.fy = K.at<double>(1, 1);
+  c.cx = K.at<double>(0, 2);
+  c.cy = K.at<double>(1, 2);
+  c.skew = c.fx != 0 ? K.at<double>(0, 1) / c.fx : 0;
+  cv::Mat D = read_mat(fs, "distortion_coefficients", file);
+  if (!D.empty()) {
+    const int n = static_cast<int>(D.total());
+    if (n != 4 && n != 5)
+      throw Error(fmt::format("{}: key 'distortion_coefficients' must hold 4 or 5 numbers (k1 k2 p1 p2 [k3]), it holds {}",
+                              file.string(), n));
+    for (int i = 0; i < n; ++i) c.kc[static_cast<std::size_t>(i)] = D.at<double>(i);
+  }
+  cv::Mat R = read_mat(fs, "R", file);
+  cv::Mat rvec = read_mat(fs, "rvec", file);
+  if (R.rows == 3 && R.cols == 3) {
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) c.R(i, j) = R.at<double>(i, j);
+  } else if (rvec.total() == 3) {
+    Eigen::Vector3d om(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
+    const double a = om.norm();
+    c.R = a > 0 ? Eigen::AngleAxisd(a, om / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+  } else {
+    throw Error(fmt::format("{}: needs 'R' (3x3) or 'rvec' (3 numbers)", file.string()));
+  }
+  cv::Mat T = read_mat(fs, "T", file);
+  if (T.total() != 3) throw Error(fmt::format("{}: key 'T' must hold 3 numbers", file.string()));
+  double unit = fs["translation_unit_m"].empty() ? 1.0 : static_cast<double>(fs["translation_unit_m"]);
+  c.T = Eigen::Vector3d(T.at<double>(0), T.at<double>(1), T.at<double>(2)) * unit;
+  c.validate(file.string());
+  return c;
+}
+
+void write_opencv_camera(const Camera& c, const std::filesystem::path& file) {
+  // OpenCV picks the format from the extension, so the temporary keeps it.
+  std::filesystem::path tmp = file.parent_path() / (".tmp." + file.filename().string());
+  try {
+    cv::FileStorage fs(tmp.string(), cv::FileStorage::WRITE);
+    if (!fs.isOpened()) throw Error(fmt::format("{}: cannot create the file", file.string()));
+    fs << "image_width" << c.width << "image_height" << c.height;
+    cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, c.skew * c.fx, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+    fs << "camera_matrix" << K;
+    cv::Mat D = (cv::Mat_<double>(1, 5) << c.kc[0], c.kc[1], c.kc[2], c.kc[3], c.kc[4]);
+    fs << "distortion_coefficients" << D;
+    cv::Mat R(3, 3, CV_64F);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) R.at<double>(i, j) = c.R(i, j);
+    fs << "R" << R;
+    fs << "T" << (cv::Mat_<double>(3, 1) << c.T.x(), c.T.y(), c.T.z());
+    fs.release();
+  } catch (const cv::Exception& e) {
+    std::filesystem::remove(tmp);
+    throw Error(fmt::format("{}: write failed: {}", file.string(), e.msg));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) throw Error(fmt::format("{}: cannot move the finished file into place: {}", file.string(), ec.message()));
+}
+
+Camera read_camera(const std::filesystem::path& file, double cal_unit_scale) {
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  if (ext == ".cal") return read_bouguet_cal(file, cal_unit_scale);
+  if (ext == ".yml" || ext == ".yaml" || ext == ".json" || ext == ".xml") return read_opencv_camera(file);
+  throw Error(fmt::format("{}: unknown calibration format '{}' (expected .cal, .yml, .yaml, .json or .xml)",
+                          file.string(), ext));
+}
+
+}  // namespace mocap

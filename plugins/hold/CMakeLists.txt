@@ -1,0 +1,1 @@
+mocap_add_filter_plugin(hold SOURCES hold.cpp)

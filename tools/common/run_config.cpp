@@ -1,0 +1,48 @@
+#include "common/run_config.h"
+
+#include "common/tool_main.h"
+#include "mocap/error.h"
+
+#include <fmt/format.h>
+
+namespace mocap::tools {
+
+namespace {
+
+std::filesystem::path find_shipped(const Config& c, std::string_view key, const std::string& sub,
+                                   const std::filesystem::path& fallback) {
+  std::filesystem::path p = c.get_path(key, fallback);
+  if (std::filesystem::exists(p)) return p;
+  auto shipped = config_dir() / sub / std::filesystem::path(c.get<std::string>(key, fallback.string())).filename();
+  if (std::filesystem::exists(shipped)) return shipped;
+  c.fail(key, fmt::format("file '{}' not found", p.string()));
+}
+
+}  // namespace
+
+RunConfig read_run_config(const std::filesystem::path& path) {
+  RunConfig r;
+  r.file = Config::load(path);
+  const Config& c = r.file;
+
+  const Config run = c.table("run");
+  r.frames = int(run.get_in_range("frames", std::int64_t(0), 0, 10'000'000));
+  r.seed = std::uint64_t(run.get_in_range("seed", std::int64_t(1), 0, std::numeric_limits<std::int64_t>::max()));
+  r.threads = int(run.get_in_range("threads", std::int64_t(0), 0, 1024));
+
+  const Config body = c.table("body");
+  r.body_file = find_shipped(body, "file", "body", config_dir() / "body" / "default.toml");
+  if (body.has("shbm")) r.shbm_file = find_shipped(body, "shbm", "shbm", {});
+
+  r.filter_options = c.table("filter");
+  r.filter = r.filter_options.require<std::string>("type");
+
+  const Config ds = c.table("dataset");
+  if (ds.has("path")) r.dataset = ds.require_path("path");
+
+  const Config demo = c.table("demo");
+  r.voxel_size = demo.get_in_range("voxel_size", 0.02, 0.002, 0.2);
+  return r;
+}
+
+}  // namespace mocap::tools

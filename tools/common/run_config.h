@@ -1,0 +1,30 @@
+// The run config of mocap-run (TOML), read once, checked whole: docs/run-config.md.
+#pragma once
+
+#include "mocap/config.h"
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace mocap::tools {
+
+struct RunConfig {
+  Config file = Config::empty();
+  std::filesystem::path body_file;              // [body] file
+  std::optional<std::filesystem::path> shbm_file;  // [body] shbm: another hierarchy
+  std::string filter;                           // [filter] type
+  Config filter_options = Config::empty();      // the [filter] table (the plugin reads it)
+  std::optional<std::filesystem::path> dataset; // [dataset] path
+  int frames = 0;                               // [run] frames (0: all)
+  std::uint64_t seed = 1;                       // [run] seed
+  int threads = 0;                              // [run] threads (0: all cores)
+  double voxel_size = 0.02;                     // [demo] voxel_size
+};
+
+/// Reads the run config; relative paths are taken from the config file's folder, and a body
+/// file path without a folder is looked up in the shipped configs/body/ too.
+RunConfig read_run_config(const std::filesystem::path& file);
+
+}  // namespace mocap::tools
