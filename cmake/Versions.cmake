@@ -9,7 +9,4 @@ set(MOCAP_TOMLPLUSPLUS_MIN_VERSION 3.3)     # libtomlplusplus-dev
 set(MOCAP_CLI11_MIN_VERSION       2.1)      # libcli11-dev
 set(MOCAP_RANDOM123_MIN_VERSION   1.14)     # librandom123-dev (header only, counter-based RNG)
 
-# The Debian packages that provide them; scripts/setup.sh installs this list.
-set(MOCAP_DEBIAN_PACKAGES
-  cmake ninja-build g++ libembree-dev libtbb-dev libeigen3-dev libopencv-dev libfmt-dev
-  doctest-dev libtomlplusplus-dev libcli11-dev librandom123-dev)
+# scripts/setup.sh installs the Debian packages that provide them.

@@ -1,1 +1,35 @@
+# One doctest executable per module, one CTest entry each.
+set(MOCAP_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Real data used by tests (read in place, never copied)")
+add_library(mocap_test_main STATIC support/test_main.cpp)
+target_link_libraries(mocap_test_main PUBLIC doctest::doctest mocap_core)
+target_include_directories(mocap_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(mocap_test_main PUBLIC
+  MOCAP_TEST_DATA_DIR="${MOCAP_SHARED_DATA_DIR}"
+  MOCAP_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
+  MOCAP_TEST_PLUGIN_DIR="${MOCAP_PLUGIN_OUTPUT_DIR}"
+  MOCAP_TEST_BAD_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}/plugins"
+  MOCAP_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 
+# mocap_test(<module> SOURCES ... LIBRARIES ...)
+function(mocap_test module)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES" ${ARGN})
+  add_executable(test_${module} ${ARG_SOURCES})
+  target_link_libraries(test_${module} PRIVATE mocap_test_main ${ARG_LIBRARIES} mocap_warnings mocap_codegen)
+  add_test(NAME ${module} COMMAND test_${module})
+endfunction()
+
+add_subdirectory(plugins)
+
+mocap_test(core
+  SOURCES core/test_camera.cpp core/test_body_model.cpp core/test_config.cpp core/test_plugin_host.cpp
+          core/test_rng.cpp core/test_evaluator.cpp core/test_voxel_grid.cpp
+  LIBRARIES opencv_core opencv_calib3d fmt::fmt mocap_plugin_hold_static)
+add_dependencies(test_core mocap_plugin_hold test_plugins_bad)
+
+# Installs mocap into a scratch prefix, builds tests/outoftree against it with
+# find_package(mocap), and loads the plugin it makes.
+add_test(NAME install_outoftree
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/outoftree
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/outoftree-work -DGENERATOR=${CMAKE_GENERATOR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/outoftree/run_test.cmake)
+set_tests_properties(install_outoftree PROPERTIES TIMEOUT 300)

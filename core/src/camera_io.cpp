@@ -1,5 +1,4 @@
 // Calibration file readers: Bouguet .cal (HumanEva-I, PARSEC bodytrack) and OpenCV FileStorage.
-#include "mocap/atomic_file.h"
 #include "mocap/camera.h"
 #include "mocap/error.h"
 
@@ -99,7 +98,13 @@ cv::Mat read_mat(const cv::FileStorage& fs, const std::string& key, const std::f
   cv::FileNode n = fs[key];
   if (n.empty()) return m;
   try {
-    n >> m;
+    if (n.isSeq()) {
+      std::vector<double> v;
+      n >> v;
+      m = cv::Mat(v, true).reshape(1, 1);
+    } else {
+      n >> m;
+    }
   } catch (const cv::Exception& e) {
     throw Error(fmt::format("{}: key '{}' is not a matrix ({})", file.string(), key, e.msg));
   }

@@ -269,7 +269,9 @@ void collect_unused(const Config::State& s, const toml::table& t, const std::str
   for (const auto& [k, v] : t) {
     std::string name = prefix + std::string(k.str());
     if (!s.used.count(&v)) {
-      out.push_back(fmt::format("{}: unknown key '{}'", position(s.source, v), name));
+      const auto& kb = k.source().begin;
+      const std::string at = kb.line ? fmt::format("{}:{}:{}", s.source, kb.line, kb.column) : position(s.source, v);
+      out.push_back(fmt::format("{}: unknown key '{}'", at, name));
       continue;
     }
     if (const auto* sub = v.as_table()) {

@@ -1,0 +1,33 @@
+// Where tests find the real data (../shared/data, read in place) and the build's artefacts.
+#pragma once
+
+#include <doctest/doctest.h>
+
+#include <cstdio>
+#include <filesystem>
+
+namespace mocap::test {
+
+inline std::filesystem::path data_dir() { return MOCAP_TEST_DATA_DIR; }
+inline std::filesystem::path config_dir() { return MOCAP_TEST_CONFIG_DIR; }
+inline std::filesystem::path plugin_dir() { return MOCAP_TEST_PLUGIN_DIR; }
+inline std::filesystem::path bad_plugin_dir() { return MOCAP_TEST_BAD_PLUGIN_DIR; }
+inline std::filesystem::path bin_dir() { return MOCAP_TEST_BIN_DIR; }
+
+/// True if `rel` exists under the shared data folder; otherwise says the test is skipped.
+inline bool have_data(const std::filesystem::path& rel) {
+  if (std::filesystem::exists(data_dir() / rel)) return true;
+  std::printf("SKIPPED: %s not found under %s (the shared data folder is absent)\n", rel.string().c_str(),
+              data_dir().string().c_str());
+  return false;
+}
+
+/// A fresh scratch folder for one test.
+inline std::filesystem::path scratch_dir(const std::string& name) {
+  auto d = std::filesystem::temp_directory_path() / ("mocap-test-" + name);
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+}  // namespace mocap::test
