@@ -33,3 +33,5 @@ add_test(NAME install_outoftree
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/outoftree-work -DGENERATOR=${CMAKE_GENERATOR}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/outoftree/run_test.cmake)
 set_tests_properties(install_outoftree PROPERTIES TIMEOUT 300)
+
+mocap_test(likelihood SOURCES likelihood/test_likelihood.cpp LIBRARIES mocap_likelihood)

@@ -9,4 +9,7 @@ target_link_libraries(mocap_tool_common PUBLIC mocap_core fmt::fmt CLI11::CLI11 
 add_executable(mocap-run mocap_run.cpp)
 target_link_libraries(mocap-run PRIVATE mocap_tool_common mocap_warnings mocap_codegen)
 
-install(TARGETS mocap-run RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+add_executable(mocap-bench mocap_bench.cpp bench/scene.cpp bench/likelihood_bench.cpp)
+target_link_libraries(mocap-bench PRIVATE mocap_tool_common mocap_likelihood TBB::tbb mocap_warnings mocap_codegen)
+
+install(TARGETS mocap-run mocap-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

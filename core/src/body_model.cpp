@@ -2,6 +2,7 @@
 
 #include "mocap/config.h"
 #include "mocap/error.h"
+#include "mocap/rng.h"
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
@@ -154,6 +155,32 @@ Eigen::VectorXd BodyModel::clamp(const Eigen::VectorXd& q) const {
   Eigen::VectorXd out = q;
   for (int i = 0; i < dof_count(); ++i) out[i] = std::clamp(q[i], dofs_[std::size_t(i)].min, dofs_[std::size_t(i)].max);
   return out;
+}
+
+BodyModel BodyModel::varied(std::uint64_t seed, double fraction) const {
+  if (!(fraction >= 0 && fraction < 1)) throw Error(fmt::format("body variation {} must lie in [0, 1)", fraction));
+  BodyModel b = *this;
+  Rng rng(seed, 0, rng_stage(RngStep::User, 1), 0);
+  auto factor = [&] { return 1.0 + fraction * (2.0 * rng.uniform() - 1.0); };
+  std::vector<double> length(links_.size());
+  for (std::size_t l = 0; l < b.links_.size(); ++l) {
+    Link& link = b.links_[l];
+    length[l] = factor();
+    link.offset *= link.parent >= 0 ? length[std::size_t(link.parent)] : 1.0;
+    if (link.shape) {
+      auto& s = *link.shape;
+      s.centre *= length[l];
+      s.semi_axes.z() *= length[l];
+      const double girth = factor();
+      s.semi_axes.x() *= girth;
+      s.semi_axes.y() *= girth;
+      s.e1 = std::clamp(s.e1 * factor(), 0.05, 2.0);
+      s.e2 = std::clamp(s.e2 * factor(), 0.05, 2.0);
+    }
+  }
+  for (auto& j : b.joints_) j.at *= length[std::size_t(j.link)];
+  b.name_ = fmt::format("{} (varied by up to {:.0f}%, seed {})", name_, 100 * fraction, seed);
+  return b;
 }
 
 bool BodyModel::within_limits(const Eigen::VectorXd& q) const {

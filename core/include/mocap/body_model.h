@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -86,6 +87,10 @@ class BodyModel {
   /// Zero pose lifted so the lowest joint is `ankle_height` above z = 0, at (x, y).
   Eigen::VectorXd standing_pose(double x = 0, double y = 0, double ankle_height = 0.08) const;
   Eigen::VectorXd clamp(const Eigen::VectorXd& q) const;
+  /// Another subject of the same build: every link offset, joint site and shape size scaled by
+  /// its own factor in [1 - fraction, 1 + fraction], exponents likewise (kept in (0, 2]),
+  /// drawn from `seed`. Data made with it is never scored by the model that made it.
+  BodyModel varied(std::uint64_t seed, double fraction) const;
   bool within_limits(const Eigen::VectorXd& q) const;
   /// Throws mocap::Error if q has the wrong size or a non-finite entry.
   void check_pose(const Eigen::VectorXd& q, std::string_view what) const;

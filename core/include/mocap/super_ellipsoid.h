@@ -23,18 +23,21 @@ struct SuperEllipsoid {
   /// Barr's inside-outside function of a point given relative to the centre, in the link's
   /// axes (not normalised). The one definition of "inside" that every rasterizer tests.
   double inside_outside(const Eigen::Vector3d& rel) const {
-    const double x = rel.x() / semi_axes.x(), y = rel.y() / semi_axes.y(), z = rel.z() / semi_axes.z();
-    double xy;
-    if (e2 == 1.0) {
-      xy = x * x + y * y;
-    } else {
-      xy = std::pow(std::abs(x), 2.0 / e2) + std::pow(std::abs(y), 2.0 / e2);
-    }
-    const double xy_term = e1 == e2 ? xy : std::pow(xy, e2 / e1);
-    const double z_term = e1 == 1.0 ? z * z : std::pow(std::abs(z), 2.0 / e1);
-    return xy_term + z_term;
+    const double x = std::abs(rel.x() / semi_axes.x()), y = std::abs(rel.y() / semi_axes.y()),
+                 z = std::abs(rel.z() / semi_axes.z());
+    const double xy = power(x, 2.0 / e2) + power(y, 2.0 / e2);
+    const double xy_term = e1 == e2 ? xy : power(xy, e2 / e1);
+    return xy_term + power(z, 2.0 / e1);
   }
   bool contains(const Eigen::Vector3d& rel) const { return inside_outside(rel) <= 1.0; }
+
+  /// x^p for x >= 0, with the common exponents done by multiplication (exactly, and fast).
+  static double power(double x, double p) {
+    if (p == 2.0) return x * x;
+    if (p == 1.0) return x;
+    if (p == 4.0) return (x * x) * (x * x);
+    return std::pow(x, p);
+  }
 
   /// Closed-form volume: 2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) (Jaklic et al. 2000).
   double volume() const;

@@ -1,0 +1,38 @@
+// The fast rasterizer: D_x as spans of the grid's z-rows, counted with word-wide popcount.
+//
+// For each shape, every z-row (ix, iy) that crosses it gets the interval of voxel centres
+// inside, found in closed form for ellipsoids (exponents 1, 1: a quadratic per row, the
+// footprint of rows from the projected ellipse) and by a search with the inside-outside
+// function for other exponents (convex shapes meet a line in one interval). Intervals are
+// OR-ed into a per-thread bit grid shaped like Z, so a voxel inside two shapes counts once,
+// and only the bits new to D are counted against Z. Voxel centres within 1e-6 voxel of an
+// analytic boundary are decided by the inside-outside function itself, so the counts equal
+// the reference's (reference.h) exactly, ties included.
+#pragma once
+
+#include "mocap/likelihood/posed_shape.h"
+#include "mocap/voxel_grid.h"
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace mocap::likelihood {
+
+class SpanRasterizer {
+ public:
+  /// Scratch for grids shaped like `like`.
+  explicit SpanRasterizer(const VoxelGrid& like);
+  /// |D| and |D ∩ Z| for the union of `shapes`. Z must have the shape the rasterizer was made for.
+  OverlapCounts count(const VoxelGrid& Z, std::span<const PosedShape> shapes);
+  /// The number of z-row spans the last count() visited (for profiling).
+  std::int64_t last_spans() const { return spans_; }
+
+ private:
+  std::vector<std::uint64_t> d_;        // D as bits, all zero between calls
+  std::vector<std::uint32_t> touched_;  // words of d_ set by this call
+  std::vector<std::int32_t> row_k0_, row_k1_, row_flag_;  // one line of rows at a time
+  std::int64_t spans_ = 0;
+};
+
+}  // namespace mocap::likelihood

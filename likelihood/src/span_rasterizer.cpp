@@ -1,0 +1,262 @@
+#include "mocap/likelihood/span_rasterizer.h"
+
+#include "mocap/error.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+
+namespace mocap::likelihood {
+
+namespace {
+
+constexpr double kGuard = 1e-6;  // voxel units: closer than this to a boundary, ask the predicate
+
+struct Target {
+  const VoxelGrid& Z;
+  std::int32_t* k0;  // per-row scratch, nx entries each
+  std::int32_t* k1;
+  std::int32_t* flag;
+  const std::uint64_t* z;
+  std::uint64_t* d;
+  std::uint32_t* touched;  // room for every word of d
+  std::size_t n_touched;
+  OverlapCounts counts;
+  std::int64_t spans;
+};
+
+// Counters kept in registers while one shape is rasterized (locals whose address never
+// escapes), added to the target at the end.
+struct Tally {
+  std::int64_t body = 0, overlap = 0, spans = 0;
+  std::size_t touched = 0;
+};
+
+[[gnu::always_inline]] inline void add_word(const Target& t, Tally& c, std::size_t i, std::uint64_t m) {
+  const std::uint64_t old = t.d[i];
+  t.touched[c.touched] = std::uint32_t(i);  // kept only if this call is the word's first
+  c.touched += std::size_t((old == 0) & (m != 0));
+  const std::uint64_t fresh = m & ~old;
+  t.d[i] = old | m;
+  c.body += std::popcount(fresh);
+  c.overlap += std::popcount(fresh & t.z[i]);
+}
+
+[[gnu::always_inline]] inline void add_span(const Target& t, Tally& c, std::size_t row, int k0, int k1) {
+  ++c.spans;
+  const int w0 = k0 >> 6, w1 = k1 >> 6;
+  const std::uint64_t lo_mask = ~std::uint64_t(0) << (k0 & 63);
+  const std::uint64_t hi_mask = ~std::uint64_t(0) >> (63 - (k1 & 63));
+  if (w0 == w1) {  // the common case; which case a row is runs in long streaks
+    add_word(t, c, row + std::size_t(w0), lo_mask & hi_mask);
+    return;
+  }
+  add_word(t, c, row + std::size_t(w0), lo_mask);
+  for (int w = w0 + 1; w < w1; ++w) add_word(t, c, row + std::size_t(w), ~std::uint64_t(0));
+  add_word(t, c, row + std::size_t(w1), hi_mask);
+}
+
+[[gnu::always_inline]] inline void commit(Target& t, const Tally& c) {
+  t.counts.body += c.body;
+  t.counts.overlap += c.overlap;
+  t.spans += c.spans;
+  t.n_touched = c.touched;
+}
+
+[[gnu::always_inline]] inline bool inside(const Target& t, const PosedShape& s, int i, int j, int k) {
+  return s.contains(t.Z.centre(i, j, k));
+}
+
+// Closed form for an ellipsoid, in voxel units: u = (p - c) / vs, F = u^T M u with
+// M = vs^2 Rt^T diag(1/a^2) Rt. Along row (i, j): u = (dx, dy, k - gz).
+[[gnu::always_inline]] inline void rasterize_ellipsoid(Target& t, const PosedShape& s) {
+  const VoxelGrid& g = t.Z;
+  const double vs = g.voxel_size();
+  const Eigen::Vector3d inv_a2 = s.shape->semi_axes.cwiseInverse().cwiseAbs2() * (vs * vs);
+  const Eigen::Matrix3d M = s.Rt.transpose() * inv_a2.asDiagonal() * s.Rt;
+  const Eigen::Vector3d gc = (s.c - g.origin()) / vs - Eigen::Vector3d::Constant(0.5);  // centre, in index units
+  const Eigen::Vector3d ext = s.half_extent() / vs;  // exact AABB of an ellipsoid, index units
+  const int nx = g.nx(), ny = g.ny(), nz = g.nz();
+  const int j0 = std::max(0, int(std::ceil(gc.y() - ext.y())) - 1);
+  const int j1 = std::min(ny - 1, int(std::floor(gc.y() + ext.y())) + 1);
+  const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2), m11 = M(1, 1), m12 = M(1, 2), m22 = M(2, 2);
+  const double inv_m22 = 1.0 / m22;
+  // Footprint: disc(dx, dy) >= 0  <=>  A2 dx^2 + 2 A1 dy dx + A0(dy) <= 0.
+  const double A2 = m22 * m00 - m02 * m02, A1 = m22 * m01 - m02 * m12, Ayy = m22 * m11 - m12 * m12;
+  const double inv_A2 = 1.0 / A2;
+  const double disc_eps = 1e-12 * m22;
+  const int wpr = g.words_per_row();
+  Tally c;
+  c.touched = t.n_touched;
+  for (int j = j0; j <= j1; ++j) {
+    const double dy = j - gc.y();
+    const double E = std::max(0.0, A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22));
+    const double sE = std::sqrt(E);
+    const double xc = gc.x() - A1 * dy * inv_A2;
+    // Rows whose centre lies in the footprint, widened by a hair so that rows exactly on its
+    // edge are not lost to rounding (they are then settled by the guard below).
+    const int i0 = std::max(0, int(std::ceil(xc - sE * inv_A2 - 1e-7)));
+    const int i1 = std::min(nx - 1, int(std::floor(xc + sE * inv_A2 + 1e-7)));
+    const double By = m12 * dy, Cy = m11 * dy * dy, Dxy = 2 * m01 * dy;
+    const int n = i1 - i0 + 1;
+    // Pass 1, branch-free so that it vectorises: each row's interval of centres [k0, k1],
+    // and a flag: 2 for rows that miss the shape or the volume, 1 for rows with an end
+    // within kGuard of a centre (settled by the predicate in pass 2), else 0.
+    std::int32_t* __restrict k0_out = t.k0;
+    std::int32_t* __restrict k1_out = t.k1;
+    std::int32_t* __restrict flag_out = t.flag;
+    const double x_first = i0 - gc.x();
+    const double top = double(nz);
+    for (int r = 0; r < n; ++r) {
+      const double dx = x_first + r;
+      const double B = m02 * dx + By;
+      const double C = (m00 * dx + Dxy) * dx + Cy - 1.0;
+      const double disc = B * B - m22 * C;
+      const double half = std::sqrt(disc > 0.0 ? disc : 0.0) * inv_m22;
+      const double mid = gc.z() - B * inv_m22;
+      const double lo = mid - half, hi = mid + half;
+      const double k0 = std::ceil(lo), k1 = std::floor(hi);
+      const double margin = std::min(std::min(k0 - lo, lo - (k0 - 1)), std::min(hi - k1, (k1 + 1) - hi));
+      const bool miss = (disc < -disc_eps) | (k1 < -1.0) | (k0 > top);
+      k0_out[r] = std::int32_t(std::max(k0, -2.0));
+      k1_out[r] = std::int32_t(std::min(k1, top + 1));
+      flag_out[r] = miss ? 2 : (margin < kGuard ? 1 : 0);
+    }
+    // Pass 2: spans; the rare rows near a boundary are settled by the inside-outside function.
+    std::size_t row = g.row_offset(i0, j);
+    for (int r = 0; r < n; ++r, row += std::size_t(wpr)) {
+      const int flag = flag_out[r];
+      if (flag == 2) continue;
+      int k0 = k0_out[r], k1 = k1_out[r];
+      if (flag == 1) {
+        // Recompute the ends exactly as pass 1 did, then ask the predicate near them.
+        const int i = i0 + r;
+        const double dx = x_first + r;
+        const double B = m02 * dx + By;
+        const double C = (m00 * dx + Dxy) * dx + Cy - 1.0;
+        const double disc = B * B - m22 * C;
+        const double half = std::sqrt(disc > 0.0 ? disc : 0.0) * inv_m22;
+        const double mid = gc.z() - B * inv_m22;
+        const double lo = mid - half, hi = mid + half;
+        if (k0 - lo < kGuard && k0 >= 0 && k0 < nz && !inside(t, s, i, j, k0)) ++k0;
+        if (lo - (k0 - 1) < kGuard && k0 - 1 >= 0 && k0 - 1 < nz && inside(t, s, i, j, k0 - 1)) --k0;
+        if (hi - k1 < kGuard && k1 >= 0 && k1 < nz && !inside(t, s, i, j, k1)) --k1;
+        if ((k1 + 1) - hi < kGuard && k1 + 1 >= 0 && k1 + 1 < nz && inside(t, s, i, j, k1 + 1)) ++k1;
+      }
+      k0 = std::max(k0, 0);
+      k1 = std::min(k1, nz - 1);
+      if (k0 <= k1) add_span(t, c, row, k0, k1);
+    }
+  }
+  commit(t, c);
+}
+
+// Any exponents in (0, 2]: the row's candidates from the shape's local box, then an inside
+// point and the interval's two ends by search with the inside-outside function.
+[[gnu::always_inline]] inline void rasterize_general(Target& t, const PosedShape& s) {
+  const VoxelGrid& g = t.Z;
+  const double vs = g.voxel_size();
+  const Eigen::Vector3d a = s.shape->semi_axes;
+  const Eigen::Vector3d gc = (s.c - g.origin()) / vs - Eigen::Vector3d::Constant(0.5);
+  const Eigen::Vector3d ext = s.half_extent() / vs;
+  const int nx = g.nx(), ny = g.ny(), nz = g.nz();
+  const int i0 = std::max(0, int(std::floor(gc.x() - ext.x()))), i1 = std::min(nx - 1, int(std::ceil(gc.x() + ext.x())));
+  const int j0 = std::max(0, int(std::floor(gc.y() - ext.y()))), j1 = std::min(ny - 1, int(std::ceil(gc.y() + ext.y())));
+  const Eigen::Vector3d dl = s.Rt.col(2) * vs;  // local step per voxel along z
+  auto F = [&](int i, int j, int k) { return s.shape->inside_outside(s.to_local(g.centre(i, j, k))); };
+  Tally c;
+  c.touched = t.n_touched;
+  for (int j = j0; j <= j1; ++j) {
+    for (int i = i0; i <= i1; ++i) {
+      const Eigen::Vector3d l0 = s.to_local(g.centre(i, j, 0));
+      double lo = -0.5, hi = nz - 0.5;
+      bool empty = false;
+      for (int ax = 0; ax < 3 && !empty; ++ax) {
+        if (std::abs(dl[ax]) < 1e-12) {
+          empty = std::abs(l0[ax]) > a[ax] * (1 + 1e-9);
+          continue;
+        }
+        double ta = (-a[ax] - l0[ax]) / dl[ax], tb = (a[ax] - l0[ax]) / dl[ax];
+        if (ta > tb) std::swap(ta, tb);
+        lo = std::max(lo, ta);
+        hi = std::min(hi, tb);
+        empty = lo > hi;
+      }
+      if (empty) continue;
+      int kmin = std::max(0, int(std::floor(lo)) - 1), kmax = std::min(nz - 1, int(std::ceil(hi)) + 1);
+      if (kmin > kmax) continue;
+      // Start from the ellipsoidal closest point; fall back to a ternary search on the convex gauge.
+      const Eigen::Vector3d w = a.cwiseInverse().cwiseAbs2();
+      const double kstar = -(l0.cwiseProduct(dl).dot(w)) / dl.cwiseAbs2().dot(w);
+      int k = std::clamp(int(std::lround(std::clamp(kstar, -1e9, 1e9))), kmin, kmax);
+      if (F(i, j, k) > 1.0) {
+        int l = kmin, h = kmax;
+        while (h - l > 2) {
+          const int m1 = l + (h - l) / 3, m2 = h - (h - l) / 3;
+          const double f1 = F(i, j, m1), f2 = F(i, j, m2);
+          if (f1 < f2) h = m2 - 1;
+          else if (f1 > f2) l = m1 + 1;
+          else { l = m1; h = m2; }
+        }
+        int best = l;
+        double fb = F(i, j, l);
+        for (int kk = l + 1; kk <= h; ++kk)
+          if (const double fk = F(i, j, kk); fk < fb) { fb = fk; best = kk; }
+        if (fb > 1.0) continue;
+        k = best;
+      }
+      int l = kmin, h = k;  // first inside in [kmin, k]
+      while (l < h) {
+        const int m = l + (h - l) / 2;
+        if (F(i, j, m) <= 1.0) h = m; else l = m + 1;
+      }
+      const int first = l;
+      l = k;
+      h = kmax;  // last inside in [k, kmax]
+      while (l < h) {
+        const int m = l + (h - l + 1) / 2;
+        if (F(i, j, m) <= 1.0) l = m; else h = m - 1;
+      }
+      add_span(t, c, g.row_offset(i, j), first, l);
+    }
+  }
+  commit(t, c);
+}
+
+// One body of code, compiled for baseline x86-64 and for x86-64-v3 (popcnt, AVX2), chosen at
+// load time; both give the same numbers (no FMA contraction: -ffp-contract=off).
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+void rasterize_all(Target& t, std::span<const PosedShape> shapes) {
+  for (const PosedShape& s : shapes) {
+    if (s.shape->is_ellipsoid()) rasterize_ellipsoid(t, s);
+    else rasterize_general(t, s);
+  }
+}
+
+}  // namespace
+
+SpanRasterizer::SpanRasterizer(const VoxelGrid& like)
+    : d_(like.words().size(), 0), row_k0_(std::size_t(like.nx())), row_k1_(std::size_t(like.nx())),
+      row_flag_(std::size_t(like.nx())) {
+  touched_.assign(d_.size() + 1, 0);
+}
+
+OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedShape> shapes) {
+  if (Z.words().size() != d_.size())
+    throw Error(fmt::format("span rasterizer: grid of {} words, scratch made for {}", Z.words().size(), d_.size()));
+
+  if (int(row_k0_.size()) < Z.nx()) {
+    row_k0_.resize(std::size_t(Z.nx()));
+    row_k1_.resize(std::size_t(Z.nx()));
+    row_flag_.resize(std::size_t(Z.nx()));
+  }
+  Target t{Z, row_k0_.data(), row_k1_.data(), row_flag_.data(), Z.words().data(), d_.data(), touched_.data(), 0, {}, 0};
+  rasterize_all(t, shapes);
+  for (std::size_t w = 0; w < t.n_touched; ++w) d_[touched_[w]] = 0;
+  spans_ = t.spans;
+  return t.counts;
+}
+
+}  // namespace mocap::likelihood

@@ -1,0 +1,126 @@
+// mocap-bench likelihood: evaluations per second of the span rasterizer and of the plain
+// reference in the same run, for voxel sizes 2 and 1 cm on 1 and 2 threads.
+#include "bench/likelihood_bench.h"
+
+#include "bench/scene.h"
+#include "mocap/evaluator.h"
+#include "mocap/likelihood/overlap_likelihood.h"
+
+#include <fmt/format.h>
+#include <tbb/info.h>
+
+#include <chrono>
+#include <cstdio>
+#include <vector>
+
+namespace mocap::bench {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Reference scoring through the same evaluator, so both sides get the same threads.
+class ReferenceLikelihood final : public Likelihood {
+ public:
+  explicit ReferenceLikelihood(const likelihood::OverlapLikelihood& fast) : fast_(fast) {}
+  std::unique_ptr<LikelihoodScratch> make_scratch() const override { return std::make_unique<LikelihoodScratch>(); }
+  double log_weight(const double* q, int level, LikelihoodScratch&) const override {
+    return likelihood::OverlapLikelihood::eq8_log_weight(fast_.reference_counts(q, level));
+  }
+
+ private:
+  const likelihood::OverlapLikelihood& fast_;
+};
+
+struct Rate {
+  double evals_per_s;
+  double seconds;
+  std::int64_t evals;
+};
+
+Rate measure(ParticleEvaluator& ev, const Eigen::MatrixXd& poses, double min_seconds) {
+  Eigen::VectorXd w;
+  ev.evaluate(poses, -1, w);  // warm-up: scratch, caches
+  std::int64_t n = 0;
+  const auto t0 = Clock::now();
+  double dt = 0;
+  do {
+    ev.evaluate(poses, -1, w);
+    n += poses.cols();
+    dt = std::chrono::duration<double>(Clock::now() - t0).count();
+  } while (dt < min_seconds);
+  return {double(n) / dt, dt, n};
+}
+
+struct Result {
+  double voxel_size;
+  int threads;
+  double evals_per_s, reference_evals_per_s, ns_per_voxel, mean_body_voxels;
+  bool counts_match;
+  std::int64_t checked;
+};
+
+}  // namespace
+
+int run_likelihood_bench(const LikelihoodBenchOptions& o) {
+  const BodyModel body = BodyModel::load(o.body_file);
+  const Eigen::VectorXd truth = walking_pose(body);
+  const Eigen::MatrixXd poses = perturbed_poses(body, truth, o.poses, 7);
+  const Eigen::MatrixXd ref_poses = poses.leftCols(std::min<Eigen::Index>(o.reference_poses, poses.cols()));
+  int parts = 0;
+  for (const auto& l : body.links()) parts += l.shape.has_value();
+  std::vector<Result> results;
+  const int max_threads = std::min(2, tbb::info::default_concurrency());
+  for (const double vs : {0.02, 0.01}) {
+    const VoxelGrid Z = person_grid(body, truth, vs, 2024);
+    likelihood::OverlapLikelihood fast(body, body.shbm());
+    fast.set_grid(&Z);
+    ReferenceLikelihood ref(fast);
+    // Counts of every reference pose against the fast path.
+    auto scratch = fast.make_scratch();
+    bool match = true;
+    for (Eigen::Index j = 0; j < ref_poses.cols(); ++j)
+      match = match && fast.counts(ref_poses.col(j).data(), -1, *scratch) == fast.reference_counts(ref_poses.col(j).data(), -1);
+    double body_voxels = 0;
+    for (Eigen::Index j = 0; j < poses.cols(); ++j) body_voxels += double(fast.counts(poses.col(j).data(), -1, *scratch).body);
+    body_voxels /= double(poses.cols());
+    for (int threads = 1; threads <= max_threads; ++threads) {
+      if (!o.json) std::fprintf(stderr, "likelihood: %.0f cm voxels, %d thread%s ...\n", vs * 100, threads, threads > 1 ? "s" : "");
+      ParticleEvaluator ev(threads);
+      ev.set_likelihood(&fast);
+      const Rate f = measure(ev, poses, o.seconds);
+      ParticleEvaluator rev(threads);
+      rev.set_likelihood(&ref);
+      const Rate r = measure(rev, ref_poses, o.seconds);
+      results.push_back({vs, threads, f.evals_per_s, r.evals_per_s, 1e9 / f.evals_per_s / body_voxels * threads,
+                         body_voxels, match, ref_poses.cols()});
+    }
+  }
+  if (o.json) {
+    std::string items;
+    for (const auto& r : results)
+      items += fmt::format(
+          "{}{{\"voxel_size_m\": {}, \"threads\": {}, \"evals_per_s\": {:.1f}, \"reference_evals_per_s\": {:.2f}, "
+          "\"speedup_vs_reference\": {:.1f}, \"ns_per_covered_voxel\": {:.3f}, \"mean_covered_voxels\": {:.1f}, "
+          "\"counts_match\": {}, \"poses_checked\": {}}}",
+          items.empty() ? "" : ", ", r.voxel_size, r.threads, r.evals_per_s, r.reference_evals_per_s,
+          r.evals_per_s / r.reference_evals_per_s, r.ns_per_voxel, r.mean_body_voxels, r.counts_match, r.checked);
+    fmt::print("{{\"benchmark\": \"likelihood\", \"parts\": {}, \"poses\": {}, \"reference_poses\": {}, "
+               "\"volume_m\": [3, 3, 2], \"results\": [{}]}}\n",
+               parts, poses.cols(), ref_poses.cols(), items);
+  } else {
+    fmt::print("likelihood benchmark: {} parts, {} poses ({} for the reference), volume 3 x 3 x 2 m\n", parts,
+               poses.cols(), ref_poses.cols());
+    fmt::print("{:>7} {:>7} {:>14} {:>14} {:>9} {:>12} {:>10} {:>7}\n", "voxel", "threads", "evals/s", "reference/s",
+               "speedup", "ns/voxel", "|D| mean", "counts");
+    for (const auto& r : results)
+      fmt::print("{:>5.0f}cm {:>7} {:>14.0f} {:>14.1f} {:>8.0f}x {:>12.3f} {:>10.0f} {:>7}\n", r.voxel_size * 100,
+                 r.threads, r.evals_per_s, r.reference_evals_per_s, r.evals_per_s / r.reference_evals_per_s,
+                 r.ns_per_voxel, r.mean_body_voxels, r.counts_match ? "same" : "DIFFER");
+  }
+  for (const auto& r : results)
+    if (!r.counts_match) return 3;
+  return 0;
+}
+
+}  // namespace mocap::bench

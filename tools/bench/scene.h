@@ -1,0 +1,24 @@
+// Benchmark scenes: a person rendered into a voxel grid, and particle-like poses around it.
+#pragma once
+
+#include "mocap/body_model.h"
+#include "mocap/voxel_grid.h"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+
+namespace mocap::bench {
+
+/// A mid-stride walking pose of `body`, standing at (x, y).
+Eigen::VectorXd walking_pose(const BodyModel& body, double x = 0, double y = 0);
+
+/// The occupancy grid of a person in the 3 x 3 x 2 m volume [-1.5, 1.5]^2 x [0, 2]: another
+/// subject (the body varied by 10%) in `pose`, voxelized by the reference rasterizer, with
+/// 2% holes and scattered spurious foreground near the person (seeded).
+VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double voxel_size, std::uint64_t seed);
+
+/// `n` poses around `centre`, each DoF moved by N(0, (motion / 2)^2) like propagated particles.
+Eigen::MatrixXd perturbed_poses(const BodyModel& body, const Eigen::VectorXd& centre, int n, std::uint64_t seed);
+
+}  // namespace mocap::bench
