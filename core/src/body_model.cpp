@@ -32,17 +32,6 @@ void parse_axis(const Config& c, const std::string& axis, Dof& d) {
   else c.fail("axis", fmt::format("'{}' is not one of x, y, z (rotations, optionally '-x') or tx, ty, tz", axis));
 }
 
-Eigen::Matrix3d axis_rotation(DofType t, double angle) {
-  double s = std::sin(angle), c = std::cos(angle);
-  Eigen::Matrix3d R;
-  switch (t) {
-    case DofType::Rx: R << 1, 0, 0, 0, c, -s, 0, s, c; break;
-    case DofType::Ry: R << c, 0, s, 0, 1, 0, -s, 0, c; break;
-    default: R << c, -s, 0, s, c, 0, 0, 0, 1; break;
-  }
-  return R;
-}
-
 }  // namespace
 
 double SuperEllipsoid::volume() const {
@@ -202,24 +191,32 @@ void BodyModel::forward(const double* q, LinkPose* out) const {
   for (std::size_t l = 0; l < links_.size(); ++l) {
     const Link& link = links_[l];
     Eigen::Vector3d t = link.offset;
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
     for (const int d : link.dofs) {
       const Dof& dof = dofs_[std::size_t(d)];
-      const double v = dof.sign * q[d];
-      switch (dof.type) {
-        case DofType::Tx: t.x() += v; break;
-        case DofType::Ty: t.y() += v; break;
-        case DofType::Tz: t.z() += v; break;
-        default: R = R * axis_rotation(dof.type, v); break;
-      }
+      if (dof.type == DofType::Tx) t.x() += dof.sign * q[d];
+      else if (dof.type == DofType::Ty) t.y() += dof.sign * q[d];
+      else if (dof.type == DofType::Tz) t.z() += dof.sign * q[d];
     }
+    LinkPose& o = out[l];
     if (link.parent < 0) {
-      out[l].R = R;
-      out[l].p = t;
+      o.R.setIdentity();
+      o.p = t;
     } else {
       const LinkPose& P = out[link.parent];
-      out[l].R = P.R * R;
-      out[l].p = P.p + P.R * t;
+      o.R = P.R;
+      o.p = P.p + P.R * t;
+    }
+    // R <- R * R_axis(angle), in place: an elementary rotation mixes two columns.
+    for (const int d : link.dofs) {
+      const Dof& dof = dofs_[std::size_t(d)];
+      if (!dof.rotational()) continue;
+      const double a = dof.sign * q[d];
+      const double c = std::cos(a), s = std::sin(a);
+      const int u = dof.type == DofType::Rx ? 1 : dof.type == DofType::Ry ? 2 : 0;
+      const int v = dof.type == DofType::Rx ? 2 : dof.type == DofType::Ry ? 0 : 1;
+      const Eigen::Vector3d cu = o.R.col(u), cv = o.R.col(v);
+      o.R.col(u) = c * cu + s * cv;
+      o.R.col(v) = c * cv - s * cu;
     }
   }
 }

@@ -10,15 +10,25 @@
 
 namespace mocap::likelihood {
 
+// Rows of one shape gathered for the two passes.
+struct RowBatch {
+  static constexpr int kSize = 256;
+  int n = 0;
+  alignas(64) double dx[kSize], dy[kSize];
+  alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize], i[kSize], j[kSize];
+  std::size_t row[kSize];
+};
+
 namespace {
 
 constexpr double kGuard = 1e-6;  // voxel units: closer than this to a boundary, ask the predicate
 
+
 struct Target {
   const VoxelGrid& Z;
-  std::int32_t* k0;  // per-row scratch, nx entries each
-  std::int32_t* k1;
-  std::int32_t* flag;
+  std::int32_t* line_i0;  // per-line scratch, ny entries each
+  std::int32_t* line_i1;
+  RowBatch* batch;
   const std::uint64_t* z;
   std::uint64_t* d;
   std::uint32_t* touched;  // room for every word of d
@@ -69,6 +79,43 @@ struct Tally {
   return s.contains(t.Z.centre(i, j, k));
 }
 
+// The coefficients of one ellipsoid in voxel units (see rasterize_ellipsoid).
+struct Quadric {
+  double m00, m01, m02, m11, m12, m22, inv_m22, gz;
+};
+
+// A row's interval of centre indices [lo, hi] (reals) and the discriminant: one expression,
+// shared by the vectorised pass and the guard, so that both compute the same bits.
+[[gnu::always_inline]] inline void row_ends(const Quadric& q, double dx, double dy, double& disc, double& lo,
+                                            double& hi) {
+  const double B = q.m02 * dx + q.m12 * dy;
+  const double C = ((q.m00 * dx + 2 * q.m01 * dy) * dx + q.m11 * dy * dy) - 1.0;
+  disc = B * B - q.m22 * C;
+  const double half = std::sqrt(disc > 0.0 ? disc : 0.0) * q.inv_m22;
+  const double mid = q.gz - B * q.inv_m22;
+  lo = mid - half;
+  hi = mid + half;
+}
+
+// Pass 1, branch-free so that it vectorises: each row's interval of centres [k0, k1], and a
+// flag: 2 for rows that miss the shape or the volume, 1 for rows with an end within kGuard of
+// a centre (settled by the predicate in pass 2), else 0.
+[[gnu::always_inline]] inline void row_intervals(const Quadric q, const int n, const double top, const double disc_eps,
+                                                 const double* __restrict dx, const double* __restrict dy,
+                                                 std::int32_t* __restrict k0_out, std::int32_t* __restrict k1_out,
+                                                 std::int32_t* __restrict flag_out) {
+  for (int r = 0; r < n; ++r) {
+    double disc, lo, hi;
+    row_ends(q, dx[r], dy[r], disc, lo, hi);
+    const double k0 = std::ceil(lo), k1 = std::floor(hi);
+    const double margin = std::min(std::min(k0 - lo, lo - (k0 - 1)), std::min(hi - k1, (k1 + 1) - hi));
+    const bool miss = (disc < -disc_eps) | (k1 < -1.0) | (k0 > top);
+    k0_out[r] = std::int32_t(std::max(k0, -2.0));
+    k1_out[r] = std::int32_t(std::min(k1, top + 1));
+    flag_out[r] = miss ? 2 : (margin < kGuard ? 1 : 0);
+  }
+}
+
 // Closed form for an ellipsoid, in voxel units: u = (p - c) / vs, F = u^T M u with
 // M = vs^2 Rt^T diag(1/a^2) Rt. Along row (i, j): u = (dx, dy, k - gz).
 [[gnu::always_inline]] inline void rasterize_ellipsoid(Target& t, const PosedShape& s) {
@@ -90,56 +137,37 @@ struct Tally {
   const int wpr = g.words_per_row();
   Tally c;
   c.touched = t.n_touched;
-  for (int j = j0; j <= j1; ++j) {
-    const double dy = j - gc.y();
-    const double E = std::max(0.0, A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22));
-    const double sE = std::sqrt(E);
-    const double xc = gc.x() - A1 * dy * inv_A2;
-    // Rows whose centre lies in the footprint, widened by a hair so that rows exactly on its
-    // edge are not lost to rounding (they are then settled by the guard below).
-    const int i0 = std::max(0, int(std::ceil(xc - sE * inv_A2 - 1e-7)));
-    const int i1 = std::min(nx - 1, int(std::floor(xc + sE * inv_A2 + 1e-7)));
-    const double By = m12 * dy, Cy = m11 * dy * dy, Dxy = 2 * m01 * dy;
-    const int n = i1 - i0 + 1;
-    // Pass 1, branch-free so that it vectorises: each row's interval of centres [k0, k1],
-    // and a flag: 2 for rows that miss the shape or the volume, 1 for rows with an end
-    // within kGuard of a centre (settled by the predicate in pass 2), else 0.
-    std::int32_t* __restrict k0_out = t.k0;
-    std::int32_t* __restrict k1_out = t.k1;
-    std::int32_t* __restrict flag_out = t.flag;
-    const double x_first = i0 - gc.x();
-    const double top = double(nz);
-    for (int r = 0; r < n; ++r) {
-      const double dx = x_first + r;
-      const double B = m02 * dx + By;
-      const double C = (m00 * dx + Dxy) * dx + Cy - 1.0;
-      const double disc = B * B - m22 * C;
-      const double half = std::sqrt(disc > 0.0 ? disc : 0.0) * inv_m22;
-      const double mid = gc.z() - B * inv_m22;
-      const double lo = mid - half, hi = mid + half;
-      const double k0 = std::ceil(lo), k1 = std::floor(hi);
-      const double margin = std::min(std::min(k0 - lo, lo - (k0 - 1)), std::min(hi - k1, (k1 + 1) - hi));
-      const bool miss = (disc < -disc_eps) | (k1 < -1.0) | (k0 > top);
-      k0_out[r] = std::int32_t(std::max(k0, -2.0));
-      k1_out[r] = std::int32_t(std::min(k1, top + 1));
-      flag_out[r] = miss ? 2 : (margin < kGuard ? 1 : 0);
+  // Each line's footprint first, for all lines at once (vectorised, off the rows' critical
+  // path): rows whose centre lies in the footprint, widened by a hair so that rows exactly on
+  // its edge are not lost to rounding (they are then settled by the guard below).
+  {
+    std::int32_t* __restrict a_out = t.line_i0;
+    std::int32_t* __restrict b_out = t.line_i1;
+    const int lines = j1 - j0 + 1;
+    for (int l = 0; l < lines; ++l) {
+      const double dy = (j0 + l) - gc.y();
+      const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
+      const double w = std::sqrt(E > 0.0 ? E : 0.0) * inv_A2;
+      const double xc = gc.x() - A1 * dy * inv_A2;
+      a_out[l] = std::int32_t(std::max(std::ceil(xc - w - 1e-7), 0.0));
+      b_out[l] = std::int32_t(std::min(std::floor(xc + w + 1e-7), double(nx - 1)));
     }
+  }
+  const double top = double(nz);
+  const Quadric q{m00, m01, m02, m11, m12, m22, inv_m22, gc.z()};
+  RowBatch& b = *t.batch;
+  auto flush = [&]() __attribute__((always_inline)) {
+    const int n = b.n;
+    row_intervals(q, n, top, disc_eps, b.dx, b.dy, b.k0, b.k1, b.flag);
     // Pass 2: spans; the rare rows near a boundary are settled by the inside-outside function.
-    std::size_t row = g.row_offset(i0, j);
-    for (int r = 0; r < n; ++r, row += std::size_t(wpr)) {
-      const int flag = flag_out[r];
+    for (int r = 0; r < n; ++r) {
+      const int flag = b.flag[r];
       if (flag == 2) continue;
-      int k0 = k0_out[r], k1 = k1_out[r];
+      int k0 = b.k0[r], k1 = b.k1[r];
       if (flag == 1) {
-        // Recompute the ends exactly as pass 1 did, then ask the predicate near them.
-        const int i = i0 + r;
-        const double dx = x_first + r;
-        const double B = m02 * dx + By;
-        const double C = (m00 * dx + Dxy) * dx + Cy - 1.0;
-        const double disc = B * B - m22 * C;
-        const double half = std::sqrt(disc > 0.0 ? disc : 0.0) * inv_m22;
-        const double mid = gc.z() - B * inv_m22;
-        const double lo = mid - half, hi = mid + half;
+        double disc, lo, hi;
+        row_ends(q, b.dx[r], b.dy[r], disc, lo, hi);
+        const int i = b.i[r], j = b.j[r];
         if (k0 - lo < kGuard && k0 >= 0 && k0 < nz && !inside(t, s, i, j, k0)) ++k0;
         if (lo - (k0 - 1) < kGuard && k0 - 1 >= 0 && k0 - 1 < nz && inside(t, s, i, j, k0 - 1)) --k0;
         if (hi - k1 < kGuard && k1 >= 0 && k1 < nz && !inside(t, s, i, j, k1)) --k1;
@@ -147,9 +175,27 @@ struct Tally {
       }
       k0 = std::max(k0, 0);
       k1 = std::min(k1, nz - 1);
-      if (k0 <= k1) add_span(t, c, row, k0, k1);
+      if (k0 <= k1) add_span(t, c, b.row[r], k0, k1);
+    }
+    b.n = 0;
+  };
+  // Gather the footprint's rows into batches, so the passes run over many rows at a time.
+  b.n = 0;
+  for (int j = j0; j <= j1; ++j) {
+    const int i0 = t.line_i0[j - j0], i1 = t.line_i1[j - j0];
+    const double dy = j - gc.y();
+    std::size_t row = g.row_offset(std::max(i0, 0), j);
+    for (int i = i0; i <= i1; ++i, row += std::size_t(wpr)) {
+      const int r = b.n++;
+      b.dx[r] = i - gc.x();
+      b.dy[r] = dy;
+      b.i[r] = i;
+      b.j[r] = j;
+      b.row[r] = row;
+      if (b.n == RowBatch::kSize) flush();
     }
   }
+  flush();
   commit(t, c);
 }
 
@@ -238,21 +284,23 @@ void rasterize_all(Target& t, std::span<const PosedShape> shapes) {
 }  // namespace
 
 SpanRasterizer::SpanRasterizer(const VoxelGrid& like)
-    : d_(like.words().size(), 0), row_k0_(std::size_t(like.nx())), row_k1_(std::size_t(like.nx())),
-      row_flag_(std::size_t(like.nx())) {
+    : d_(like.words().size(), 0), line_i0_(std::size_t(like.ny())), line_i1_(std::size_t(like.ny())),
+      batch_(std::make_unique<RowBatch>()) {
   touched_.assign(d_.size() + 1, 0);
 }
+
+SpanRasterizer::~SpanRasterizer() = default;
+SpanRasterizer::SpanRasterizer(SpanRasterizer&&) noexcept = default;
 
 OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedShape> shapes) {
   if (Z.words().size() != d_.size())
     throw Error(fmt::format("span rasterizer: grid of {} words, scratch made for {}", Z.words().size(), d_.size()));
 
-  if (int(row_k0_.size()) < Z.nx()) {
-    row_k0_.resize(std::size_t(Z.nx()));
-    row_k1_.resize(std::size_t(Z.nx()));
-    row_flag_.resize(std::size_t(Z.nx()));
+  if (int(line_i0_.size()) < Z.ny()) {
+    line_i0_.resize(std::size_t(Z.ny()));
+    line_i1_.resize(std::size_t(Z.ny()));
   }
-  Target t{Z, row_k0_.data(), row_k1_.data(), row_flag_.data(), Z.words().data(), d_.data(), touched_.data(), 0, {}, 0};
+  Target t{Z, line_i0_.data(), line_i1_.data(), batch_.get(), Z.words().data(), d_.data(), touched_.data(), 0, {}, 0};
   rasterize_all(t, shapes);
   for (std::size_t w = 0; w < t.n_touched; ++w) d_[touched_[w]] = 0;
   spans_ = t.spans;

@@ -14,15 +14,20 @@
 #include "mocap/voxel_grid.h"
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
 namespace mocap::likelihood {
 
+struct RowBatch;
+
 class SpanRasterizer {
  public:
   /// Scratch for grids shaped like `like`.
   explicit SpanRasterizer(const VoxelGrid& like);
+  ~SpanRasterizer();
+  SpanRasterizer(SpanRasterizer&&) noexcept;
   /// |D| and |D ∩ Z| for the union of `shapes`. Z must have the shape the rasterizer was made for.
   OverlapCounts count(const VoxelGrid& Z, std::span<const PosedShape> shapes);
   /// The number of z-row spans the last count() visited (for profiling).
@@ -31,7 +36,8 @@ class SpanRasterizer {
  private:
   std::vector<std::uint64_t> d_;        // D as bits, all zero between calls
   std::vector<std::uint32_t> touched_;  // words of d_ set by this call
-  std::vector<std::int32_t> row_k0_, row_k1_, row_flag_;  // one line of rows at a time
+  std::vector<std::int32_t> line_i0_, line_i1_;  // each line's first and last row
+  std::unique_ptr<RowBatch> batch_;
   std::int64_t spans_ = 0;
 };
 
