@@ -15,7 +15,7 @@ struct RowBatch {
   static constexpr int kSize = 256;
   int n = 0;
   alignas(64) double dx[kSize], dy[kSize];
-  alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize], i[kSize], j[kSize];
+  alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize];
   std::size_t row[kSize];
 };
 
@@ -167,7 +167,8 @@ struct Quadric {
       if (flag == 1) {
         double disc, lo, hi;
         row_ends(q, b.dx[r], b.dy[r], disc, lo, hi);
-        const int i = b.i[r], j = b.j[r];
+        const std::size_t row_index = b.row[r] / std::size_t(wpr);
+        const int i = int(row_index % std::size_t(nx)), j = int(row_index / std::size_t(nx));
         if (k0 - lo < kGuard && k0 >= 0 && k0 < nz && !inside(t, s, i, j, k0)) ++k0;
         if (lo - (k0 - 1) < kGuard && k0 - 1 >= 0 && k0 - 1 < nz && inside(t, s, i, j, k0 - 1)) --k0;
         if (hi - k1 < kGuard && k1 >= 0 && k1 < nz && !inside(t, s, i, j, k1)) --k1;
@@ -189,8 +190,6 @@ struct Quadric {
       const int r = b.n++;
       b.dx[r] = i - gc.x();
       b.dy[r] = dy;
-      b.i[r] = i;
-      b.j[r] = j;
       b.row[r] = row;
       if (b.n == RowBatch::kSize) flush();
     }
@@ -273,7 +272,7 @@ struct Quadric {
 
 // One body of code, compiled for baseline x86-64 and for x86-64-v3 (popcnt, AVX2), chosen at
 // load time; both give the same numbers (no FMA contraction: -ffp-contract=off).
-__attribute__((target_clones("arch=x86-64-v3", "default")))
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 void rasterize_all(Target& t, std::span<const PosedShape> shapes) {
   for (const PosedShape& s : shapes) {
     if (s.shape->is_ellipsoid()) rasterize_ellipsoid(t, s);
