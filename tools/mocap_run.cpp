@@ -4,8 +4,11 @@
 //   mocap-run --demo [--out DIR]
 //   mocap-run --list-plugins
 #include "common/run_config.h"
+#include "common/scene.h"
 #include "common/tool_main.h"
 #include "mocap/body_model.h"
+#include "mocap/evaluator.h"
+#include "mocap/likelihood/overlap_likelihood.h"
 #include "mocap/log.h"
 #include "mocap/plugin_loader.h"
 
@@ -13,6 +16,7 @@
 #include <fmt/format.h>
 #include <fmt/std.h>
 
+#include <chrono>
 #include <numbers>
 
 namespace {
@@ -54,8 +58,35 @@ int run(const std::filesystem::path& config_path, std::optional<int> threads, st
                lv.new_dofs.size());
   fmt::print("  filter    {} from {}: {}\n", filter->name(), filter->origin(), filter->description());
   fmt::print("  seed      {}, threads {}\n", rc.seed, rc.threads == 0 ? std::string("all") : std::to_string(rc.threads));
-  fmt::print("would track {} frames of {}\n", rc.frames,
-             rc.dataset ? rc.dataset->string() : std::string("the built-in demo scene"));
+  if (rc.dataset) {
+    fmt::print("would track {} frames of {}\n", rc.frames, rc.dataset->string());
+    return tools::kOk;
+  }
+  // The built-in scene: another subject (the body varied by 10%) standing mid-stride, as a
+  // voxel grid; the filter tracks it from a standing pose for the configured frames.
+  const Eigen::VectorXd truth = tools::walking_pose(body);
+  const VoxelGrid grid = tools::person_grid(body, truth, rc.voxel_size, rc.seed);
+  likelihood::OverlapLikelihood lik(body, shbm, rc.likelihood);
+  lik.set_grid(&grid);
+  ParticleEvaluator evaluator(rc.threads);
+  evaluator.set_likelihood(&lik);
+  fmt::print("  scene     built-in: a person in a 3 x 3 x 2 m volume, {:.0f} mm voxels, {} occupied\n",
+             rc.voxel_size * 1000, grid.count());
+  const int frames = rc.frames > 0 ? rc.frames : 40;
+  filter->reset(body.standing_pose());
+  const auto t0 = std::chrono::steady_clock::now();
+  double first = 0, last = 0;
+  std::int64_t evaluations = 0;
+  for (int f = 0; f < frames; ++f) {
+    const Estimate e = filter->step(FrameContext{f, &evaluator});
+    evaluations += e.evaluations;
+    if (f == 0) first = e.best_log_weight;
+    last = e.best_log_weight;
+  }
+  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  fmt::print("tracked {} frames with '{}' in {:.3f} s ({:.0f} frames/s), {} likelihood evaluations\n", frames,
+             filter->name(), dt, frames / std::max(dt, 1e-9), evaluations);
+  fmt::print("  eq. 8 weight of the estimate: first frame {:.4f}, last frame {:.4f}\n", std::exp(first), std::exp(last));
   return tools::kOk;
 }
 

@@ -2,7 +2,7 @@
 // reference in the same run, for voxel sizes 2 and 1 cm on 1 and 2 threads.
 #include "bench/likelihood_bench.h"
 
-#include "bench/scene.h"
+#include "common/scene.h"
 #include "mocap/evaluator.h"
 #include "mocap/likelihood/overlap_likelihood.h"
 
@@ -64,15 +64,15 @@ struct Result {
 
 int run_likelihood_bench(const LikelihoodBenchOptions& o) {
   const BodyModel body = BodyModel::load(o.body_file);
-  const Eigen::VectorXd truth = walking_pose(body);
-  const Eigen::MatrixXd poses = perturbed_poses(body, truth, o.poses, 7);
+  const Eigen::VectorXd truth = tools::walking_pose(body);
+  const Eigen::MatrixXd poses = tools::perturbed_poses(body, truth, o.poses, 7);
   const Eigen::MatrixXd ref_poses = poses.leftCols(std::min<Eigen::Index>(o.reference_poses, poses.cols()));
   int parts = 0;
   for (const auto& l : body.links()) parts += l.shape.has_value();
   std::vector<Result> results;
   const int max_threads = std::min(2, tbb::info::default_concurrency());
   for (const double vs : {0.02, 0.01}) {
-    const VoxelGrid Z = person_grid(body, truth, vs, 2024);
+    const VoxelGrid Z = tools::person_grid(body, truth, vs, 2024);
     likelihood::OverlapLikelihood fast(body, body.shbm());
     fast.set_grid(&Z);
     ReferenceLikelihood ref(fast);

@@ -40,6 +40,8 @@ RunConfig read_run_config(const std::filesystem::path& path) {
   const Config ds = c.table("dataset");
   if (ds.has("path")) r.dataset = ds.require_path("path");
 
+  r.likelihood = likelihood::LikelihoodOptions::from_config(c.table("likelihood"));
+
   const Config demo = c.table("demo");
   r.voxel_size = demo.get_in_range("voxel_size", 0.02, 0.002, 0.2);
   return r;

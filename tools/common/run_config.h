@@ -2,6 +2,7 @@
 #pragma once
 
 #include "mocap/config.h"
+#include "mocap/likelihood/overlap_likelihood.h"
 
 #include <cstdint>
 #include <filesystem>
@@ -20,6 +21,7 @@ struct RunConfig {
   int frames = 0;                               // [run] frames (0: all)
   std::uint64_t seed = 1;                       // [run] seed
   int threads = 0;                              // [run] threads (0: all cores)
+  likelihood::LikelihoodOptions likelihood;     // [likelihood]
   double voxel_size = 0.02;                     // [demo] voxel_size
 };
 

@@ -1,4 +1,5 @@
-// Benchmark scenes: a person rendered into a voxel grid, and particle-like poses around it.
+// Synthetic scenes for the demo and the benchmarks: a person rendered into a voxel grid, and
+// particle-like poses around a pose.
 #pragma once
 
 #include "mocap/body_model.h"
@@ -8,7 +9,7 @@
 
 #include <cstdint>
 
-namespace mocap::bench {
+namespace mocap::tools {
 
 /// A mid-stride walking pose of `body`, standing at (x, y).
 Eigen::VectorXd walking_pose(const BodyModel& body, double x = 0, double y = 0);
@@ -21,4 +22,4 @@ VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double
 /// `n` poses around `centre`, each DoF moved by N(0, (motion / 2)^2) like propagated particles.
 Eigen::MatrixXd perturbed_poses(const BodyModel& body, const Eigen::VectorXd& centre, int n, std::uint64_t seed);
 
-}  // namespace mocap::bench
+}  // namespace mocap::tools

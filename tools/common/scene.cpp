@@ -1,4 +1,4 @@
-#include "bench/scene.h"
+#include "common/scene.h"
 
 #include "mocap/likelihood/posed_shape.h"
 #include "mocap/likelihood/reference.h"
@@ -6,7 +6,7 @@
 
 #include <numbers>
 
-namespace mocap::bench {
+namespace mocap::tools {
 
 Eigen::VectorXd walking_pose(const BodyModel& body, double x, double y) {
   Eigen::VectorXd q = body.standing_pose(x, y);
@@ -55,4 +55,4 @@ Eigen::MatrixXd perturbed_poses(const BodyModel& body, const Eigen::VectorXd& ce
   return poses;
 }
 
-}  // namespace mocap::bench
+}  // namespace mocap::tools
