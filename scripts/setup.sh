@@ -3,7 +3,8 @@
 # already present are left alone, and apt is not touched at all when nothing is missing.
 set -euo pipefail
 packages=(cmake ninja-build g++ pkg-config libembree-dev libtbb-dev libeigen3-dev libopencv-dev libfmt-dev
-          doctest-dev libtomlplusplus-dev libcli11-dev librandom123-dev)
+          doctest-dev libtomlplusplus-dev libcli11-dev librandom123-dev
+          libtinyobjloader-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -35,3 +35,5 @@ add_test(NAME install_outoftree
 set_tests_properties(install_outoftree PROPERTIES TIMEOUT 300)
 
 mocap_test(likelihood SOURCES likelihood/test_likelihood.cpp LIBRARIES mocap_likelihood)
+
+mocap_test(carve SOURCES carve/test_carve.cpp LIBRARIES mocap_carve mocap_tool_common opencv_imgproc opencv_imgcodecs fmt::fmt)

@@ -65,6 +65,27 @@ bool Camera::has_distortion() const {
   return false;
 }
 
+Camera look_at(std::string name, const Eigen::Vector3d& centre, const Eigen::Vector3d& target, double f, int width,
+               int height) {
+  const Eigen::Vector3d z = (target - centre).normalized();
+  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());
+  if (x.norm() < 1e-9) x = Eigen::Vector3d::UnitX();  // looking straight up or down
+  x.normalize();
+  const Eigen::Vector3d y = z.cross(x);
+  Camera c;
+  c.name = std::move(name);
+  c.width = width;
+  c.height = height;
+  c.fx = c.fy = f;
+  c.cx = (width - 1) / 2.0;
+  c.cy = (height - 1) / 2.0;
+  c.R.row(0) = x.transpose();
+  c.R.row(1) = y.transpose();
+  c.R.row(2) = z.transpose();
+  c.T = -c.R * centre;
+  return c;
+}
+
 void Camera::validate(const std::string& source) const {
   auto bad = [&](const std::string& what) { throw Error(fmt::format("{}: {}", source, what)); };
   const double nums[] = {fx, fy, cx, cy, skew, kc[0], kc[1], kc[2], kc[3], kc[4]};

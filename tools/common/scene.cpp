@@ -4,6 +4,8 @@
 #include "mocap/likelihood/reference.h"
 #include "mocap/rng.h"
 
+#include <fmt/format.h>
+
 #include <numbers>
 
 namespace mocap::tools {
@@ -43,6 +45,61 @@ VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double
       }
     }
   return g;
+}
+
+std::vector<Camera> room_rig() {
+  std::vector<Camera> cams;
+  const Eigen::Vector3d target(0, 0, 0.9);
+  const double xs[4] = {2.5, -2.5, -2.5, 2.5}, ys[4] = {2.2, 2.2, -2.2, -2.2};
+  for (int i = 0; i < 4; ++i) {
+    Camera c = look_at(fmt::format("C{}", i + 1), {xs[i], ys[i], 2.5}, target, 584.0, 640, 480);
+    c.kc = {-0.32, 0.14, 0, 0, 0};
+    cams.push_back(c);
+  }
+  return cams;
+}
+
+std::vector<cv::Mat> render_masks(const BodyModel& body, const Eigen::VectorXd& pose, const std::vector<Camera>& cams) {
+  std::vector<LinkPose> lp(std::size_t(body.link_count()));
+  std::vector<likelihood::PosedShape> shapes;
+  std::vector<int> all(std::size_t(body.link_count()));
+  for (int l = 0; l < body.link_count(); ++l) all[std::size_t(l)] = l;
+  likelihood::pose_shapes(body, pose.data(), all, lp, shapes);
+  std::vector<cv::Mat> masks;
+  for (const Camera& cam : cams) {
+    cv::Mat m(cam.height, cam.width, CV_8U, cv::Scalar(0));
+    const Eigen::Vector3d C = cam.centre();
+    for (int v = 0; v < cam.height; ++v)
+      for (int u = 0; u < cam.width; ++u) {
+        const Eigen::Vector3d d = cam.pixel_ray({double(u), double(v)}).direction;
+        for (const auto& s : shapes) {
+          const Eigen::Vector3d a = s.shape->semi_axes;
+          const Eigen::Vector3d o = s.to_local(C).cwiseQuotient(a), dl = (s.Rt * d).cwiseQuotient(a);
+          // The ray meets the bounding ellipsoid of the shape's box at all?
+          const double A = dl.squaredNorm(), B = o.dot(dl), Cq = o.squaredNorm() - (s.shape->is_ellipsoid() ? 1.0 : 3.0);
+          const double disc = B * B - A * Cq;
+          if (disc < 0) continue;
+          const double t1 = (-B + std::sqrt(disc)) / A;
+          if (t1 <= 0) continue;
+          if (s.shape->is_ellipsoid()) {
+            m.at<std::uint8_t>(v, u) = 255;
+            break;
+          }
+          const double t0 = std::max(0.0, (-B - std::sqrt(disc)) / A);
+          bool hit = false;
+          for (int k = 0; k <= 64 && !hit; ++k) {
+            const double t = t0 + (t1 - t0) * k / 64.0;
+            hit = s.contains(C + t * d);
+          }
+          if (hit) {
+            m.at<std::uint8_t>(v, u) = 255;
+            break;
+          }
+        }
+      }
+    masks.push_back(m);
+  }
+  return masks;
 }
 
 Eigen::MatrixXd perturbed_poses(const BodyModel& body, const Eigen::VectorXd& centre, int n, std::uint64_t seed) {

@@ -3,11 +3,15 @@
 #pragma once
 
 #include "mocap/body_model.h"
+#include "mocap/camera.h"
 #include "mocap/voxel_grid.h"
 
 #include <Eigen/Core>
 
+#include <opencv2/core.hpp>
+
 #include <cstdint>
+#include <vector>
 
 namespace mocap::tools {
 
@@ -21,5 +25,13 @@ VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double
 
 /// `n` poses around `centre`, each DoF moved by N(0, (motion / 2)^2) like propagated particles.
 Eigen::MatrixXd perturbed_poses(const BodyModel& body, const Eigen::VectorXd& centre, int n, std::uint64_t seed);
+
+/// Four 640 x 480 cameras about 2.5 m up at the corners of a 5 x 4.4 m room, looking down at
+/// the centre, with the lens distortion of bodytrack's cameras (k1 -0.32, k2 0.14).
+std::vector<Camera> room_rig();
+
+/// Silhouette masks (0/255) of `body` in `pose` seen by each camera, by casting every pixel's
+/// ray at the posed shapes (ellipsoids analytically; other exponents by sampling the ray).
+std::vector<cv::Mat> render_masks(const BodyModel& body, const Eigen::VectorXd& pose, const std::vector<Camera>& cams);
 
 }  // namespace mocap::tools

@@ -52,6 +52,11 @@ struct Camera {
   void validate(const std::string& source) const;
 };
 
+/// A distortion-free camera at `centre` looking at `target` (image x right, y down, z forward,
+/// world +z up), with focal length `f` pixels and the principal point at the image centre.
+Camera look_at(std::string name, const Eigen::Vector3d& centre, const Eigen::Vector3d& target, double f, int width,
+               int height);
+
 /// Bouguet .cal file as HumanEva-I (22 numbers: fc cc alpha kc R T) or PARSEC bodytrack
 /// (25 numbers: the same plus the Rodrigues vector omc, checked against R) write it.
 /// Translations in the file are multiplied by `unit_scale` (0.001: millimetres -> metres).

@@ -1,0 +1,56 @@
+// Foreground masks from camera images: OpenCV's Gaussian-mixture background subtractor
+// (MOG2, of the Stauffer-Grimson family the paper uses), with shadow suppression and a
+// morphological clean-up. Datasets that supply masks bypass it.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <opencv2/video/background_segm.hpp>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace mocap {
+class Config;
+}
+
+namespace mocap::carve {
+
+struct SegmentationOptions {
+  int history = 200;              // frames the mixture remembers
+  double var_threshold = 16.0;    // squared Mahalanobis distance that counts as foreground
+  bool suppress_shadows = true;   // MOG2 marks shadows; they are background here
+  double learning_rate = -1.0;    // -1: automatic; 0: freeze the model after training
+  int open_radius = 1;            // pixels: removes speckle
+  int close_radius = 3;           // pixels: fills small holes
+  int min_blob_area = 50;         // pixels: smaller foreground components are dropped
+  /// From a [segmentation] table.
+  static SegmentationOptions from_config(const Config& table);
+  void validate() const;
+};
+
+class Segmenter {
+ public:
+  explicit Segmenter(SegmentationOptions options = {});
+  /// Learns the background from frames without the person (the dataset's background frames).
+  void train(const std::vector<cv::Mat>& background);
+  /// The foreground mask (CV_8U, 0 or 255) of one image; adapts unless learning_rate is 0.
+  cv::Mat apply(const cv::Mat& image);
+  const SegmentationOptions& options() const { return options_; }
+
+ private:
+  SegmentationOptions options_;
+  cv::Ptr<cv::BackgroundSubtractorMOG2> model_;
+  cv::Size size_;
+};
+
+/// The morphological clean-up alone (open, close, drop small blobs) of a 0/255 mask.
+cv::Mat clean_mask(const cv::Mat& mask, const SegmentationOptions& options);
+
+/// Reads an image file as 8-bit grey (or colour if `colour`), checking it decodes and, when
+/// width/height are given, has that size. Errors name the file.
+cv::Mat read_image(const std::filesystem::path& file, int width = 0, int height = 0, bool colour = false);
+/// A mask file: any non-zero pixel is foreground; returned as 0/255.
+cv::Mat read_mask(const std::filesystem::path& file, int width = 0, int height = 0);
+
+}  // namespace mocap::carve

@@ -1,0 +1,136 @@
+#include "mocap/carve/reference.h"
+
+#include "mocap/error.h"
+
+#include <embree3/rtcore.h>
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+
+namespace mocap::carve {
+
+namespace {
+
+// Occluders as one Embree scene, for segment tests.
+class OccluderScene {
+ public:
+  explicit OccluderScene(const std::vector<Mesh>& meshes) {
+    if (meshes.empty()) return;
+    device_ = rtcNewDevice("threads=1");
+    scene_ = rtcNewScene(device_);
+    for (const auto& m : meshes) {
+      RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+      auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                             3 * sizeof(float), m.vertices.size()));
+      auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                3 * sizeof(unsigned), m.triangles.size()));
+      for (std::size_t i = 0; i < m.vertices.size(); ++i)
+        for (int k = 0; k < 3; ++k) vb[3 * i + std::size_t(k)] = float(m.vertices[i][k]);
+      for (std::size_t i = 0; i < m.triangles.size(); ++i)
+        for (int k = 0; k < 3; ++k) ib[3 * i + std::size_t(k)] = unsigned(m.triangles[i][std::size_t(k)]);
+      rtcCommitGeometry(g);
+      rtcAttachGeometry(scene_, g);
+      rtcReleaseGeometry(g);
+    }
+    rtcCommitScene(scene_);
+  }
+  ~OccluderScene() {
+    if (scene_) rtcReleaseScene(scene_);
+    if (device_) rtcReleaseDevice(device_);
+  }
+  bool blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
+    if (!scene_) return false;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRay ray{};
+    const Eigen::Vector3d d = to - from;
+    ray.org_x = float(from.x());
+    ray.org_y = float(from.y());
+    ray.org_z = float(from.z());
+    ray.dir_x = float(d.x());
+    ray.dir_y = float(d.y());
+    ray.dir_z = float(d.z());
+    ray.tnear = 0;
+    ray.tfar = 1;
+    ray.mask = ~0u;
+    rtcOccluded1(scene_, &ctx, &ray);
+    return ray.tfar < 0;
+  }
+
+ private:
+  RTCDevice device_ = nullptr;
+  RTCScene scene_ = nullptr;
+};
+
+// -1: the camera does not see the point; otherwise the pixel (row-major index).
+long pixel_of(const Camera& c, const Eigen::Vector3d& p) {
+  if (c.to_camera(p).z() <= 0) return -1;
+  const Eigen::Vector2d px = c.project(p);
+  const double u = std::floor(px.x() + 0.5), v = std::floor(px.y() + 0.5);
+  if (!(u >= 0 && v >= 0 && u < c.width && v < c.height)) return -1;
+  return long(v) * c.width + long(u);
+}
+
+}  // namespace
+
+void reference_carve(const std::vector<Camera>& cams, const std::vector<cv::Mat>& masks, const std::vector<Mesh>& occluders,
+                     const CarveOptions& o, VoxelGrid& out) {
+  o.validate(int(cams.size()));
+  if (masks.size() != cams.size()) throw Error("reference carve: one mask per camera is needed");
+  const OccluderScene occ(occluders);
+  VoxelGrid g(out.origin(), out.voxel_size(), out.dims());
+  for (int z = 0; z < g.nz(); ++z)
+    for (int y = 0; y < g.ny(); ++y)
+      for (int x = 0; x < g.nx(); ++x) {
+        const Eigen::Vector3d p = g.centre(x, y, z);
+        int seeing = 0, against = 0;
+        for (std::size_t c = 0; c < cams.size(); ++c) {
+          if (masks[c].empty()) continue;
+          const long px = pixel_of(cams[c], p);
+          if (px < 0 || occ.blocked(p, cams[c].centre())) continue;
+          ++seeing;
+          against += masks[c].data[px] == 0;
+        }
+        if (seeing >= o.min_views && against <= o.tolerance) g.set(x, y, z);
+      }
+  out = std::move(g);
+}
+
+VoxelGrid boundary_voxels(const std::vector<Camera>& cams, const std::vector<cv::Mat>& masks, const VoxelGrid& volume,
+                          double pixels) {
+  // Per camera: distance of every pixel to the nearest pixel of the other label, and to the
+  // image border.
+  std::vector<cv::Mat> dist(cams.size());
+  for (std::size_t c = 0; c < cams.size(); ++c) {
+    if (masks[c].empty()) continue;
+    cv::Mat fg = masks[c] != 0, bg = masks[c] == 0, dfg, dbg;
+    cv::distanceTransform(fg, dfg, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    cv::distanceTransform(bg, dbg, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    dist[c] = cv::max(dfg, dbg);  // one of them is 0 at every pixel
+  }
+  VoxelGrid b(volume.origin(), volume.voxel_size(), volume.dims());
+  for (int z = 0; z < b.nz(); ++z)
+    for (int y = 0; y < b.ny(); ++y)
+      for (int x = 0; x < b.nx(); ++x) {
+        const Eigen::Vector3d p = b.centre(x, y, z);
+        for (std::size_t c = 0; c < cams.size(); ++c) {
+          if (masks[c].empty() || cams[c].to_camera(p).z() <= 0) continue;
+          const Eigen::Vector2d px = cams[c].project(p);
+          const double border = std::min({px.x() + 0.5, px.y() + 0.5, cams[c].width - 0.5 - px.x(), cams[c].height - 0.5 - px.y()});
+          if (border < -pixels) continue;  // well outside: not seen
+          bool near = std::abs(border) <= pixels;
+          if (!near) {
+            const int u = int(std::floor(px.x() + 0.5)), v = int(std::floor(px.y() + 0.5));
+            near = dist[c].at<float>(v, u) <= float(pixels + 0.5);
+          }
+          if (near) {
+            b.set(x, y, z);
+            break;
+          }
+        }
+      }
+  return b;
+}
+
+}  // namespace mocap::carve

@@ -1,0 +1,94 @@
+#include "mocap/carve/segmentation.h"
+
+#include "mocap/config.h"
+#include "mocap/error.h"
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace mocap::carve {
+
+SegmentationOptions SegmentationOptions::from_config(const Config& t) {
+  SegmentationOptions o;
+  o.history = int(t.get_in_range("history", std::int64_t(o.history), 1, 100000));
+  o.var_threshold = t.get_in_range("var_threshold", o.var_threshold, 0.1, 1000.0);
+  o.suppress_shadows = t.get<bool>("suppress_shadows", o.suppress_shadows);
+  o.learning_rate = t.get_in_range("learning_rate", o.learning_rate, -1.0, 1.0);
+  o.open_radius = int(t.get_in_range("open_radius", std::int64_t(o.open_radius), 0, 50));
+  o.close_radius = int(t.get_in_range("close_radius", std::int64_t(o.close_radius), 0, 50));
+  o.min_blob_area = int(t.get_in_range("min_blob_area", std::int64_t(o.min_blob_area), 0, 1000000));
+  return o;
+}
+
+void SegmentationOptions::validate() const {
+  if (history < 1) throw Error("segmentation: history must be >= 1");
+  if (!(var_threshold > 0)) throw Error("segmentation: var_threshold must be > 0");
+  if (learning_rate != -1.0 && !(learning_rate >= 0 && learning_rate <= 1))
+    throw Error("segmentation: learning_rate must be -1 (automatic) or lie in [0, 1]");
+  if (open_radius < 0 || close_radius < 0 || min_blob_area < 0) throw Error("segmentation: radii and areas must be >= 0");
+}
+
+Segmenter::Segmenter(SegmentationOptions options) : options_(options) {
+  options_.validate();
+  model_ = cv::createBackgroundSubtractorMOG2(options_.history, options_.var_threshold, true);
+}
+
+void Segmenter::train(const std::vector<cv::Mat>& background) {
+  for (const auto& b : background) {
+    if (size_.area() == 0) size_ = b.size();
+    if (b.size() != size_) throw Error("segmentation: background frames differ in size");
+    cv::Mat ignored;
+    model_->apply(b, ignored, -1.0);
+  }
+}
+
+cv::Mat Segmenter::apply(const cv::Mat& image) {
+  if (size_.area() == 0) size_ = image.size();
+  if (image.size() != size_)
+    throw Error(fmt::format("segmentation: image is {}x{}, the background model {}x{}", image.cols, image.rows,
+                            size_.width, size_.height));
+  cv::Mat raw;
+  model_->apply(image, raw, options_.learning_rate);
+  // MOG2 writes 255 for foreground and 127 for shadow.
+  cv::Mat fg = options_.suppress_shadows ? (raw == 255) : (raw > 0);
+  return clean_mask(fg, options_);
+}
+
+cv::Mat clean_mask(const cv::Mat& mask, const SegmentationOptions& o) {
+  cv::Mat m = mask != 0;
+  if (o.open_radius > 0)
+    cv::morphologyEx(m, m, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.open_radius + 1, 2 * o.open_radius + 1}));
+  if (o.close_radius > 0)
+    cv::morphologyEx(m, m, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.close_radius + 1, 2 * o.close_radius + 1}));
+  if (o.min_blob_area > 0) {
+    cv::Mat labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(m, labels, stats, centroids, 8, CV_32S);
+    for (int l = 1; l < n; ++l)
+      if (stats.at<int>(l, cv::CC_STAT_AREA) < o.min_blob_area) m.setTo(0, labels == l);
+  }
+  return m;
+}
+
+cv::Mat read_image(const std::filesystem::path& file, int width, int height, bool colour) {
+  if (!std::filesystem::exists(file)) throw Error(fmt::format("{}: image not found", file.string()));
+  cv::Mat img;
+  try {
+    img = cv::imread(file.string(), colour ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    throw Error(fmt::format("{}: cannot decode the image: {}", file.string(), e.msg));
+  }
+  if (img.empty()) throw Error(fmt::format("{}: cannot decode the image (unreadable, truncated or not an image)", file.string()));
+  if ((width > 0 && img.cols != width) || (height > 0 && img.rows != height))
+    throw Error(fmt::format("{}: image is {}x{} but its camera is {}x{}", file.string(), img.cols, img.rows, width, height));
+  return img;
+}
+
+cv::Mat read_mask(const std::filesystem::path& file, int width, int height) {
+  cv::Mat m = read_image(file, width, height, false);
+  return m != 0;
+}
+
+}  // namespace mocap::carve
