@@ -9,7 +9,7 @@ target_link_libraries(mocap_tool_common PUBLIC mocap_core mocap_likelihood openc
 add_executable(mocap-run mocap_run.cpp)
 target_link_libraries(mocap-run PRIVATE mocap_tool_common mocap_warnings mocap_codegen)
 
-add_executable(mocap-bench mocap_bench.cpp bench/likelihood_bench.cpp)
-target_link_libraries(mocap-bench PRIVATE mocap_tool_common TBB::tbb mocap_warnings mocap_codegen)
+add_executable(mocap-bench mocap_bench.cpp bench/likelihood_bench.cpp bench/carve_bench.cpp)
+target_link_libraries(mocap-bench PRIVATE mocap_tool_common mocap_carve TBB::tbb mocap_warnings mocap_codegen)
 
 install(TARGETS mocap-run mocap-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -14,9 +14,9 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <bit>
 #include <cmath>
-#include <limits>
 #include <map>
 
 namespace mocap::carve {
@@ -40,12 +40,13 @@ void CarveOptions::validate(int cameras) const {
 namespace {
 
 constexpr unsigned kCone = 0, kFrustum = 1, kShadow = 2;
-constexpr double kFar = 100.0;  // metres: cones end far beyond any capture volume
+constexpr double kFar = 100.0;       // metres: static cones end far beyond any capture volume
+constexpr double kMinDepth = 0.05;   // metres: parts of a column nearer the camera plane are not seen
 
 struct Hit {
   float t;
   unsigned geom;
-  float facing;  // z of the surface normal: the sign tells entering from leaving a cone
+  float facing;  // normal . ray direction: its sign tells entering from leaving a solid
 };
 
 struct HitContext {
@@ -58,8 +59,10 @@ struct HitContext {
 void collect_hit(const RTCFilterFunctionNArguments* args) {
   auto* c = reinterpret_cast<HitContext*>(args->context);
   if (c->n < c->cap) {
-    c->hits[c->n++] = {RTCRayN_tfar(args->ray, args->N, 0), RTCHitN_geomID(args->hit, args->N, 0),
-                       RTCHitN_Ng_z(args->hit, args->N, 0)};
+    const float facing = RTCHitN_Ng_x(args->hit, args->N, 0) * RTCRayN_dir_x(args->ray, args->N, 0) +
+                         RTCHitN_Ng_y(args->hit, args->N, 0) * RTCRayN_dir_y(args->ray, args->N, 0) +
+                         RTCHitN_Ng_z(args->hit, args->N, 0) * RTCRayN_dir_z(args->ray, args->N, 0);
+    c->hits[c->n++] = {RTCRayN_tfar(args->ray, args->N, 0), RTCHitN_geomID(args->hit, args->N, 0), facing};
   } else {
     c->n = c->cap + 1;  // overflow, reported by the caller
   }
@@ -72,10 +75,10 @@ void check_device(RTCDevice device, const char* what) {
 }
 
 RTCGeometry triangle_geometry(RTCDevice device, const std::vector<Eigen::Vector3f>& v,
-                              const std::vector<std::array<unsigned, 3>>& tris) {
+                              const std::vector<std::array<unsigned, 3>>& tris, bool collect = true) {
   RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* vb = static_cast<float*>(
-      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), std::max<std::size_t>(v.size(), 1)));
+  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                         3 * sizeof(float), std::max<std::size_t>(v.size(), 1)));
   auto* ib = static_cast<unsigned*>(
       rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), tris.size()));
   if (!vb || !ib) {
@@ -90,39 +93,71 @@ RTCGeometry triangle_geometry(RTCDevice device, const std::vector<Eigen::Vector3
   }
   for (std::size_t i = 0; i < tris.size(); ++i)
     for (int k = 0; k < 3; ++k) ib[3 * i + std::size_t(k)] = tris[i][std::size_t(k)];
-  rtcSetGeometryIntersectFilterFunction(g, collect_hit);
+  if (collect) rtcSetGeometryIntersectFilterFunction(g, collect_hit);
   rtcCommitGeometry(g);
   return g;
 }
 
-// A fan of triangles from the camera centre through each polygon's rays: the polygons' cone.
-void add_cones(const Camera& cam, const std::vector<std::vector<cv::Point2d>>& polygons, std::vector<Eigen::Vector3f>& v,
-               std::vector<std::array<unsigned, 3>>& tris, Eigen::AlignedBox2d* xy_box = nullptr, double z0 = 0,
-               double z1 = 0) {
-  const Eigen::Vector3d C = cam.centre();
-  const unsigned apex = unsigned(v.size());
-  v.push_back(C.cast<float>());
+// Polygons as rays: each vertex's normalised image coordinates (x/z, y/z of its ray in the
+// camera frame, distortion undone) and the world direction.
+struct RayPolygons {
+  std::vector<std::vector<Eigen::Vector2d>> normalised;
+  std::vector<std::vector<Eigen::Vector3d>> directions;
+};
+
+RayPolygons to_rays(const Camera& cam, const std::vector<std::vector<cv::Point2d>>& polygons) {
+  RayPolygons r;
   for (const auto& poly : polygons) {
-    const unsigned first = unsigned(v.size());
+    std::vector<Eigen::Vector2d> n;
+    std::vector<Eigen::Vector3d> d;
     for (const auto& p : poly) {
-      const Ray r = cam.pixel_ray({p.x, p.y});
-      v.push_back((C + kFar * r.direction).cast<float>());
-      if (xy_box) {
-        // Where this generator crosses the volume's bottom and top planes (the section of the
-        // cone inside the slab lies in the box of these points, if all cross in front).
-        for (const double z : {z0, z1}) {
-          const double t = std::abs(r.direction.z()) > 1e-12 ? (z - C.z()) / r.direction.z() : -1.0;
-          if (t > 0) {
-            xy_box->extend((C + t * r.direction).head<2>());
-          } else {
-            xy_box->extend(Eigen::Vector2d::Constant(-1e30));
-            xy_box->extend(Eigen::Vector2d::Constant(1e30));
-          }
-        }
+      const Eigen::Vector3d w = cam.pixel_ray({p.x, p.y}).direction;
+      const Eigen::Vector3d c = cam.R * w;
+      n.emplace_back(c.x() / c.z(), c.y() / c.z());
+      d.push_back(w);
+    }
+    r.normalised.push_back(std::move(n));
+    r.directions.push_back(std::move(d));
+  }
+  return r;
+}
+
+// The cone through the polygons in world space: for each edge, the wedge between its two
+// rays from distance t0 to t1 (in `pieces`); with t0 = 0 the wedges meet at the camera centre.
+void add_cone(const Eigen::Vector3d& C, const RayPolygons& rp, double t0, double t1, int pieces,
+              std::vector<Eigen::Vector3f>& v, std::vector<std::array<unsigned, 3>>& tris) {
+  for (const auto& dirs : rp.directions) {
+    const unsigned n = unsigned(dirs.size());
+    const unsigned base = unsigned(v.size());
+    for (const auto& d : dirs)
+      for (int k = 0; k <= pieces; ++k) v.push_back((C + (t0 + (t1 - t0) * k / pieces) * d).cast<float>());
+    const unsigned stride = unsigned(pieces + 1);
+    for (unsigned i = 0; i < n; ++i) {
+      const unsigned a = base + i * stride, b = base + ((i + 1) % n) * stride;
+      for (unsigned k = 0; k < unsigned(pieces); ++k) {
+        tris.push_back({a + k, b + k, b + k + 1});
+        tris.push_back({a + k, b + k + 1, a + k + 1});
       }
     }
-    const unsigned n = unsigned(poly.size());
-    for (unsigned i = 0; i < n; ++i) tris.push_back({apex, first + i, first + (i + 1) % n});
+  }
+}
+
+// The same cone in the camera's projective space (u, v, w) = (X/Z, Y/Z, 1/Z): a prism, the
+// polygons extruded along w over [w0, w1]. Its walls are axis-aligned extrusions, so Embree's
+// boxes are tight, and lines stay lines, so a voxel column is still one ray.
+void add_prism(const std::vector<std::vector<Eigen::Vector2d>>& polys, double w0, double w1,
+               std::vector<Eigen::Vector3f>& v, std::vector<std::array<unsigned, 3>>& tris) {
+  for (const auto& poly : polys) {
+    const unsigned n = unsigned(poly.size()), base = unsigned(v.size());
+    for (const auto& q : poly) {
+      v.emplace_back(float(q.x()), float(q.y()), float(w0));
+      v.emplace_back(float(q.x()), float(q.y()), float(w1));
+    }
+    for (unsigned i = 0; i < n; ++i) {
+      const unsigned a = base + 2 * i, b = base + 2 * ((i + 1) % n);
+      tris.push_back({a, b, b + 1});
+      tris.push_back({a, b + 1, a + 1});
+    }
   }
 }
 
@@ -167,40 +202,98 @@ void add_shadow_volumes(const Eigen::Vector3d& C, const std::vector<Mesh>& meshe
   }
 }
 
+// Even-odd point-in-polygons in normalised image coordinates, with edges bucketed by y: the
+// same straight edges as the cones' faces, so a point's status agrees with the cone.
+class PolygonTest {
+ public:
+  void build(const std::vector<std::vector<Eigen::Vector2d>>& polys) {
+    edges_.clear();
+    for (const auto& p : polys)
+      for (std::size_t i = 0; i < p.size(); ++i) edges_.push_back({p[i], p[(i + 1) % p.size()]});
+    y0_ = 1e300;
+    double y1 = -1e300;
+    for (const auto& e : edges_) {
+      y0_ = std::min({y0_, e.a.y(), e.b.y()});
+      y1 = std::max({y1, e.a.y(), e.b.y()});
+    }
+    const int nb = edges_.empty() ? 1 : std::max(1, std::min(4096, int(edges_.size())));
+    inv_h_ = edges_.empty() || y1 <= y0_ ? 0.0 : nb / (y1 - y0_);
+    buckets_.assign(std::size_t(nb), {});
+    for (std::size_t i = 0; i < edges_.size(); ++i) {
+      const auto& e = edges_[i];
+      const int b0 = bucket(std::min(e.a.y(), e.b.y())), b1 = bucket(std::max(e.a.y(), e.b.y()));
+      for (int b = b0; b <= b1; ++b) buckets_[std::size_t(b)].push_back(unsigned(i));
+    }
+  }
+  bool inside(const Eigen::Vector2d& p) const {
+    if (edges_.empty()) return false;
+    bool in = false;
+    for (const unsigned i : buckets_[std::size_t(bucket(p.y()))]) {
+      const Eigen::Vector2d& a = edges_[i].a;
+      const Eigen::Vector2d& b = edges_[i].b;
+      if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < a.x() + (p.y() - a.y()) * (b.x() - a.x()) / (b.y() - a.y()))
+        in = !in;
+    }
+    return in;
+  }
+
+ private:
+  struct Edge {
+    Eigen::Vector2d a, b;
+  };
+  int bucket(double y) const {
+    return std::clamp(int((y - y0_) * inv_h_), 0, int(buckets_.size()) - 1);
+  }
+  std::vector<Edge> edges_;
+  std::vector<std::vector<unsigned>> buckets_;
+  double y0_ = 0, inv_h_ = 0;
+};
+
 struct CameraState {
   Camera cam;
   Eigen::Vector3d centre;
-  double dir = -1;    // column rays run downwards (-1) or upwards (+1) for this camera
-  double start = 0;   // z of the rays' start, outside everything this camera can see
-  RTCGeometry frustum = nullptr;
-  RTCGeometry shadow = nullptr;  // null without occluders
-  RTCScene occluders = nullptr;  // the occluders alone, for start-point tests
-  std::vector<char> fully_seen;  // per column (iy * nx + ix): in view end to end, never hidden
+  double w_lo = 0, w_hi = 0;        // 1/Z over the padded volume (Z clipped at kMinDepth)
+  std::vector<std::uint64_t> seen;  // static: per column, the z bits this camera sees (in view, not hidden)
   // Per frame:
-  RTCScene scene = nullptr;
-  RTCGeometry cone = nullptr;
   bool used = false;
-  Eigen::AlignedBox2d sil_box;  // xy box of the silhouette cone within the volume's slab
+  RTCScene scene = nullptr;
+  PolygonTest polygons;
+  Eigen::AlignedBox2d sil_box;  // the silhouette's box in normalised image coordinates
+
+  // Can the column through (x, y) meet the silhouette cone at all? Its image is a straight
+  // segment in normalised coordinates: compare boxes (conservative).
+  bool may_meet(const Eigen::Vector2d& xy, double z0, double z1) const {
+    if (sil_box.isEmpty()) return false;
+    const Eigen::Vector3d a = cam.to_camera({xy.x(), xy.y(), z0}), b = cam.to_camera({xy.x(), xy.y(), z1});
+    if (a.z() <= 1e-9 || b.z() <= 1e-9) return true;  // the column passes beside or behind the camera
+    const Eigen::Vector2d pa(a.x() / a.z(), a.y() / a.z()), pb(b.x() / b.z(), b.y() / b.z());
+    const Eigen::AlignedBox2d seg(pa.cwiseMin(pb), pa.cwiseMax(pb));
+    return seg.intersects(sil_box);
+  }
 };
 
 struct Scratch {
   std::vector<Hit> hits = std::vector<Hit>(4096);
-  std::vector<std::uint64_t> planes_against, planes_seeing, seeing, fg;
+  std::vector<std::uint64_t> planes_against, planes_seeing, fg, against;
 };
 
 // Sets the bits of voxel centres with z in (za, zb) in `row`.
 void set_z_range(std::uint64_t* row, const VoxelGrid& g, double za, double zb) {
   const double f0 = (za - g.origin().z()) / g.voxel_size() - 0.5, f1 = (zb - g.origin().z()) / g.voxel_size() - 0.5;
   const int k0 = std::max(0, int(std::floor(f0)) + 1), k1 = std::min(g.nz() - 1, int(std::ceil(f1)) - 1);
-  for (int k = k0; k <= k1; ++k) row[k >> 6] |= std::uint64_t(1) << (k & 63);
+  if (k0 > k1) return;
+  for (int w = k0 >> 6; w <= (k1 >> 6); ++w) {
+    const int lo = w == (k0 >> 6) ? (k0 & 63) : 0, hi = w == (k1 >> 6) ? (k1 & 63) : 63;
+    row[w] |= bit_range(lo, hi);
+  }
 }
 
-// Adds bit vector x into a bit-sliced counter (planes[p][w] is bit p of the count).
-void add_to_counter(std::vector<std::uint64_t>& planes, int nplanes, int wpr, const std::uint64_t* x) {
+// Adds bit vector x into a bit-sliced counter (planes[p * wpr + w] is bit p of the count).
+void add_to_counter(std::uint64_t* planes, int nplanes, int wpr, const std::uint64_t* x) {
   for (int w = 0; w < wpr; ++w) {
     std::uint64_t carry = x[w];
     for (int p = 0; p < nplanes && carry; ++p) {
-      std::uint64_t& plane = planes[std::size_t(p * wpr + w)];
+      std::uint64_t& plane = planes[p * wpr + w];
       const std::uint64_t next = plane & carry;
       plane ^= carry;
       carry = next;
@@ -209,10 +302,10 @@ void add_to_counter(std::vector<std::uint64_t>& planes, int nplanes, int wpr, co
 }
 
 // Bits where the counter exceeds k.
-std::uint64_t counter_greater(const std::vector<std::uint64_t>& planes, int nplanes, int wpr, int w, int k) {
+std::uint64_t counter_greater(const std::uint64_t* planes, int nplanes, int wpr, int w, int k) {
   std::uint64_t gt = 0, eq = ~std::uint64_t(0);
   for (int p = nplanes - 1; p >= 0; --p) {
-    const std::uint64_t plane = planes[std::size_t(p * wpr + w)];
+    const std::uint64_t plane = planes[p * wpr + w];
     if ((k >> p) & 1) eq &= plane;
     else {
       gt |= eq & plane;
@@ -222,6 +315,41 @@ std::uint64_t counter_greater(const std::vector<std::uint64_t>& planes, int npla
   return gt;
 }
 
+// Casts the segment from `from` to `to` (ray parameter 0..1) against `scene`, returning the
+// sorted crossings, each surface crossing in one sense counted once (two triangles sharing an
+// edge may both report it); a graze (in and out) stays two crossings.
+int cast_segment(RTCScene scene, Scratch& s, const Eigen::Vector3d& from, const Eigen::Vector3d& to, const char* who) {
+  HitContext ctx;
+  rtcInitIntersectContext(&ctx.ctx);
+  ctx.hits = s.hits.data();
+  ctx.n = 0;
+  ctx.cap = int(s.hits.size());
+  RTCRayHit rh{};
+  const Eigen::Vector3d d = to - from;
+  rh.ray.org_x = float(from.x());
+  rh.ray.org_y = float(from.y());
+  rh.ray.org_z = float(from.z());
+  rh.ray.dir_x = float(d.x());
+  rh.ray.dir_y = float(d.y());
+  rh.ray.dir_z = float(d.z());
+  rh.ray.tnear = 0;
+  rh.ray.tfar = 1.0f;
+  rh.ray.mask = ~0u;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(scene, &ctx.ctx, &rh);
+  if (ctx.n > ctx.cap) throw Error(fmt::format("carve: camera {}: more than {} surface crossings on one column", who, ctx.cap));
+  Hit* h = ctx.hits;
+  std::sort(h, h + ctx.n, [](const Hit& a, const Hit& b) { return a.t < b.t || (a.t == b.t && a.geom < b.geom); });
+  int n = 0;
+  for (int i = 0; i < ctx.n; ++i) {
+    bool dup = false;
+    for (int j = n - 1; j >= 0 && h[i].t - h[j].t <= 1e-6f; --j)
+      if (h[j].geom == h[i].geom && (h[j].facing > 0) == (h[i].facing > 0)) dup = true;
+    if (!dup) h[n++] = h[i];
+  }
+  return n;
+}
+
 }  // namespace
 
 struct SilhouetteCarver::Impl {
@@ -229,100 +357,124 @@ struct SilhouetteCarver::Impl {
   VoxelGrid volume;
   std::vector<CameraState> cams;
   std::vector<Camera> camera_list;
-  std::vector<Mesh> occluders;
   RTCDevice device = nullptr;
+  RTCGeometry empty = nullptr;
   tbb::task_arena arena;
   tbb::enumerable_thread_specific<Scratch> scratch;
   int nplanes = 1;
+  double z_top = 0, z_bottom = 0;  // the padded slab the frame cones cover
 
   explicit Impl(int threads) : arena(threads > 0 ? threads : tbb::info::default_concurrency()) {}
   ~Impl() {
-    for (auto& c : cams) {
+    for (auto& c : cams)
       if (c.scene) rtcReleaseScene(c.scene);
-      if (c.cone) rtcReleaseGeometry(c.cone);
-      if (c.frustum) rtcReleaseGeometry(c.frustum);
-      if (c.shadow) rtcReleaseGeometry(c.shadow);
-      if (c.occluders) rtcReleaseScene(c.occluders);
-    }
     if (device) rtcReleaseDevice(device);
   }
 
-  // Casts the column (ix, iy) for camera c; fills seeing/fg bits (wpr words each).
-  void cast_column(const CameraState& c, Scratch& s, int ix, int iy, std::uint64_t* seeing, std::uint64_t* fg) const {
+  // What camera c sees of each column (static): from a start where it sees nothing, the
+  // crossings of its field-of-view cone and of the occluders' shadow volumes.
+  void compute_seen(CameraState& c, const std::vector<Mesh>& occluders) {
     const VoxelGrid& g = volume;
     const int wpr = g.words_per_row();
-    std::fill(seeing, seeing + wpr, 0);
-    std::fill(fg, fg + wpr, 0);
-    const Eigen::Vector3d base = g.centre(ix, iy, 0);
-    const double zlo = g.origin().z(), zhi = g.max_corner().z();
-    bool hidden = false;
-    if (c.occluders) {
-      RTCIntersectContext octx;
-      rtcInitIntersectContext(&octx);
-      RTCRay ray{};
-      const Eigen::Vector3d o(base.x(), base.y(), c.start);
-      const Eigen::Vector3d d = c.centre - o;
-      ray.org_x = float(o.x());
-      ray.org_y = float(o.y());
-      ray.org_z = float(o.z());
-      ray.dir_x = float(d.x());
-      ray.dir_y = float(d.y());
-      ray.dir_z = float(d.z());
-      ray.tnear = 0.0f;
-      ray.tfar = 1.0f;
-      ray.mask = ~0u;
-      rtcOccluded1(c.occluders, &octx, &ray);
-      hidden = ray.tfar < 0;
+    std::vector<Eigen::Vector3f> v;
+    std::vector<std::array<unsigned, 3>> t;
+    add_cone(c.centre, to_rays(c.cam, {image_border(c.cam)}), 0.0, kFar, 1, v, t);
+    RTCScene scene = rtcNewScene(device);
+    rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
+    RTCGeometry fg = triangle_geometry(device, v, t);
+    rtcAttachGeometryByID(scene, fg, kFrustum);
+    rtcReleaseGeometry(fg);
+    RTCScene occ = nullptr;
+    if (!occluders.empty()) {
+      v.clear();
+      t.clear();
+      add_shadow_volumes(c.centre, occluders, v, t);
+      RTCGeometry sg = triangle_geometry(device, v, t);
+      rtcAttachGeometryByID(scene, sg, kShadow);
+      rtcReleaseGeometry(sg);
+      occ = rtcNewScene(device);
+      for (const auto& m : occluders) {
+        std::vector<Eigen::Vector3f> mv;
+        std::vector<std::array<unsigned, 3>> mt;
+        for (const auto& p : m.vertices) mv.push_back(p.cast<float>());
+        for (const auto& tri : m.triangles) mt.push_back({unsigned(tri[0]), unsigned(tri[1]), unsigned(tri[2])});
+        RTCGeometry mg = triangle_geometry(device, mv, mt, false);
+        rtcAttachGeometry(occ, mg);
+        rtcReleaseGeometry(mg);
+      }
+      rtcCommitScene(occ);
     }
-    HitContext ctx;
-    rtcInitIntersectContext(&ctx.ctx);
-    ctx.hits = s.hits.data();
-    ctx.n = 0;
-    ctx.cap = int(s.hits.size());
-    RTCRayHit rh{};
-    rh.ray.org_x = float(base.x());
-    rh.ray.org_y = float(base.y());
-    rh.ray.org_z = float(c.start);
-    rh.ray.dir_x = 0;
-    rh.ray.dir_y = 0;
-    rh.ray.dir_z = float(c.dir);
-    rh.ray.tnear = 0;
-    rh.ray.tfar = float(c.dir < 0 ? c.start - zlo + 1.0 : zhi - c.start + 1.0);
-    rh.ray.mask = ~0u;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(c.scene, &ctx.ctx, &rh);
-    if (ctx.n > ctx.cap) throw Error(fmt::format("carve: camera {}: more than {} surface crossings on one column", c.cam.name, ctx.cap));
-    Hit* h = ctx.hits;
-    std::sort(h, h + ctx.n, [](const Hit& a, const Hit& b) { return a.t < b.t || (a.t == b.t && a.geom < b.geom); });
-    // Two triangles sharing an edge may both report the same crossing (and a filter may see a
-    // hit twice): count a crossing of one surface at one point, in one sense, once. A graze
-    // (in and out at the same point, opposite senses) stays two crossings.
-    int n = 0;
-    for (int i = 0; i < ctx.n; ++i) {
-      bool dup = false;
-      for (int j = n - 1; j >= 0 && h[i].t - h[j].t <= 1e-6f * std::max(1.0f, h[i].t); --j)
-        if (h[j].geom == h[i].geom && (h[j].facing > 0) == (h[i].facing > 0)) dup = true;
-      if (!dup) h[n++] = h[i];
-    }
-    bool in_view = false, in_sil = false;
-    double z_prev = c.start;
-    auto z_at = [&](float t) { return c.start + c.dir * double(t); };
-    auto emit = [&](double za, double zb) {
-      if (za > zb) std::swap(za, zb);
-      if (zb < zlo || za > zhi || !in_view || hidden) return;
-      std::uint64_t* rows[2] = {seeing, in_sil ? fg : nullptr};
-      for (auto* r : rows)
-        if (r) set_z_range(r, g, za, zb);
+    rtcCommitScene(scene);
+    check_device(device, "building a camera's field of view");
+    // Start where the camera sees nothing: far above (behind it or out of its image), else far below.
+    const Camera& cam = c.cam;
+    auto outside = [&](const Eigen::Vector3d& p) {
+      if (cam.to_camera(p).z() <= 0) return true;
+      const Eigen::Vector2d px = cam.project(p);
+      return !std::isfinite(px.x()) || px.x() < -cam.width || px.x() > 2.0 * cam.width || px.y() < -cam.height ||
+             px.y() > 2.0 * cam.height;
     };
-    for (int i = 0; i < n; ++i) {
-      const double z = z_at(h[i].t);
-      emit(z_prev, z);
-      z_prev = z;
-      if (h[i].geom == kCone) in_sil = !in_sil;
-      else if (h[i].geom == kFrustum) in_view = !in_view;
-      else hidden = !hidden;
+    const double up = g.max_corner().z() + 50.0, down = g.origin().z() - 50.0;
+    bool ok_up = true, ok_down = true;
+    for (int corner = 0; corner < 5; ++corner) {
+      const Eigen::Vector3d mid = (g.origin() + g.max_corner()) / 2;
+      const double x = corner == 4 ? mid.x() : corner & 1 ? g.max_corner().x() : g.origin().x();
+      const double y = corner == 4 ? mid.y() : corner & 2 ? g.max_corner().y() : g.origin().y();
+      ok_up = ok_up && outside({x, y, up});
+      ok_down = ok_down && outside({x, y, down});
     }
-    emit(z_prev, c.dir < 0 ? zlo - 1.0 : zhi + 1.0);
+    if (!ok_up && !ok_down) {
+      rtcReleaseScene(scene);
+      if (occ) rtcReleaseScene(occ);
+      throw Error(fmt::format("camera {}: sees the whole vertical extent above and below the volume; "
+                              "column carving needs one end out of view",
+                              cam.name));
+    }
+    const double start = ok_up ? up : down, stop = ok_up ? g.origin().z() - 1.0 : g.max_corner().z() + 1.0;
+    c.seen.assign(std::size_t(g.nx()) * std::size_t(g.ny()) * std::size_t(wpr), 0);
+    arena.execute([&] {
+      tbb::parallel_for(0, g.ny(), [&](int iy) {
+        Scratch& s = scratch.local();
+        for (int ix = 0; ix < g.nx(); ++ix) {
+          const Eigen::Vector3d base = g.centre(ix, iy, 0);
+          bool hidden = false;
+          if (occ) {
+            RTCIntersectContext octx;
+            rtcInitIntersectContext(&octx);
+            RTCRay ray{};
+            const Eigen::Vector3d o(base.x(), base.y(), start), d = c.centre - o;
+            ray.org_x = float(o.x());
+            ray.org_y = float(o.y());
+            ray.org_z = float(o.z());
+            ray.dir_x = float(d.x());
+            ray.dir_y = float(d.y());
+            ray.dir_z = float(d.z());
+            ray.tfar = 1.0f;
+            ray.mask = ~0u;
+            rtcOccluded1(occ, &octx, &ray);
+            hidden = ray.tfar < 0;
+          }
+          const int n = cast_segment(scene, s, {base.x(), base.y(), start}, {base.x(), base.y(), stop}, cam.name.c_str());
+          std::uint64_t* row = c.seen.data() + g.row_offset(ix, iy);
+          bool in_view = false;
+          double z_prev = start;
+          for (int i = 0; i <= n; ++i) {
+            const double z = i < n ? start + (stop - start) * double(s.hits[std::size_t(i)].t) : stop;
+            if (in_view && !hidden) set_z_range(row, g, std::min(z_prev, z), std::max(z_prev, z));
+            z_prev = z;
+            if (i < n) {
+              if (s.hits[std::size_t(i)].geom == kFrustum) in_view = !in_view;
+              else hidden = !hidden;
+            }
+          }
+          // A camera never sees a voxel behind it (the cone is one-sided; this guards rounding).
+          for (int k = 0; k < g.nz(); ++k)
+            if (cam.to_camera(g.centre(ix, iy, k)).z() <= 0) row[k >> 6] &= ~(std::uint64_t(1) << (k & 63));
+        }
+      });
+    });
+    rtcReleaseScene(scene);
+    if (occ) rtcReleaseScene(occ);
   }
 };
 
@@ -330,96 +482,45 @@ SilhouetteCarver::SilhouetteCarver(std::vector<Camera> cameras, const VoxelGrid&
                                    CarveOptions options)
     : impl_(std::make_unique<Impl>(options.threads)) {
   options.validate(int(cameras.size()));
-  impl_->options = options;
-  impl_->volume = VoxelGrid(volume.origin(), volume.voxel_size(), volume.dims());
-  impl_->occluders = std::move(occluders);
-  while ((1 << impl_->nplanes) <= int(cameras.size())) ++impl_->nplanes;
-  impl_->device = rtcNewDevice("threads=1");
-  if (!impl_->device) throw Error(fmt::format("carve: cannot create an Embree device (error {})", int(rtcGetDeviceError(nullptr))));
-  for (const auto& m : impl_->occluders) check_closed(m, "occluder '" + m.name + "'");
-  const VoxelGrid& g = impl_->volume;
+  Impl& I = *impl_;
+  I.options = options;
+  I.volume = VoxelGrid(volume.origin(), volume.voxel_size(), volume.dims());
+  while ((1 << I.nplanes) <= int(cameras.size())) ++I.nplanes;
+  I.device = rtcNewDevice(nullptr);
+  if (!I.device) throw Error(fmt::format("carve: cannot create an Embree device (error {})", int(rtcGetDeviceError(nullptr))));
+  for (const auto& m : occluders) check_closed(m, "occluder '" + m.name + "'");
+  const VoxelGrid& g = I.volume;
+  const double pad = 2 * g.voxel_size();
+  I.z_bottom = g.origin().z() - pad;
+  I.z_top = g.max_corner().z() + pad;
+  const Eigen::Vector3d lo = g.origin() - Eigen::Vector3d::Constant(pad), hi = g.max_corner() + Eigen::Vector3d::Constant(pad);
   for (auto& cam : cameras) {
     cam.validate(fmt::format("camera {}", cam.name));
     if (cam.width <= 0 || cam.height <= 0) throw Error(fmt::format("camera {}: image size unknown", cam.name));
     CameraState c;
     c.cam = cam;
     c.centre = cam.centre();
-    // Start the column rays where this camera sees nothing: behind it, or far outside its image.
-    auto outside = [&](const Eigen::Vector3d& p) {
-      if (cam.to_camera(p).z() <= 0) return true;
-      const Eigen::Vector2d px = cam.project(p);
-      return !std::isfinite(px.x()) || px.x() < -cam.width || px.x() > 2.0 * cam.width || px.y() < -cam.height ||
-             px.y() > 2.0 * cam.height;
-    };
-    const Eigen::Vector3d mid = (g.origin() + g.max_corner()) / 2;
-    const double up = g.max_corner().z() + 50.0, down = g.origin().z() - 50.0;
-    bool ok_up = true, ok_down = true;
-    for (int corner = 0; corner < 4; ++corner) {
-      const double x = corner & 1 ? g.max_corner().x() : g.origin().x(), y = corner & 2 ? g.max_corner().y() : g.origin().y();
-      ok_up = ok_up && outside({x, y, up});
-      ok_down = ok_down && outside({x, y, down});
+    // The depth range of the padded volume in this camera (a box's extremes are at corners).
+    double zmin = 1e300, zmax = -1e300;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d corner(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z());
+      const double z = cam.to_camera(corner).z();
+      zmin = std::min(zmin, z);
+      zmax = std::max(zmax, z);
     }
-    ok_up = ok_up && outside({mid.x(), mid.y(), up});
-    ok_down = ok_down && outside({mid.x(), mid.y(), down});
-    if (!ok_up && !ok_down)
-      throw Error(fmt::format("camera {}: sees the whole vertical extent above and below the volume; "
-                              "column carving needs one end out of view",
-                              cam.name));
-    c.dir = ok_up ? -1 : 1;
-    c.start = ok_up ? up : down;
-    std::vector<Eigen::Vector3f> v;
-    std::vector<std::array<unsigned, 3>> t;
-    add_cones(cam, {image_border(cam)}, v, t);
-    c.frustum = triangle_geometry(impl_->device, v, t);
-    if (!impl_->occluders.empty()) {
-      v.clear();
-      t.clear();
-      add_shadow_volumes(c.centre, impl_->occluders, v, t);
-      c.shadow = triangle_geometry(impl_->device, v, t);
-      c.occluders = rtcNewScene(impl_->device);
-      for (const auto& m : impl_->occluders) {
-        std::vector<Eigen::Vector3f> mv;
-        std::vector<std::array<unsigned, 3>> mt;
-        for (const auto& p : m.vertices) mv.push_back(p.cast<float>());
-        for (const auto& tri : m.triangles) mt.push_back({unsigned(tri[0]), unsigned(tri[1]), unsigned(tri[2])});
-        RTCGeometry mg = triangle_geometry(impl_->device, mv, mt);
-        rtcSetGeometryIntersectFilterFunction(mg, nullptr);
-        rtcCommitGeometry(mg);
-        rtcAttachGeometry(c.occluders, mg);
-        rtcReleaseGeometry(mg);
-      }
-      rtcCommitScene(c.occluders);
-    }
-    check_device(impl_->device, "building a camera's static geometry");
-    impl_->camera_list.push_back(cam);
-    impl_->cams.push_back(std::move(c));
-  }
-  // Columns each camera sees whole and unhidden (static): both ends in view, no occluder.
-  for (auto& c : impl_->cams) {
-    c.fully_seen.assign(std::size_t(g.nx()) * std::size_t(g.ny()), 0);
-    c.scene = rtcNewScene(impl_->device);
-    rtcSetSceneFlags(c.scene, RTC_SCENE_FLAG_ROBUST);
-    rtcAttachGeometryByID(c.scene, c.frustum, kFrustum);
-    if (c.shadow) rtcAttachGeometryByID(c.scene, c.shadow, kShadow);
-    rtcCommitScene(c.scene);
-    Scratch s;
-    std::vector<std::uint64_t> seeing(std::size_t(g.words_per_row())), fg(seeing.size());
-    for (int iy = 0; iy < g.ny(); ++iy)
-      for (int ix = 0; ix < g.nx(); ++ix) {
-        impl_->cast_column(c, s, ix, iy, seeing.data(), fg.data());
-        int n = 0;
-        for (auto w : seeing) n += std::popcount(w);
-        c.fully_seen[std::size_t(iy) * std::size_t(g.nx()) + std::size_t(ix)] = n == g.nz();
-      }
-    rtcReleaseScene(c.scene);
-    c.scene = nullptr;
+    zmin = std::max(zmin, kMinDepth);
+    zmax = std::max(zmax, 2 * kMinDepth);
+    c.w_lo = 1.0 / zmax * (1 - 1e-6);
+    c.w_hi = 1.0 / zmin * (1 + 1e-6);
+    I.compute_seen(c, occluders);
+    I.camera_list.push_back(cam);
+    I.cams.push_back(std::move(c));
   }
 }
 
 SilhouetteCarver::~SilhouetteCarver() = default;
 
 const std::vector<Camera>& SilhouetteCarver::cameras() const { return impl_->camera_list; }
-
 const CarveOptions& SilhouetteCarver::options() const { return impl_->options; }
 
 CarveReport SilhouetteCarver::carve(const std::vector<cv::Mat>& masks, VoxelGrid& out) {
@@ -429,80 +530,129 @@ CarveReport SilhouetteCarver::carve(const std::vector<cv::Mat>& masks, VoxelGrid
     throw Error(fmt::format("carve: {} masks for {} cameras", masks.size(), I.cams.size()));
   CarveReport report;
   for (std::size_t i = 0; i < I.cams.size(); ++i) {
-    CameraState& c = I.cams[i];
-    if (c.scene) rtcReleaseScene(c.scene);
-    if (c.cone) rtcReleaseGeometry(c.cone);
-    c.scene = nullptr;
-    c.cone = nullptr;
-    c.used = false;
     const cv::Mat& m = masks[i];
-    if (m.empty()) {
-      report.warnings.push_back(fmt::format("camera {}: no image this frame; carving from the others", c.cam.name));
-      continue;
-    }
-    if (m.cols != c.cam.width || m.rows != c.cam.height)
-      throw Error(fmt::format("camera {}: mask is {}x{} but the calibration says {}x{}", c.cam.name, m.cols, m.rows,
-                              c.cam.width, c.cam.height));
-    if (m.type() != CV_8UC1) throw Error(fmt::format("camera {}: mask must be 8-bit, one channel", c.cam.name));
-    const auto polys = silhouette_polygons(m);
-    if (polys.empty()) report.warnings.push_back(fmt::format("camera {}: empty mask (no foreground)", c.cam.name));
-    std::vector<Eigen::Vector3f> v;
-    std::vector<std::array<unsigned, 3>> t;
-    c.sil_box.setEmpty();
-    add_cones(c.cam, polys, v, t, &c.sil_box, g.origin().z(), g.max_corner().z());
-    c.scene = rtcNewScene(I.device);
-    rtcSetSceneFlags(c.scene, RTC_SCENE_FLAG_ROBUST);
-    if (!t.empty()) {
-      c.cone = triangle_geometry(I.device, v, t);
-      rtcAttachGeometryByID(c.scene, c.cone, kCone);
-    }
-    rtcAttachGeometryByID(c.scene, c.frustum, kFrustum);
-    if (c.shadow) rtcAttachGeometryByID(c.scene, c.shadow, kShadow);
-    rtcCommitScene(c.scene);
-    check_device(I.device, "building a frame's silhouette cones");
-    c.used = true;
-    ++report.cameras_used;
+    const Camera& cam = I.cams[i].cam;
+    if (!m.empty() && (m.cols != cam.width || m.rows != cam.height))
+      throw Error(fmt::format("camera {}: mask is {}x{} but the calibration says {}x{}", cam.name, m.cols, m.rows,
+                              cam.width, cam.height));
+    if (!m.empty() && m.type() != CV_8UC1) throw Error(fmt::format("camera {}: mask must be 8-bit, one channel", cam.name));
+  }
+  // Per camera: the silhouette's cone over the padded slab, and its xy box there.
+  std::vector<std::string> notes(I.cams.size());
+  I.arena.execute([&] {
+    tbb::parallel_for(std::size_t(0), I.cams.size(), [&](std::size_t i) {
+      CameraState& c = I.cams[i];
+      if (c.scene) rtcReleaseScene(c.scene);
+      c.scene = nullptr;
+      c.used = false;
+      if (masks[i].empty()) {
+        notes[i] = fmt::format("camera {}: no image this frame; carving from the others", c.cam.name);
+        return;
+      }
+      const RayPolygons rp = to_rays(c.cam, silhouette_polygons(masks[i]));
+      if (rp.directions.empty()) notes[i] = fmt::format("camera {}: empty mask (no foreground)", c.cam.name);
+      c.polygons.build(rp.normalised);
+      c.sil_box.setEmpty();
+      for (const auto& poly : rp.normalised)
+        for (const auto& q : poly) c.sil_box.extend(q);
+      std::vector<Eigen::Vector3f> v;
+      std::vector<std::array<unsigned, 3>> t;
+      add_prism(rp.normalised, c.w_lo, c.w_hi, v, t);
+      c.scene = rtcNewScene(I.device);
+      rtcSetSceneFlags(c.scene, RTC_SCENE_FLAG_ROBUST);
+      if (!t.empty()) {
+        RTCGeometry cone = triangle_geometry(I.device, v, t);
+        rtcAttachGeometryByID(c.scene, cone, kCone);
+        rtcReleaseGeometry(cone);
+      }
+      rtcCommitScene(c.scene);
+      c.used = true;
+    });
+  });
+  check_device(I.device, "building a frame's silhouette cones");
+  for (std::size_t i = 0; i < I.cams.size(); ++i) {
+    if (!notes[i].empty()) report.warnings.push_back(notes[i]);
+    report.cameras_used += I.cams[i].used;
   }
   if (report.cameras_used < I.options.min_views)
     throw Error(fmt::format("carve: only {} camera(s) have an image this frame; at least {} must see a voxel",
                             report.cameras_used, I.options.min_views));
   out = VoxelGrid(g.origin(), g.voxel_size(), g.dims());
   const int wpr = g.words_per_row(), nplanes = I.nplanes, k = I.options.tolerance, m = I.options.min_views;
-  const std::uint64_t last_mask = g.nz() % 64 ? (std::uint64_t(1) << (g.nz() % 64)) - 1 : ~std::uint64_t(0);
   std::atomic<std::int64_t> cast{0};
   auto work = [&](const tbb::blocked_range<int>& r) {
     Scratch& s = I.scratch.local();
-    s.planes_against.assign(std::size_t(nplanes * wpr), 0);
-    s.planes_seeing.assign(std::size_t(nplanes * wpr), 0);
-    s.seeing.resize(std::size_t(wpr));
+    s.planes_against.resize(std::size_t(nplanes * wpr));
+    s.planes_seeing.resize(std::size_t(nplanes * wpr));
     s.fg.resize(std::size_t(wpr));
-    std::vector<std::uint64_t> against(static_cast<std::size_t>(wpr));
+    s.against.resize(std::size_t(wpr));
     std::int64_t local_cast = 0;
     for (int iy = r.begin(); iy != r.end(); ++iy)
       for (int ix = 0; ix < g.nx(); ++ix) {
-        const std::size_t col = std::size_t(iy) * std::size_t(g.nx()) + std::size_t(ix);
+        const std::size_t off = g.row_offset(ix, iy);
         const Eigen::Vector2d xy = g.centre(ix, iy, 0).head<2>();
-        int certain_against = 0;
-        for (const auto& c : I.cams)
-          if (c.used && c.fully_seen[col] && !c.sil_box.contains(xy)) ++certain_against;
-        if (certain_against > k) continue;  // the row stays empty
-        ++local_cast;
+        // First with what is known without rays: cameras whose silhouette the column cannot
+        // meet see background wherever they see it. If no voxel can survive that, skip.
         std::fill(s.planes_against.begin(), s.planes_against.end(), 0);
         std::fill(s.planes_seeing.begin(), s.planes_seeing.end(), 0);
+        bool any_open = false;
         for (const auto& c : I.cams) {
           if (!c.used) continue;
-          I.cast_column(c, s, ix, iy, s.seeing.data(), s.fg.data());
-          for (int w = 0; w < wpr; ++w) against[std::size_t(w)] = s.seeing[std::size_t(w)] & ~s.fg[std::size_t(w)];
-          add_to_counter(s.planes_seeing, nplanes, wpr, s.seeing.data());
-          add_to_counter(s.planes_against, nplanes, wpr, against.data());
+          const std::uint64_t* seen = c.seen.data() + off;
+          add_to_counter(s.planes_seeing.data(), nplanes, wpr, seen);
+          if (!c.may_meet(xy, I.z_bottom, I.z_top)) add_to_counter(s.planes_against.data(), nplanes, wpr, seen);
+          else any_open = true;
         }
+        std::uint64_t possible = 0;
+        for (int w = 0; w < wpr; ++w)
+          possible |= ~counter_greater(s.planes_against.data(), nplanes, wpr, w, k) &
+                      counter_greater(s.planes_seeing.data(), nplanes, wpr, w, m - 1);
         std::uint64_t* row = out.row(ix, iy);
-        for (int w = 0; w < wpr; ++w) {
-          std::uint64_t keep = ~counter_greater(s.planes_against, nplanes, wpr, w, k) &
-                               counter_greater(s.planes_seeing, nplanes, wpr, w, m - 1);
-          if (w == wpr - 1) keep &= last_mask;
-          row[w] = keep;
+        if (!possible || !any_open) continue;  // the row stays empty
+        ++local_cast;
+        for (const auto& c : I.cams) {
+          if (!c.used || !c.may_meet(xy, I.z_bottom, I.z_top)) continue;
+          // The silhouette's bits along the column, cast in the camera's projective space:
+          // the column's ends there, its start status from the polygons themselves, then a
+          // toggle at each crossing of the prism's walls.
+          std::fill(s.fg.begin(), s.fg.end(), 0);
+          Eigen::Vector3d A = c.cam.to_camera({xy.x(), xy.y(), I.z_top}), B = c.cam.to_camera({xy.x(), xy.y(), I.z_bottom});
+          double za = I.z_top, zb = I.z_bottom;
+          const bool in_front = A.z() >= kMinDepth || B.z() >= kMinDepth;
+          if (in_front && (A.z() < kMinDepth || B.z() < kMinDepth)) {  // clip to the seen side of the camera
+            const double f = (kMinDepth - A.z()) / (B.z() - A.z());
+            const Eigen::Vector3d P = A + f * (B - A);
+            const double zp = za + f * (zb - za);
+            if (A.z() < kMinDepth) {
+              A = P;
+              za = zp;
+            } else {
+              B = P;
+              zb = zp;
+            }
+          }
+          const Eigen::Vector3d Pa(A.x() / A.z(), A.y() / A.z(), 1 / A.z()), Pb(B.x() / B.z(), B.y() / B.z(), 1 / B.z());
+          bool in_sil = in_front && c.polygons.inside(Pa.head<2>());
+          const int n = in_front ? cast_segment(c.scene, s, Pa, Pb, c.cam.name.c_str()) : 0;
+          double z_prev = za;
+          for (int i = 0; i <= n; ++i) {
+            double z = zb;
+            if (i < n) {  // back from w = 1/Z on the projective segment to the world column
+              const double w = Pa.z() + double(s.hits[std::size_t(i)].t) * (Pb.z() - Pa.z());
+              const double f = (1.0 / w - A.z()) / (B.z() - A.z());
+              z = za + f * (zb - za);
+            }
+            if (in_sil) set_z_range(s.fg.data(), g, std::min(z, z_prev), std::max(z, z_prev));
+            z_prev = z;
+            in_sil = !in_sil;
+          }
+          const std::uint64_t* seen = c.seen.data() + off;
+          for (int w = 0; w < wpr; ++w) s.against[std::size_t(w)] = seen[w] & ~s.fg[std::size_t(w)];
+          add_to_counter(s.planes_against.data(), nplanes, wpr, s.against.data());
         }
+        for (int w = 0; w < wpr; ++w)
+          row[w] = ~counter_greater(s.planes_against.data(), nplanes, wpr, w, k) &
+                   counter_greater(s.planes_seeing.data(), nplanes, wpr, w, m - 1);
       }
     cast += local_cast;
   };

@@ -5,6 +5,9 @@
 #include <embree3/rtcore.h>
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <cmath>
 
@@ -80,8 +83,12 @@ void reference_carve(const std::vector<Camera>& cams, const std::vector<cv::Mat>
   if (masks.size() != cams.size()) throw Error("reference carve: one mask per camera is needed");
   const OccluderScene occ(occluders);
   VoxelGrid g(out.origin(), out.voxel_size(), out.dims());
-  for (int z = 0; z < g.nz(); ++z)
-    for (int y = 0; y < g.ny(); ++y)
+  // Slices in parallel write different bits of shared words: collect per slice, then merge.
+  tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::info::default_concurrency());
+  std::vector<std::vector<Eigen::Vector2i>> kept(std::size_t(g.nz()));
+  arena.execute([&] {
+    tbb::parallel_for(0, g.nz(), [&](int z) {
+  for (int y = 0; y < g.ny(); ++y)
       for (int x = 0; x < g.nx(); ++x) {
         const Eigen::Vector3d p = g.centre(x, y, z);
         int seeing = 0, against = 0;
@@ -92,8 +99,12 @@ void reference_carve(const std::vector<Camera>& cams, const std::vector<cv::Mat>
           ++seeing;
           against += masks[c].data[px] == 0;
         }
-        if (seeing >= o.min_views && against <= o.tolerance) g.set(x, y, z);
+        if (seeing >= o.min_views && against <= o.tolerance) kept[std::size_t(z)].emplace_back(x, y);
       }
+    });
+  });
+  for (int z = 0; z < g.nz(); ++z)
+    for (const auto& xy : kept[std::size_t(z)]) g.set(xy.x(), xy.y(), z);
   out = std::move(g);
 }
 

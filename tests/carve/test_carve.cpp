@@ -154,7 +154,7 @@ TEST_CASE("a sphere and a box carve to within 5% of their exact visual hulls") {
       in += all;
     }
     const double hull = vext.prod() * in / n;
-    MESSAGE(s.name << ": carved " << carved * 1e3 << " L, exact visual hull " << hull * 1e3 << " L");
+    MESSAGE(std::string(s.name) << ": carved " << carved * 1e3 << " L, exact visual hull " << hull * 1e3 << " L");
     CHECK(std::abs(carved - hull) / hull < 0.05);
   }
   // For scale: the sphere's hull from 4 views is larger than the sphere itself.

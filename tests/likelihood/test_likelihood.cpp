@@ -15,7 +15,6 @@
 
 #include <fstream>
 #include <numbers>
-#include <regex>
 #include <sstream>
 
 using namespace mocap;
@@ -40,14 +39,13 @@ BodyModel body_with_random_exponents(std::uint64_t seed) {
   std::string text = default_body_text();
   Rng rng(seed, 0, 0, 0);
   std::string out;
-  std::regex re(R"(exponents = \[1\.0, 1\.0\])");
-  auto begin = std::sregex_iterator(text.begin(), text.end(), re);
+  const std::string key = "exponents = [1.0, 1.0]";
   std::size_t last = 0;
-  for (auto it = begin; it != std::sregex_iterator(); ++it) {
-    out += text.substr(last, std::size_t(it->position()) - last);
+  for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, last)) {
+    out += text.substr(last, at - last);
     const double e1 = 0.1 + 1.9 * rng.uniform(), e2 = 0.1 + 1.9 * rng.uniform();
     out += "exponents = [" + std::to_string(e1) + ", " + std::to_string(e2) + "]";
-    last = std::size_t(it->position() + it->length());
+    last = at + key.size();
   }
   out += text.substr(last);
   return BodyModel::from_config(Config::parse(out, "random-exponents.toml"));

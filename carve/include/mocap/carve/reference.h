@@ -8,6 +8,7 @@
 
 namespace mocap::carve {
 
+/// `options.threads` (0: all cores) run z-slices in parallel; each voxel is decided alone.
 void reference_carve(const std::vector<Camera>& cameras, const std::vector<cv::Mat>& masks,
                      const std::vector<Mesh>& occluders, const CarveOptions& options, VoxelGrid& out);
 
