@@ -357,6 +357,7 @@ struct SilhouetteCarver::Impl {
   VoxelGrid volume;
   std::vector<CameraState> cams;
   std::vector<Camera> camera_list;
+  std::vector<std::string> notes;
   RTCDevice device = nullptr;
   RTCGeometry empty = nullptr;
   tbb::task_arena arena;
@@ -513,6 +514,9 @@ SilhouetteCarver::SilhouetteCarver(std::vector<Camera> cameras, const VoxelGrid&
     c.w_lo = 1.0 / zmax * (1 - 1e-6);
     c.w_hi = 1.0 / zmin * (1 + 1e-6);
     I.compute_seen(c, occluders);
+    if (std::all_of(c.seen.begin(), c.seen.end(), [](std::uint64_t w) { return w == 0; }))
+      I.notes.push_back(fmt::format("camera {}: sees none of the volume (behind it, or looking away); it takes no part",
+                                    cam.name));
     I.camera_list.push_back(cam);
     I.cams.push_back(std::move(c));
   }
@@ -522,6 +526,7 @@ SilhouetteCarver::~SilhouetteCarver() = default;
 
 const std::vector<Camera>& SilhouetteCarver::cameras() const { return impl_->camera_list; }
 const CarveOptions& SilhouetteCarver::options() const { return impl_->options; }
+const std::vector<std::string>& SilhouetteCarver::notes() const { return impl_->notes; }
 
 CarveReport SilhouetteCarver::carve(const std::vector<cv::Mat>& masks, VoxelGrid& out) {
   Impl& I = *impl_;

@@ -299,6 +299,9 @@ TEST_CASE("missing camera, empty mask, wrong size, a camera that cannot see the 
   auto away = cams;
   away[3] = look_at("away", {0, 0, 2.5}, {0, 0, 10.0}, 584, 640, 480);
   SilhouetteCarver carver_away(away, volume);
+  REQUIRE(carver_away.notes().size() == 1);
+  CHECK(carver_away.notes()[0].find("camera away: sees none of the volume") != std::string::npos);
+  CHECK(carver.notes().empty());
   auto masks_away = masks;
   masks_away[3] = cv::Mat(480, 640, CV_8U, cv::Scalar(0));
   VoxelGrid ga;

@@ -65,6 +65,8 @@ class SilhouetteCarver {
 
   const std::vector<Camera>& cameras() const;
   const CarveOptions& options() const;
+  /// What the setup found worth saying (a camera that sees none of the volume, ...).
+  const std::vector<std::string>& notes() const;
 
  private:
   struct Impl;
