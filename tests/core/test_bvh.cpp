@@ -1,0 +1,144 @@
+// The BVH reader on CMU's files (counts from their PROVENANCE.md), forward kinematics against a
+// hand-computed chain, and malformed files.
+#include "mocap/bvh.h"
+#include "mocap/error.h"
+#include "support/test_paths.h"
+
+#include <doctest/doctest.h>
+
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+using namespace mocap;
+
+namespace {
+const std::filesystem::path kCmu = "mocap/cmu";
+constexpr double kCmuUnit = 0.056444;  // metres per CMU ASF length unit
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+const char* kChain = R"(HIERARCHY
+ROOT hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT knee
+  {
+    OFFSET 0 -2 0
+    CHANNELS 3 Xrotation Yrotation Zrotation
+    End Site
+    {
+      OFFSET 0 -3 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.01
+1 2 3 90 0 0 0 0 0
+0 0 0 0 0 0 90 0 0
+)";
+}  // namespace
+
+TEST_CASE("CMU 02_01: 31 joints and 7 End Sites, 96 channels, 343 frames, ASF names") {
+  if (!test::have_data(kCmu / "02_01.bvh")) return;
+  BvhReadOptions o;
+  o.unit_scale = kCmuUnit;
+  o.frame_time = 1.0 / 120;
+  const BvhMotion m = read_bvh(test::data_dir() / kCmu / "02_01.bvh", o);
+  int ends = 0;
+  for (const auto& j : m.joints) ends += j.end_site;
+  CHECK(m.joints.size() - std::size_t(ends) == 31);
+  CHECK(ends == 7);
+  CHECK(m.channel_count == 96);
+  CHECK(m.frames() == 343);
+  CHECK_FALSE(m.skipped_tpose);
+  CHECK(m.frame_time == doctest::Approx(1.0 / 120));
+  for (const char* n : {"hip", "lfemur", "ltibia", "lfoot", "lowerback", "thorax", "head", "lhumerus", "lradius", "lwrist"})
+    CHECK(m.joint_index(n) >= 0);
+  // Rotations keep bone lengths: the femur (ltibia's offset) is 7.59 units = 0.43 m in every frame.
+  const int femur = m.joint_index("lfemur"), tibia = m.joint_index("ltibia");
+  const double len = m.joints[std::size_t(tibia)].offset.norm();
+  CHECK(len == doctest::Approx(0.43).epsilon(0.02));
+  for (int f : {0, 100, 342}) {
+    const auto p = m.positions(f);
+    CHECK((p[std::size_t(tibia)] - p[std::size_t(femur)]).norm() == doctest::Approx(len).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("CMU 49_04: MotionBuilder names, mixed CRLF/LF, a leading T-pose skipped") {
+  if (!test::have_data(kCmu / "49_04.bvh")) return;
+  BvhReadOptions o;
+  o.unit_scale = kCmuUnit;
+  const BvhMotion m = read_bvh(test::data_dir() / kCmu / "49_04.bvh", o);
+  CHECK(m.skipped_tpose);
+  CHECK(m.frames() == 251);
+  CHECK(m.channel_count == 96);
+  CHECK(m.frame_time == doctest::Approx(1.0 / 120).epsilon(1e-3));
+  for (const char* n : {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "Spine", "Head", "LeftArm", "LeftForeArm", "LeftHand"})
+    CHECK(m.joint_index(n) >= 0);
+  o.skip_tpose = false;
+  CHECK(read_bvh(test::data_dir() / kCmu / "49_04.bvh", o).frames() == 252);
+}
+
+TEST_CASE("forward kinematics of a hand-computed chain, channels in any order") {
+  BvhReadOptions keep;
+  keep.skip_tpose = false;  // whole-number angles far apart would look like a converter's T-pose
+  CHECK(parse_bvh(kChain, "chain.bvh").skipped_tpose);
+  const BvhMotion m = parse_bvh(kChain, "chain.bvh", keep);
+  REQUIRE(m.joints.size() == 3);
+  CHECK(m.frames() == 2);
+  // Frame 0: root at (1,2,3), turned 90 degrees about z: the knee's (0,-2,0) becomes (2,0,0).
+  auto p = m.positions(0);
+  CHECK((p[0] - Eigen::Vector3d(1, 2, 3)).norm() < 1e-12);
+  CHECK((p[1] - Eigen::Vector3d(3, 2, 3)).norm() < 1e-12);
+  CHECK((p[2] - Eigen::Vector3d(6, 2, 3)).norm() < 1e-12);
+  // Frame 1: the knee bends 90 degrees about x: the foot's (0,-3,0) becomes (0,0,-3).
+  p = m.positions(1);
+  CHECK((p[1] - Eigen::Vector3d(0, -2, 0)).norm() < 1e-12);
+  CHECK((p[2] - Eigen::Vector3d(0, -2, -3)).norm() < 1e-12);
+  // CRLF reads the same, and lengths scale.
+  std::string crlf;
+  for (char ch : std::string(kChain)) {
+    if (ch == '\n') crlf += '\r';
+    crlf += ch;
+  }
+  BvhReadOptions o = keep;
+  o.unit_scale = 0.5;
+  const BvhMotion half = parse_bvh(crlf, "chain_crlf.bvh", o);
+  CHECK((half.positions(0)[2] - Eigen::Vector3d(3, 1, 1.5)).norm() < 1e-12);
+}
+
+TEST_CASE("malformed BVH files name the line and the problem") {
+  const std::string good = kChain;
+  auto bad = [&](const std::string& text, const char* what) {
+    CAPTURE(what);
+    CHECK_THROWS_WITH_AS(parse_bvh(text, "bad.bvh"), doctest::Contains(what), Error);
+  };
+  bad(good.substr(0, good.size() - 10), "bad.bvh:20: the motion ends in frame 2 of 2");
+  std::string s = good;
+  s.replace(s.find("CHANNELS 3"), 10, "CHANNELS 4");
+  bad(s, "bad.bvh:9: joint 'knee' declares 4 channels but lists 3");
+  s = good;
+  s.replace(s.find("Yrotation Zrotation"), 9, "Qrotation");
+  bad(s, "bad.bvh:9: unknown channel name 'Qrotation'");
+  s = good;
+  s.replace(s.find("Frames: 2"), 9, "Frames: -5");
+  bad(s, "bad.bvh:17: negative frame count -5");
+  bad(good + "7\n", "more values than 2 frames");
+  bad("HIERARCHY\nROOT hips\n{\n OFFSET 0 0\n", "bad.bvh:5: the file ends where an OFFSET value was expected");
+  bad("MOTION\n", "bad.bvh:1: expected 'HIERARCHY'");
+  CHECK_THROWS_WITH_AS(read_bvh("/no/such.bvh"), doctest::Contains("/no/such.bvh: cannot open"), Error);
+  if (test::have_data(kCmu / "02_01.bvh")) {
+    // The real file cut mid-motion.
+    const std::string real = slurp(test::data_dir() / kCmu / "02_01.bvh");
+    CHECK_THROWS_WITH_AS(parse_bvh(real.substr(0, real.size() * 2 / 3), "02_01_cut.bvh"), doctest::Contains("truncated"),
+                         Error);
+  }
+}
