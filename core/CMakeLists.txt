@@ -9,6 +9,7 @@ add_library(mocap_core SHARED
   src/config.cpp
   src/evaluator.cpp
   src/log.cpp
+  src/particles.cpp
   src/plugin_loader.cpp
   src/shbm.cpp
   src/voxel_grid.cpp)

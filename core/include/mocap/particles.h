@@ -1,0 +1,48 @@
+// The pieces every particle filter is built from: weights from log-likelihoods (with an
+// annealing exponent), effective sample size and the APF's choice of exponent, systematic
+// resampling, seeded propagation within joint limits, and estimates that average angles as
+// angles and the root's orientation as a rotation.
+//
+// A particle set is an Eigen::MatrixXd with one column per particle (BodyModel::dof_count()
+// rows). Random numbers come from mocap::Rng keyed by (seed, frame, stage, particle), so the
+// result does not depend on the number of threads.
+#pragma once
+
+#include "mocap/body_model.h"
+#include "mocap/rng.h"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <vector>
+
+namespace mocap {
+
+/// w_j ∝ exp(beta * logw_j), normalised to sum 1, computed stably (the largest term is 1). If
+/// every log weight is -inf or NaN the weights are uniform and `degenerate` is set.
+Eigen::VectorXd normalized_weights(const Eigen::VectorXd& log_weights, double beta, bool* degenerate = nullptr);
+
+/// 1 / sum w_j^2 for normalised weights.
+double effective_sample_size(const Eigen::VectorXd& weights);
+
+/// The annealing exponent beta for which the survival rate ESS(w^beta) / N is `survival`
+/// (Deutscher & Reid), by bisection in [0, beta_max]; beta_max when even that keeps more.
+double beta_for_survival(const Eigen::VectorXd& log_weights, double survival, double beta_max = 1e4);
+
+/// Systematic resampling: N indices drawn in proportion to `weights` with one uniform number.
+std::vector<int> systematic_resample(const Eigen::VectorXd& weights, int n, Rng& rng);
+
+/// Adds N(0, sigma_i^2) to every DoF i with sigma_i > 0, each particle from its own stream
+/// Rng(seed, frame, stage, j), then clamps into the joint limits.
+void propagate(Eigen::MatrixXd& particles, const Eigen::VectorXd& sigma, const BodyModel& body, std::uint64_t seed,
+               std::uint64_t frame, std::uint64_t stage);
+
+/// The weighted mean state: translations averaged arithmetically, joint angles as circular
+/// means, and the root's three rotational DoFs (if it has them) as the average rotation
+/// (Markley's quaternion average), converted back to the body's angle convention.
+Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& particles, const Eigen::VectorXd& weights, const BodyModel& body);
+
+/// Per-DoF initial spread: half the largest expected motion per frame (the paper's protocol).
+Eigen::VectorXd default_sigma(const BodyModel& body);
+
+}  // namespace mocap

@@ -1,0 +1,155 @@
+#include "mocap/particles.h"
+
+#include "mocap/error.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <fmt/format.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace mocap {
+
+Eigen::VectorXd normalized_weights(const Eigen::VectorXd& lw, double beta, bool* degenerate) {
+  const Eigen::Index n = lw.size();
+  if (n == 0) throw Error("particles: no particles to weigh");
+  double mx = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (std::isfinite(lw[j])) mx = std::max(mx, lw[j]);
+  Eigen::VectorXd w(n);
+  if (!std::isfinite(mx)) {
+    w.setConstant(1.0 / double(n));
+    if (degenerate) *degenerate = true;
+    return w;
+  }
+  double sum = 0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    w[j] = std::isfinite(lw[j]) ? std::exp(beta * (lw[j] - mx)) : 0.0;
+    sum += w[j];
+  }
+  w /= sum;  // the largest term is exp(0) = 1, so sum >= 1
+  if (degenerate) *degenerate = false;
+  return w;
+}
+
+double effective_sample_size(const Eigen::VectorXd& w) { return 1.0 / w.squaredNorm(); }
+
+double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta_max) {
+  if (!(survival > 0 && survival <= 1)) throw Error(fmt::format("particles: survival rate {} must lie in (0, 1]", survival));
+  const double n = double(lw.size());
+  auto rate = [&](double b) { return effective_sample_size(normalized_weights(lw, b)) / n; };
+  if (rate(beta_max) >= survival) return beta_max;
+  double lo = 0, hi = beta_max;
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (rate(mid) >= survival ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+std::vector<int> systematic_resample(const Eigen::VectorXd& w, int n, Rng& rng) {
+  std::vector<int> idx(std::size_t(std::max(n, 0)));
+  const double step = 1.0 / n;
+  double u = rng.uniform() * step, cum = w[0];
+  int j = 0;
+  for (int k = 0; k < n; ++k) {
+    while (u > cum && j + 1 < w.size()) cum += w[++j];
+    idx[std::size_t(k)] = j;
+    u += step;
+  }
+  return idx;
+}
+
+void propagate(Eigen::MatrixXd& X, const Eigen::VectorXd& sigma, const BodyModel& body, std::uint64_t seed,
+               std::uint64_t frame, std::uint64_t stage) {
+  const int d = body.dof_count();
+  for (Eigen::Index j = 0; j < X.cols(); ++j) {
+    Rng rng(seed, frame, stage, std::uint64_t(j));
+    for (int i = 0; i < d; ++i) {
+      const double z = rng.normal();  // drawn for every DoF, so streams do not depend on sigma's zeros
+      if (sigma[i] > 0) X(i, j) += sigma[i] * z;
+      const Dof& dof = body.dofs()[std::size_t(i)];
+      X(i, j) = std::clamp(X(i, j), dof.min, dof.max);
+    }
+  }
+}
+
+Eigen::VectorXd default_sigma(const BodyModel& body) {
+  Eigen::VectorXd s(body.dof_count());
+  for (int i = 0; i < body.dof_count(); ++i) s[i] = 0.5 * body.dofs()[std::size_t(i)].motion;
+  return s;
+}
+
+namespace {
+
+Eigen::Vector3d axis_of(const Dof& d) {
+  const Eigen::Vector3d a = d.type == DofType::Rx ? Eigen::Vector3d::UnitX()
+                            : d.type == DofType::Ry ? Eigen::Vector3d::UnitY()
+                                                    : Eigen::Vector3d::UnitZ();
+  return a * d.sign;
+}
+
+int axis_index(const Dof& d) { return d.type == DofType::Rx ? 0 : d.type == DofType::Ry ? 1 : 2; }
+
+double wrap(double a) { return std::remainder(a, 2 * std::numbers::pi); }
+
+}  // namespace
+
+Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& X, const Eigen::VectorXd& w, const BodyModel& body) {
+  const int d = body.dof_count();
+  Eigen::VectorXd m(d);
+  for (int i = 0; i < d; ++i) {
+    const Dof& dof = body.dofs()[std::size_t(i)];
+    if (!dof.rotational()) {
+      m[i] = X.row(i).dot(w);
+    } else {
+      double s = 0, c = 0;
+      for (Eigen::Index j = 0; j < X.cols(); ++j) {
+        s += w[j] * std::sin(X(i, j));
+        c += w[j] * std::cos(X(i, j));
+      }
+      m[i] = std::atan2(s, c);
+    }
+  }
+  // The root's orientation as a rotation: the principal eigenvector of sum w q q^T.
+  std::vector<int> rot;
+  for (const int i : body.links()[0].dofs)
+    if (body.dofs()[std::size_t(i)].rotational()) rot.push_back(i);
+  if (rot.size() == 3) {
+    const Dof &a = body.dofs()[std::size_t(rot[0])], &b = body.dofs()[std::size_t(rot[1])], &c = body.dofs()[std::size_t(rot[2])];
+    if (axis_index(a) != axis_index(b) && axis_index(b) != axis_index(c) && axis_index(a) != axis_index(c)) {
+      Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+      for (Eigen::Index j = 0; j < X.cols(); ++j) {
+        const Eigen::Quaterniond q = Eigen::AngleAxisd(X(rot[0], j), axis_of(a)) * Eigen::AngleAxisd(X(rot[1], j), axis_of(b)) *
+                                     Eigen::AngleAxisd(X(rot[2], j), axis_of(c));
+        const Eigen::Vector4d v(q.w(), q.x(), q.y(), q.z());
+        M += w[j] * v * v.transpose();
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es(M);
+      const Eigen::Vector4d v = es.eigenvectors().col(3);
+      const Eigen::Matrix3d R = Eigen::Quaterniond(v[0], v[1], v[2], v[3]).normalized().toRotationMatrix();
+      // Back to angles about the DoFs' axes; of the two solutions take the one nearest the
+      // circular means.
+      const Eigen::Vector3d e = R.eulerAngles(axis_index(a), axis_index(b), axis_index(c));
+      const Eigen::Vector3d alt(e[0] + std::numbers::pi, std::numbers::pi - e[1], e[2] + std::numbers::pi);
+      // Eigen's angles suit a proper (x-y-z style) sequence; check both against R.
+      auto angles_of = [&](const Eigen::Vector3d& t) {
+        return Eigen::Vector3d(wrap(t[0] * a.sign), wrap(t[1] * b.sign), wrap(t[2] * c.sign));
+      };
+      const Eigen::Vector3d near(m[rot[0]], m[rot[1]], m[rot[2]]);
+      auto dist = [&](const Eigen::Vector3d& t) {
+        double s = 0;
+        for (int k = 0; k < 3; ++k) s += std::abs(wrap(t[k] - near[k]));
+        return s;
+      };
+      const Eigen::Vector3d s1 = angles_of(e), s2 = angles_of(alt);
+      const Eigen::Vector3d best = dist(s1) <= dist(s2) ? s1 : s2;
+      for (int k = 0; k < 3; ++k) m[rot[std::size_t(k)]] = best[k];
+    }
+  }
+  return body.clamp(m);
+}
+
+}  // namespace mocap

@@ -1,0 +1,99 @@
+// Particle filter building blocks against hand-worked cases.
+#include "mocap/error.h"
+#include "mocap/particles.h"
+#include "support/test_paths.h"
+
+#include <doctest/doctest.h>
+#include <Eigen/Geometry>
+
+#include <numbers>
+
+using namespace mocap;
+
+namespace {
+const BodyModel& body() {
+  static const BodyModel b = BodyModel::load(test::config_dir() / "body" / "default.toml");
+  return b;
+}
+constexpr double kPi = std::numbers::pi;
+}  // namespace
+
+TEST_CASE("weights from log-likelihoods, with beta, stable, never NaN") {
+  const Eigen::VectorXd lw = (Eigen::VectorXd(3) << -1.0, -0.5, 0.0).finished();
+  const Eigen::VectorXd w = normalized_weights(lw, 2.0);
+  const double z = std::exp(-2.0) + std::exp(-1.0) + 1.0;
+  CHECK(w[0] == doctest::Approx(std::exp(-2.0) / z));
+  CHECK(w[2] == doctest::Approx(1.0 / z));
+  // Huge beta: still finite, all the mass on the best.
+  const Eigen::VectorXd h = normalized_weights(lw, 1e6);
+  CHECK(h[2] == doctest::Approx(1.0));
+  CHECK(h.allFinite());
+  bool degenerate = false;
+  const Eigen::VectorXd u = normalized_weights(Eigen::VectorXd::Constant(4, -std::numeric_limits<double>::infinity()), 1.0, &degenerate);
+  CHECK(degenerate);
+  CHECK(u[0] == doctest::Approx(0.25));
+  CHECK(effective_sample_size(Eigen::VectorXd::Constant(8, 0.125)) == doctest::Approx(8));
+}
+
+TEST_CASE("APF beta search hits the survival rate") {
+  Eigen::VectorXd lw(200);
+  for (int j = 0; j < 200; ++j) lw[j] = -std::abs(std::sin(0.37 * j));
+  const double b = beta_for_survival(lw, 0.5);
+  CHECK(effective_sample_size(normalized_weights(lw, b)) / 200.0 == doctest::Approx(0.5).epsilon(1e-6));
+  // Equal weights survive whatever beta: the largest allowed is returned.
+  CHECK(beta_for_survival(Eigen::VectorXd::Constant(10, -0.3), 0.5, 100.0) == 100.0);
+  CHECK_THROWS_AS(beta_for_survival(lw, 0.0), Error);
+}
+
+TEST_CASE("systematic resampling: counts within one of N w_j") {
+  const Eigen::VectorXd w = (Eigen::VectorXd(4) << 0.1, 0.4, 0.0, 0.5).finished();
+  Rng rng(1, 2, 3, 4);
+  const auto idx = systematic_resample(w, 1000, rng);
+  int count[4] = {0, 0, 0, 0};
+  for (int i : idx) count[i]++;
+  CHECK(std::abs(count[0] - 100) <= 1);
+  CHECK(std::abs(count[1] - 400) <= 1);
+  CHECK(count[2] == 0);
+  CHECK(std::abs(count[3] - 500) <= 1);
+}
+
+TEST_CASE("propagation: seeded, per-DoF spread, inside the limits, thread-order free") {
+  Eigen::MatrixXd X = body().standing_pose().replicate(1, 2000);
+  const Eigen::VectorXd sigma = default_sigma(body());
+  Eigen::MatrixXd Y = X;
+  propagate(X, sigma, body(), 5, 7, rng_stage(RngStep::Propagate, 0));
+  propagate(Y, sigma, body(), 5, 7, rng_stage(RngStep::Propagate, 0));
+  CHECK(X == Y);
+  for (Eigen::Index j = 0; j < X.cols(); ++j) CHECK(body().within_limits(X.col(j)));
+  const int tx = body().dof_index("root_tx");
+  const double mean = X.row(tx).mean(), sd = std::sqrt((X.row(tx).array() - mean).square().mean());
+  CHECK(sd == doctest::Approx(sigma[tx]).epsilon(0.05));
+  // A knee at its limit (0) stays inside it.
+  CHECK(X.row(body().dof_index("lknee_flex")).minCoeff() >= 0.0);
+}
+
+TEST_CASE("estimates average angles as angles and the root as a rotation") {
+  Eigen::MatrixXd X = body().zero_pose().replicate(1, 2);
+  const int yaw = body().dof_index("root_yaw"), twist = body().dof_index("spine_twist");
+  // Two yaws either side of +-180 degrees: the mean is 180, not 0.
+  X(yaw, 0) = kPi - 0.1;
+  X(yaw, 1) = -kPi + 0.1;
+  X(twist, 0) = 0.2;
+  X(twist, 1) = 0.4;
+  const Eigen::VectorXd w = Eigen::VectorXd::Constant(2, 0.5);
+  const Eigen::VectorXd m = weighted_mean(X, w, body());
+  CHECK(std::abs(std::remainder(m[yaw] - kPi, 2 * kPi)) < 1e-9);
+  CHECK(m[twist] == doctest::Approx(0.3));
+  // Yaw and pitch together: the mean rotation equals the rotation halfway between.
+  X.setZero();
+  X.row(2).setConstant(1.0);  // a standing height
+  const int pitch = body().dof_index("root_pitch");
+  X(yaw, 0) = 0.6;
+  X(pitch, 0) = 0.3;
+  X(yaw, 1) = 0.6;
+  X(pitch, 1) = 0.3;
+  const Eigen::VectorXd same = weighted_mean(X, w, body());
+  CHECK(same[yaw] == doctest::Approx(0.6));
+  CHECK(same[pitch] == doctest::Approx(0.3));
+  CHECK(std::abs(same[body().dof_index("root_roll")]) < 1e-9);
+}
