@@ -1,1 +1,4 @@
 add_subdirectory(hold)
+add_subdirectory(spf)
+add_subdirectory(apf)
+add_subdirectory(hsapf)

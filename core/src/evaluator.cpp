@@ -31,11 +31,10 @@ void ParticleEvaluator::set_likelihood(const Likelihood* likelihood) {
 
 const Likelihood* ParticleEvaluator::likelihood() const { return impl_->likelihood; }
 
-void ParticleEvaluator::evaluate(const Eigen::MatrixXd& poses, int level, Eigen::VectorXd& log_weights) {
+void ParticleEvaluator::evaluate_into(const Eigen::MatrixXd& poses, int level, double* log_weights) {
   const Likelihood* lik = impl_->likelihood;
   if (!lik) throw Error("particle evaluator: no likelihood set for this frame");
   const Eigen::Index n = poses.cols();
-  log_weights.resize(n);
   auto body = [&](const tbb::blocked_range<Eigen::Index>& r) {
     auto& s = impl_->scratch.local();
     if (!s) s = lik->make_scratch();

@@ -1,5 +1,6 @@
 #include "mocap/plugin_loader.h"
 
+#include "mocap/body_model.h"
 #include "mocap/error.h"
 
 #include <dlfcn.h>
@@ -166,7 +167,7 @@ std::unique_ptr<FilterHandle> PluginLoader::create(const std::string& name_or_pa
   void* instance = f.info->create(&setup, err.data(), err.size());
   if (!instance)
     throw Error(fmt::format("filter '{}' ({}): {}", f.info->name, f.module->origin, err[0] ? err.data() : "create() failed"));
-  return std::make_unique<FilterHandle>(f.module, f.info, instance);
+  return std::make_unique<FilterHandle>(f.module, f.info, instance, setup.body->dof_count());
 }
 
 std::vector<PluginListing> PluginLoader::list() {
@@ -192,8 +193,9 @@ std::vector<PluginListing> PluginLoader::list() {
   return out;
 }
 
-FilterHandle::FilterHandle(std::shared_ptr<LoadedModule> module, const mocap_plugin_info* info, void* instance)
-    : module_(std::move(module)), info_(info), instance_(static_cast<FilterInterface*>(instance)) {}
+FilterHandle::FilterHandle(std::shared_ptr<LoadedModule> module, const mocap_plugin_info* info, void* instance,
+                           int dof_count)
+    : module_(std::move(module)), info_(info), instance_(static_cast<FilterInterface*>(instance)), dof_count_(dof_count) {}
 
 FilterHandle::~FilterHandle() {
   if (instance_) info_->destroy(instance_);
@@ -207,6 +209,7 @@ void FilterHandle::reset(const Eigen::VectorXd& initial_pose) {
 Estimate FilterHandle::step(const FrameContext& frame) {
   std::string err;
   Estimate e;
+  e.pose = Eigen::VectorXd::Zero(dof_count_);
   if (!instance_->step(frame, e, err))
     throw Error(fmt::format("filter '{}' ({}): frame {}: {}", name(), origin(), frame.frame, err));
   return e;

@@ -40,8 +40,14 @@ class ParticleEvaluator {
   void set_likelihood(const Likelihood* likelihood);
   const Likelihood* likelihood() const;
 
-  /// poses: one column per particle. log_weights is resized to poses.cols().
-  void evaluate(const Eigen::MatrixXd& poses, int level, Eigen::VectorXd& log_weights);
+  /// poses: one column per particle; writes poses.cols() log weights to `out`.
+  void evaluate_into(const Eigen::MatrixXd& poses, int level, double* out);
+  /// The same into an Eigen vector. Inline on purpose: the vector is (re)allocated by the
+  /// caller's code, so a plugin never frees memory that the core allocated.
+  void evaluate(const Eigen::MatrixXd& poses, int level, Eigen::VectorXd& log_weights) {
+    log_weights.resize(poses.cols());
+    evaluate_into(poses, level, log_weights.data());
+  }
 
   int threads() const;
   /// Poses scored since construction or the last reset_count().

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <cstring>
 #include <exception>
+#include <stdexcept>
 #include <string>
 
 #define MOCAP_PLUGIN_ABI_VERSION 1u
@@ -91,8 +92,20 @@ class FilterAdapter final : public FilterInterface {
   bool reset(const Eigen::VectorXd& pose, std::string& error) noexcept override {
     return guard(error, [&] { impl_.reset(pose); });
   }
+  // `out.pose` comes sized by the host and is filled without reallocation: what crosses the
+  // boundary is freed by the side that allocated it.
   bool step(const FrameContext& frame, Estimate& out, std::string& error) noexcept override {
-    return guard(error, [&] { out = impl_.step(frame); });
+    return guard(error, [&] {
+      Estimate e = impl_.step(frame);
+      if (e.pose.size() != out.pose.size())
+        throw std::length_error("the estimate has " + std::to_string(e.pose.size()) + " values, the body " +
+                                std::to_string(out.pose.size()));
+      out.pose = e.pose;
+      out.evaluations = e.evaluations;
+      out.best_log_weight = e.best_log_weight;
+      out.degenerate = e.degenerate;
+      out.note = e.note;
+    });
   }
 
  private:

@@ -26,7 +26,7 @@ struct LoadedModule;
 /// A live filter created from a plugin; its methods throw mocap::Error naming the plugin.
 class FilterHandle {
  public:
-  FilterHandle(std::shared_ptr<LoadedModule> module, const mocap_plugin_info* info, void* instance);
+  FilterHandle(std::shared_ptr<LoadedModule> module, const mocap_plugin_info* info, void* instance, int dof_count);
   ~FilterHandle();
   FilterHandle(const FilterHandle&) = delete;
   FilterHandle& operator=(const FilterHandle&) = delete;
@@ -42,6 +42,7 @@ class FilterHandle {
   std::shared_ptr<LoadedModule> module_;
   const mocap_plugin_info* info_;
   FilterInterface* instance_;
+  int dof_count_;
 };
 
 struct PluginListing {

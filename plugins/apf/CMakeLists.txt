@@ -1,0 +1,1 @@
+mocap_add_filter_plugin(apf SOURCES apf.cpp)

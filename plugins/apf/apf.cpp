@@ -1,0 +1,95 @@
+// apf: the annealed particle filter (Deutscher & Reid).
+//
+// Each frame runs `layers` annealing layers on the whole body. In layer m the particles are
+// resampled, propagated with a spread shrunk by `shrink`^m, and weighed with w^beta_m, beta_m
+// chosen so that the survival rate (effective sample size / N) is `survival`: coarse
+// smoothed likelihoods first, sharper ones after. The estimate is the weighted mean of the last
+// layer (angles and the root's rotation averaged as such).
+//
+// Options ([filter] table):
+//   particles   = 250    particles per layer
+//   layers      = 4      annealing layers per frame
+//   survival    = 0.5    target survival rate of each layer
+//   shrink      = 0.5    factor on the spread from one layer to the next
+//   sigma_scale = 1.0    spread of the first layer, in units of half the largest expected motion
+//
+// If no particle overlaps the data, the filter says so, keeps its last estimate and widens
+// its search (up to 4x) until it finds the person again.
+#include "mocap/body_model.h"
+#include "mocap/config.h"
+#include "mocap/error.h"
+#include "mocap/evaluator.h"
+#include "mocap/particles.h"
+#include "mocap/plugin.h"
+
+#include <cmath>
+
+namespace {
+
+using namespace mocap;
+
+class AnnealedParticleFilter final : public Filter {
+ public:
+  explicit AnnealedParticleFilter(const FilterSetup& s)
+      : body_(*s.body),
+        seed_(s.seed),
+        n_(int(s.options->get_in_range("particles", std::int64_t(250), 1, 10'000'000))),
+        layers_(int(s.options->get_in_range("layers", std::int64_t(4), 1, 100))),
+        survival_(s.options->get_in_range("survival", 0.5, 0.01, 1.0)),
+        shrink_(s.options->get_in_range("shrink", 0.5, 0.01, 1.0)),
+        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)) {}
+
+  void reset(const Eigen::VectorXd& q) override {
+    body_.check_pose(q, "apf: initial pose");
+    estimate_ = body_.clamp(q);
+    X_ = estimate_.replicate(1, n_);
+    propagate(X_, sigma_, body_, seed_, 0, rng_stage(RngStep::Init));
+    w_ = Eigen::VectorXd::Constant(n_, 1.0 / n_);
+    expand_ = 1.0;
+  }
+
+  Estimate step(const FrameContext& f) override {
+    if (X_.cols() == 0) throw Error("step() before reset()");
+    Estimate e;
+    Eigen::VectorXd lw;
+    for (int m = 0; m < layers_; ++m) {
+      Rng rng(seed_, std::uint64_t(f.frame), rng_stage(RngStep::Resample, std::uint32_t(m)), 0);
+      const std::vector<int> idx = systematic_resample(w_, n_, rng);
+      Eigen::MatrixXd Y(X_.rows(), n_);
+      for (int j = 0; j < n_; ++j) Y.col(j) = X_.col(idx[std::size_t(j)]);
+      propagate(Y, sigma_ * (expand_ * std::pow(shrink_, m)), body_, seed_, std::uint64_t(f.frame),
+                rng_stage(RngStep::Propagate, std::uint32_t(m)));
+      f.evaluator->evaluate(Y, -1, lw);
+      X_ = std::move(Y);
+      w_ = normalized_weights(lw, beta_for_survival(lw, survival_));
+      e.evaluations += n_;
+    }
+    e.best_log_weight = lw.maxCoeff();
+    if (e.best_log_weight <= -1.0) {
+      e.degenerate = true;
+      e.note = "no particle overlaps the data: holding the last estimate and widening the search";
+      expand_ = std::min(4.0, expand_ * 2);
+      w_.setConstant(1.0 / n_);
+      e.pose = estimate_;
+      return e;
+    }
+    expand_ = 1.0;
+    estimate_ = weighted_mean(X_, w_, body_);
+    e.pose = estimate_;
+    return e;
+  }
+
+ private:
+  const BodyModel& body_;
+  std::uint64_t seed_;
+  int n_, layers_;
+  double survival_, shrink_;
+  Eigen::VectorXd sigma_;
+  Eigen::MatrixXd X_;
+  Eigen::VectorXd w_, estimate_;
+  double expand_ = 1.0;
+};
+
+}  // namespace
+
+MOCAP_EXPORT_FILTER(AnnealedParticleFilter, "apf", "annealed particle filter (Deutscher & Reid), 250 particles x 4 layers")

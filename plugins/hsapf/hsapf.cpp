@@ -1,0 +1,142 @@
+// hsapf: the hierarchical-structure annealed particle filter of Canton-Ferrer, Casas and
+// Pardàs (section 4.1): structural annealing over the models H0 ⊂ H1 ⊂ ... of the SHBM.
+//
+// Each model H_i keeps its own particle set. Per frame:
+//   - H0: its set is resampled, propagated with sigma on its DoFs (eq. 3) and weighed with
+//     H0's likelihood (eq. 4; only H0's links are scored);
+//   - H_i, i > 0: the crossover G (crossover.h) combines the filtered set of H_{i-1} with the
+//     set of H_i from t-1, then propagation with diag(alpha^i sigma_H0, ..., sigma_Hi) (eq. 6)
+//     and weighing with H_i's likelihood (eq. 7);
+//   - back-propagation: the last model's filtered set is carried back through G into every
+//     lower model (its variables are a superset of theirs), closing the loop;
+//   - the estimate is the weighted mean of the last model's set (angles and the root's
+//     rotation averaged as such).
+// Weights are the likelihood raised to a power chosen, as in the APF, for a survival rate.
+//
+// Options ([filter] table):
+//   particles    = [250, 500, 250]  particles of each model, one count per model
+//   alpha        = 0.5              eq. 6's factor on variables filtered by earlier models
+//   survival     = 0.5              target survival rate of each model's weights
+//   high_pairing = 0.8              share of crossover pairs that are high-weight with high-weight
+//   sigma_scale  = 1.0              sigma, in units of half the largest expected motion per DoF
+#include "crossover.h"
+#include "mocap/body_model.h"
+#include "mocap/config.h"
+#include "mocap/error.h"
+#include "mocap/evaluator.h"
+#include "mocap/particles.h"
+#include "mocap/plugin.h"
+
+#include <cmath>
+#include <string>
+
+namespace {
+
+using namespace mocap;
+
+class HierarchicalAnnealedFilter final : public Filter {
+ public:
+  explicit HierarchicalAnnealedFilter(const FilterSetup& s)
+      : body_(*s.body),
+        shbm_(*s.shbm),
+        seed_(s.seed),
+        alpha_(s.options->get_in_range("alpha", 0.5, 0.0, 1.0)),
+        survival_(s.options->get_in_range("survival", 0.5, 0.01, 1.0)),
+        high_(s.options->get_in_range("high_pairing", 0.8, 0.0, 1.0)),
+        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)) {
+    for (const double c : particle_counts(*s.options, shbm_.size())) n_.push_back(int(c));
+  }
+
+  void reset(const Eigen::VectorXd& q) override {
+    body_.check_pose(q, "hsapf: initial pose");
+    estimate_ = body_.clamp(q);
+    X_.clear();
+    w_.clear();
+    for (int i = 0; i < shbm_.size(); ++i) {
+      Eigen::MatrixXd X = estimate_.replicate(1, n_[std::size_t(i)]);
+      propagate(X, sigma_, body_, seed_, 0, rng_stage(RngStep::Init, std::uint32_t(i)));
+      X_.push_back(std::move(X));
+      w_.push_back(Eigen::VectorXd::Constant(n_[std::size_t(i)], 1.0 / n_[std::size_t(i)]));
+    }
+    expand_ = 1.0;
+  }
+
+  Estimate step(const FrameContext& f) override {
+    if (X_.empty()) throw Error("step() before reset()");
+    const int m = shbm_.size();
+    const auto frame = std::uint64_t(f.frame);
+    Estimate e;
+    Eigen::VectorXd lw;
+    for (int i = 0; i < m; ++i) {
+      const int n = n_[std::size_t(i)];
+      Eigen::MatrixXd Y;
+      if (i == 0) {
+        Rng rng(seed_, frame, rng_stage(RngStep::Resample, 0), 0);
+        const std::vector<int> idx = systematic_resample(w_[0], n, rng);
+        Y.resize(X_[0].rows(), n);
+        for (int j = 0; j < n; ++j) Y.col(j) = X_[0].col(idx[std::size_t(j)]);
+      } else {
+        Y = hsapf::crossover(X_[std::size_t(i - 1)], w_[std::size_t(i - 1)], X_[std::size_t(i)], w_[std::size_t(i)],
+                             shbm_.level(i - 1).dofs, n, high_, seed_, frame, rng_stage(RngStep::Crossover, std::uint32_t(i)));
+      }
+      propagate(Y, hsapf::level_sigma(shbm_, i, sigma_, alpha_) * expand_, body_, seed_, frame,
+                rng_stage(RngStep::Propagate, std::uint32_t(i)));
+      f.evaluator->evaluate(Y, i, lw);
+      X_[std::size_t(i)] = std::move(Y);
+      w_[std::size_t(i)] = normalized_weights(lw, beta_for_survival(lw, survival_));
+      e.evaluations += n;
+    }
+    const Eigen::MatrixXd& last = X_.back();
+    const Eigen::VectorXd& wl = w_.back();
+    e.best_log_weight = lw.maxCoeff();
+    if (e.best_log_weight <= -1.0) {
+      e.degenerate = true;
+      e.note = "no particle overlaps the data: holding the last estimate and widening the search";
+      expand_ = std::min(4.0, expand_ * 2);
+      for (auto& w : w_) w.setConstant(1.0 / double(w.size()));
+      e.pose = estimate_;
+      return e;
+    }
+    expand_ = 1.0;
+    estimate_ = weighted_mean(last, wl, body_);
+    // Back-propagation through G: every lower model takes its variables from the last model's
+    // filtered set (drawn by weight); its own previous values are replaced entirely.
+    for (int i = 0; i + 1 < m; ++i) {
+      X_[std::size_t(i)] = hsapf::crossover(last, wl, X_[std::size_t(i)], w_[std::size_t(i)], shbm_.level(m - 1).dofs,
+                                            n_[std::size_t(i)], 1.0, seed_, frame,
+                                            rng_stage(RngStep::Crossover, std::uint32_t(100 + i)));
+      w_[std::size_t(i)].setConstant(1.0 / n_[std::size_t(i)]);
+    }
+    e.pose = estimate_;
+    return e;
+  }
+
+ private:
+  static std::vector<double> particle_counts(const Config& o, int models) {
+    std::vector<double> c = models == 3 ? std::vector<double>{250, 500, 250}
+                                        : std::vector<double>(std::size_t(models), std::floor(1000.0 / models));
+    if (o.has("particles")) c = o.require<std::vector<double>>("particles");
+    if (int(c.size()) != models)
+      o.fail("particles", "needs one count per model of the hierarchy (" + std::to_string(models) + " models), got " +
+                              std::to_string(c.size()));
+    for (double v : c)
+      if (!(v >= 1 && v <= 1e7 && v == std::floor(v))) o.fail("particles", "counts must be whole numbers from 1 to 10,000,000");
+    return c;
+  }
+
+  const BodyModel& body_;
+  const Shbm& shbm_;
+  std::uint64_t seed_;
+  double alpha_, survival_, high_;
+  Eigen::VectorXd sigma_;
+  std::vector<int> n_;
+  std::vector<Eigen::MatrixXd> X_;
+  std::vector<Eigen::VectorXd> w_;
+  Eigen::VectorXd estimate_;
+  double expand_ = 1.0;
+};
+
+}  // namespace
+
+MOCAP_EXPORT_FILTER(HierarchicalAnnealedFilter, "hsapf",
+                    "hierarchical-structure annealed PF (Canton-Ferrer et al.) over the SHBM, {250, 500, 250} particles")
