@@ -37,3 +37,9 @@ set_tests_properties(install_outoftree PROPERTIES TIMEOUT 300)
 mocap_test(likelihood SOURCES likelihood/test_likelihood.cpp LIBRARIES mocap_likelihood)
 
 mocap_test(carve SOURCES carve/test_carve.cpp LIBRARIES mocap_carve mocap_tool_common opencv_imgproc opencv_imgcodecs fmt::fmt)
+
+mocap_test(plugins SOURCES plugins_module/test_plugins.cpp
+  LIBRARIES mocap_tool_common mocap_likelihood fmt::fmt)
+target_include_directories(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hsapf)
+target_sources(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hsapf/crossover.cpp)
+add_dependencies(test_plugins mocap_plugin_hold mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)

@@ -62,31 +62,45 @@ int run(const std::filesystem::path& config_path, std::optional<int> threads, st
     fmt::print("would track {} frames of {}\n", rc.frames, rc.dataset->string());
     return tools::kOk;
   }
-  // The built-in scene: another subject (the body varied by 10%) standing mid-stride, as a
-  // voxel grid; the filter tracks it from a standing pose for the configured frames.
-  const Eigen::VectorXd truth = tools::walking_pose(body);
-  const VoxelGrid grid = tools::person_grid(body, truth, rc.voxel_size, rc.seed);
-  likelihood::OverlapLikelihood lik(body, shbm, rc.likelihood);
-  lik.set_grid(&grid);
-  ParticleEvaluator evaluator(rc.threads);
-  evaluator.set_likelihood(&lik);
-  fmt::print("  scene     built-in: a person in a 3 x 3 x 2 m volume, {:.0f} mm voxels, {} occupied\n",
-             rc.voxel_size * 1000, grid.count());
+  // The built-in scene: another subject (the body varied by 10%) walking through the volume,
+  // voxelized frame by frame with holes and spurious foreground; the filter starts from the
+  // true first pose and is scored against the subject's own joints.
+  const BodyModel subject = body.varied(rc.seed, 0.10);
   const int frames = rc.frames > 0 ? rc.frames : 40;
-  filter->reset(body.standing_pose());
-  const auto t0 = std::chrono::steady_clock::now();
-  double first = 0, last = 0;
+  likelihood::OverlapLikelihood lik(body, shbm, rc.likelihood);
+  ParticleEvaluator evaluator(rc.threads);
+  fmt::print("  scene     built-in: a person walking through a 3 x 3 x 2 m volume, {:.0f} mm voxels, {} frames\n",
+             rc.voxel_size * 1000, frames);
+  filter->reset(tools::walking_motion(body, 0));
+  double make_s = 0, track_s = 0, error_sum = 0, error_sq = 0;
   std::int64_t evaluations = 0;
+  int degenerate = 0;
   for (int f = 0; f < frames; ++f) {
+    const Eigen::VectorXd truth = tools::walking_motion(body, f);
+    auto t0 = std::chrono::steady_clock::now();
+    const VoxelGrid grid = tools::person_grid(subject, truth, rc.voxel_size, rc.seed, rc.seed + std::uint64_t(f) + 1);
+    auto t1 = std::chrono::steady_clock::now();
+    lik.set_grid(&grid);
+    evaluator.set_likelihood(&lik);
     const Estimate e = filter->step(FrameContext{f, &evaluator});
+    auto t2 = std::chrono::steady_clock::now();
+    make_s += std::chrono::duration<double>(t1 - t0).count();
+    track_s += std::chrono::duration<double>(t2 - t1).count();
     evaluations += e.evaluations;
-    if (f == 0) first = e.best_log_weight;
-    last = e.best_log_weight;
+    degenerate += e.degenerate;
+    // HumanEva's error: the mean distance of the 15 joints (mm), here to the subject's joints.
+    const auto est = body.joint_positions(e.pose), ref = subject.joint_positions(truth);
+    double mean = 0;
+    for (std::size_t j = 0; j < est.size(); ++j) mean += (est[j] - ref[j]).norm() * 1000 / double(est.size());
+    error_sum += mean;
+    error_sq += mean * mean;
   }
-  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  fmt::print("tracked {} frames with '{}' in {:.3f} s ({:.0f} frames/s), {} likelihood evaluations\n", frames,
-             filter->name(), dt, frames / std::max(dt, 1e-9), evaluations);
-  fmt::print("  eq. 8 weight of the estimate: first frame {:.4f}, last frame {:.4f}\n", std::exp(first), std::exp(last));
+  const double mu = error_sum / frames, sd = std::sqrt(std::max(0.0, error_sq / frames - mu * mu));
+  fmt::print("tracked {} frames with '{}': mean joint error {:.1f} mm (sd {:.1f} mm), {} likelihood evaluations a frame\n",
+             frames, filter->name(), mu, sd, evaluations / frames);
+  fmt::print("  time      scene {:.3f} s, tracking {:.3f} s ({:.1f} frames/s){}\n", make_s, track_s,
+             frames / std::max(track_s, 1e-9),
+             degenerate ? fmt::format(", {} frames without overlap", degenerate) : std::string());
   return tools::kOk;
 }
 

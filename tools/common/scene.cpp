@@ -21,7 +21,30 @@ Eigen::VectorXd walking_pose(const BodyModel& body, double x, double y) {
   return body.clamp(q);
 }
 
-VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double voxel_size, std::uint64_t seed) {
+Eigen::VectorXd walking_motion(const BodyModel& body, int frame, double fps) {
+  const double t = frame / fps, phase = 2 * std::numbers::pi * t / 1.1;
+  constexpr double deg = std::numbers::pi / 180;
+  Eigen::VectorXd q = body.standing_pose(0.0, -0.8 + 1.1 * t);
+  auto set = [&](const char* name, double degrees) {
+    if (const int i = body.dof_index(name); i >= 0) q[i] = degrees * deg;
+  };
+  const double s = std::sin(phase), c = std::cos(phase);
+  set("lhip_flex", 22 * s);
+  set("rhip_flex", -22 * s);
+  set("lknee_flex", 30 * std::max(0.0, -c) + 5);
+  set("rknee_flex", 30 * std::max(0.0, c) + 5);
+  set("lshoulder_flex", -18 * s);
+  set("rshoulder_flex", 18 * s);
+  set("lelbow_flex", 20 - 10 * s);
+  set("relbow_flex", 20 + 10 * s);
+  set("spine_twist", 5 * s);
+  if (const int z = body.dof_index("root_tz"); z >= 0) q[z] += 0.015 * std::cos(2 * phase);
+  return body.clamp(q);
+}
+
+VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double voxel_size, std::uint64_t seed,
+                      std::uint64_t noise_seed) {
+  if (noise_seed == ~std::uint64_t(0)) noise_seed = seed;
   const VoxelGrid empty = VoxelGrid::covering({-1.5, -1.5, 0.0}, {1.5, 1.5, 2.0}, voxel_size);
   const BodyModel subject = body.varied(seed, 0.10);
   std::vector<LinkPose> lp(std::size_t(subject.link_count()));
@@ -30,7 +53,7 @@ VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double
   for (int l = 0; l < subject.link_count(); ++l) all[std::size_t(l)] = l;
   likelihood::pose_shapes(subject, pose.data(), all, lp, shapes);
   VoxelGrid g = likelihood::reference_rasterize(empty, shapes);
-  Rng rng(seed, 0, rng_stage(RngStep::User, 2), 0);
+  Rng rng(noise_seed, 0, rng_stage(RngStep::User, 2), 0);
   const auto root = g.index_of(pose.head<3>());
   const int r = int(0.6 / voxel_size);
   for (int y = 0; y < g.ny(); ++y)

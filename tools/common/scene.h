@@ -18,10 +18,16 @@ namespace mocap::tools {
 /// A mid-stride walking pose of `body`, standing at (x, y).
 Eigen::VectorXd walking_pose(const BodyModel& body, double x = 0, double y = 0);
 
+/// A procedural walk of `body`: at `fps`, 1.1 m/s along +y from y = -0.8 m, with a 1.1 s
+/// stride cycle (hips, knees, shoulders, elbows, a little trunk twist and bounce).
+Eigen::VectorXd walking_motion(const BodyModel& body, int frame, double fps = 25.0);
+
 /// The occupancy grid of a person in the 3 x 3 x 2 m volume [-1.5, 1.5]^2 x [0, 2]: another
-/// subject (the body varied by 10%) in `pose`, voxelized by the reference rasterizer, with
-/// 2% holes and scattered spurious foreground near the person (seeded).
-VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double voxel_size, std::uint64_t seed);
+/// subject (the body varied by 10%, from `seed`) in `pose`, voxelized by the reference
+/// rasterizer, with 2% holes and scattered spurious foreground near the person (from
+/// `noise_seed`, by default `seed`).
+VoxelGrid person_grid(const BodyModel& body, const Eigen::VectorXd& pose, double voxel_size, std::uint64_t seed,
+                      std::uint64_t noise_seed = ~std::uint64_t(0));
 
 /// `n` poses around `centre`, each DoF moved by N(0, (motion / 2)^2) like propagated particles.
 Eigen::MatrixXd perturbed_poses(const BodyModel& body, const Eigen::VectorXd& centre, int n, std::uint64_t seed);
