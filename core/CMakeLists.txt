@@ -7,6 +7,7 @@ add_library(mocap_core SHARED
   src/camera.cpp
   src/camera_io.cpp
   src/config.cpp
+  src/dataset.cpp
   src/evaluator.cpp
   src/log.cpp
   src/particles.cpp

@@ -1,0 +1,107 @@
+// The dataset reader and the CSV formats of poses and joints.
+#include "mocap/camera.h"
+#include "mocap/dataset.h"
+#include "mocap/error.h"
+#include "support/test_paths.h"
+
+#include <doctest/doctest.h>
+
+#include <fstream>
+
+using namespace mocap;
+
+namespace {
+
+const BodyModel& body() {
+  static const BodyModel b = BodyModel::load(test::config_dir() / "body" / "default.toml");
+  return b;
+}
+
+std::filesystem::path make_dataset(const std::string& name, const std::string& extra_camera = "",
+                                   const std::string& top = "frames = 3\n") {
+  const auto dir = test::scratch_dir("dataset-" + name);
+  std::filesystem::create_directories(dir / "calib");
+  Camera c = look_at("C1", {2.5, 2.2, 2.5}, {0, 0, 0.9}, 584, 640, 480);
+  write_opencv_camera(c, dir / "calib" / "C1.yml");
+  std::ofstream(dir / "dataset.toml") << "name = \"" << name << "\"\nfps = 60\n" << top
+                                      << "[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\nvoxel_size = 0.02\n"
+                                         "[[camera]]\nname = \"C1\"\ncalibration = \"calib/C1.yml\"\nmasks = \"masks/C1/%04d.png\"\n"
+                                      << extra_camera;
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("a valid dataset reads whole") {
+  const Dataset d = Dataset::load(make_dataset("ok"));
+  CHECK(d.name == "ok");
+  CHECK(d.fps == 60);
+  CHECK(d.frames == 3);
+  REQUIRE(d.cameras.size() == 1);
+  CHECK(d.cameras[0].camera.width == 640);
+  CHECK(d.mask_path(0, 2).filename() == "0002.png");
+  CHECK(d.image_path(0, 2).empty());
+  CHECK(frame_file("img_%06d.bmp", 42) == "img_000042.bmp");
+}
+
+TEST_CASE("dataset errors name the file, line and key") {
+  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("noframes", "", "")), doctest::Contains("key 'frames': is required"), Error);
+  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("badsize", "width = 800\n")),
+                       doctest::Contains("key 'camera[0].width': image size 800x480 differs from the calibration's 640x480"), Error);
+  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("typo", "maskz = \"x\"\n")), doctest::Contains("unknown key 'camera[0].maskz'"),
+                       Error);
+  {
+    const auto dir = make_dataset("nocal");
+    std::filesystem::remove(dir / "calib" / "C1.yml");
+    CHECK_THROWS_WITH_AS(Dataset::load(dir), doctest::Contains("key 'camera[0].calibration'"), Error);
+  }
+  {
+    const auto dir = make_dataset("pattern");
+    std::ofstream(dir / "dataset.toml", std::ios::app) << "";
+    std::string t;
+    {
+      std::ifstream in(dir / "dataset.toml");
+      std::stringstream ss;
+      ss << in.rdbuf();
+      t = ss.str();
+    }
+    t.replace(t.find("%04d"), 4, "%s");
+    std::ofstream(dir / "dataset.toml") << t;
+    CHECK_THROWS_WITH_AS(Dataset::load(dir), doctest::Contains("only %d fields"), Error);
+  }
+  CHECK_THROWS_WITH_AS(Dataset::load("/no/such/dataset"), doctest::Contains("dataset folder not found"), Error);
+}
+
+TEST_CASE("poses and joints CSV: round trip, units, and bad files") {
+  const auto dir = test::scratch_dir("csv");
+  std::vector<Eigen::VectorXd> poses = {body().standing_pose(), body().standing_pose(0.3, -0.2)};
+  poses[1][body().dof_index("lknee_flex")] = 0.5;
+  write_poses_csv(dir / "poses.csv", body(), poses);
+  const auto back = read_poses_csv(dir / "poses.csv", body(), 2);
+  CHECK((back[1] - poses[1]).cwiseAbs().maxCoeff() < 1e-6);
+  {
+    std::ifstream in(dir / "poses.csv");
+    std::string header, row0;
+    std::getline(in, header);
+    CHECK(header.rfind("frame,root_tx,root_ty", 0) == 0);
+  }
+  std::vector<JointPositions> joints = {body().joint_positions(poses[0]), body().joint_positions(poses[1])};
+  write_joints_csv(dir / "joints.csv", joints);
+  const auto jb = read_joints_csv(dir / "joints.csv", 2);
+  CHECK((jb[1][5] - joints[1][5]).norm() < 1e-6);
+  CHECK_THROWS_WITH_AS(read_joints_csv(dir / "joints.csv", 3), doctest::Contains("2 frames of joints, the dataset has 3"), Error);
+  std::ofstream(dir / "bad.csv") << "frame,pelvis_x\n0,1\n";
+  CHECK_THROWS_WITH_AS(read_joints_csv(dir / "bad.csv"), doctest::Contains("bad.csv:1: the header lacks column 'pelvis_y'"), Error);
+  std::ofstream(dir / "badpose.csv") << "frame,root_tx\n";
+  CHECK_THROWS_WITH_AS(read_poses_csv(dir / "badpose.csv", body()), doctest::Contains("lacks DoF 'root_ty'"), Error);
+  {
+    std::string h = "frame";
+    for (const auto& d : body().dofs()) h += "," + d.name;
+    std::ofstream f(dir / "nan.csv");
+    f << h << "\n0";
+    for (int i = 0; i < body().dof_count(); ++i) f << (i == 4 ? ",abc" : ",0");
+    f << "\n";
+  }
+  CHECK_THROWS_WITH_AS(read_poses_csv(dir / "nan.csv", body()), doctest::Contains("nan.csv:2: column 'root_pitch': 'abc' is not a number"),
+                       Error);
+}
