@@ -1,12 +1,15 @@
 // mocap-run: track a person through a multi-camera dataset with a filter plugin.
 //
 //   mocap-run --config run.toml [--out DIR] [--threads N] [--seed S]
-//   mocap-run --demo [--out DIR]
+//   mocap-run --dataset DIR --filter NAME [--out DIR]
+//   mocap-run --demo
 //   mocap-run --list-plugins
+#include "common/pipeline.h"
 #include "common/run_config.h"
 #include "common/scene.h"
 #include "common/tool_main.h"
 #include "mocap/body_model.h"
+#include "mocap/dataset.h"
 #include "mocap/evaluator.h"
 #include "mocap/likelihood/overlap_likelihood.h"
 #include "mocap/log.h"
@@ -16,7 +19,9 @@
 #include <fmt/format.h>
 #include <fmt/std.h>
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <numbers>
 
 namespace {
@@ -32,8 +37,11 @@ int list_plugins() {
   return tools::kOk;
 }
 
-int run(const std::filesystem::path& config_path, std::optional<int> threads, std::optional<std::uint64_t> seed) {
-  tools::RunConfig rc = tools::read_run_config(config_path);
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop = true; }
+
+int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> threads, std::optional<std::uint64_t> seed,
+        const std::string& out_dir) {
   if (threads) rc.threads = *threads;
   if (seed) rc.seed = *seed;
   const BodyModel body = BodyModel::load(rc.body_file);
@@ -50,7 +58,7 @@ int run(const std::filesystem::path& config_path, std::optional<int> threads, st
   auto filter = loader.create(rc.filter, setup);
   rc.file.check_unused();  // after the plugin has read its options
 
-  fmt::print("mocap-run: config {}\n", config_path.string());
+  fmt::print("mocap-run: config {}\n", config_name);
   fmt::print("  body      {} ({}): {} links, {} DoF\n", body.name(), rc.body_file.string(), body.link_count(),
              body.dof_count());
   for (const auto& lv : shbm.levels())
@@ -59,8 +67,16 @@ int run(const std::filesystem::path& config_path, std::optional<int> threads, st
   fmt::print("  filter    {} from {}: {}\n", filter->name(), filter->origin(), filter->description());
   fmt::print("  seed      {}, threads {}\n", rc.seed, rc.threads == 0 ? std::string("all") : std::to_string(rc.threads));
   if (rc.dataset) {
-    fmt::print("would track {} frames of {}\n", rc.frames, rc.dataset->string());
-    return tools::kOk;
+    const Dataset ds = Dataset::load(*rc.dataset);
+    const std::filesystem::path out = out_dir.empty() ? std::filesystem::path("mocap-out") / ds.name : std::filesystem::path(out_dir);
+    fmt::print("  dataset   {} ({}): {} cameras, {} frames at {} fps\n", ds.name, rc.dataset->string(), ds.cameras.size(),
+               ds.frames, ds.fps);
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    const tools::PipelineResult r = tools::run_pipeline(rc, ds, body, shbm, *filter, out, log, g_stop);
+    fmt::print("outputs   {}: poses.csv, joints.csv, metrics.json ({} frames{})\n", r.out.string(), r.frames_done,
+               r.interrupted ? ", interrupted" : "");
+    return r.interrupted ? tools::kInterrupted : tools::kOk;
   }
   // The built-in scene: another subject (the body varied by 10%) walking through the volume,
   // voxelized frame by frame with holes and spurious foreground; the filter starts from the
@@ -114,7 +130,10 @@ int main(int argc, char** argv) {
     std::optional<int> threads;
     std::optional<std::uint64_t> seed;
     std::string out;
+    std::string dataset, filter_name;
     app.add_option("--config,-c", config, "run config (TOML)");
+    app.add_option("--dataset,-d", dataset, "dataset folder (with --filter: a run with default settings)");
+    app.add_option("--filter,-f", filter_name, "filter plugin for --dataset (spf, apf, hsapf, ...)");
     app.add_flag("--demo", demo, "run the built-in demo (configs/demo.toml)");
     app.add_flag("--list-plugins", list, "list the filter plugins that can be loaded");
     app.add_option("--out,-o", out, "output folder");
@@ -126,11 +145,19 @@ int main(int argc, char** argv) {
       return app.exit(e) == 0 ? tools::kOk : tools::kUsage;
     }
     if (list) return list_plugins();
+    if (!dataset.empty()) {
+      if (!config.empty() || demo) {
+        fmt::print(stderr, "mocap-run: error: --dataset goes with --filter, not with --config or --demo\n");
+        return tools::kUsage;
+      }
+      return run(tools::shortcut_run_config(dataset, filter_name.empty() ? "hsapf" : filter_name), "--dataset " + dataset,
+                 threads, seed, out);
+    }
     if (demo) config = (tools::config_dir() / "demo.toml").string();
     if (config.empty()) {
-      fmt::print(stderr, "mocap-run: error: give --config FILE or --demo (see --help)\n");
+      fmt::print(stderr, "mocap-run: error: give --config FILE, --dataset DIR or --demo (see --help)\n");
       return tools::kUsage;
     }
-    return run(config, threads, seed);
+    return run(tools::read_run_config(config), config, threads, seed, out);
   });
 }

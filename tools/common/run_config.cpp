@@ -41,9 +41,21 @@ RunConfig read_run_config(const std::filesystem::path& path) {
   if (ds.has("path")) r.dataset = ds.require_path("path");
 
   r.likelihood = likelihood::LikelihoodOptions::from_config(c.table("likelihood"));
+  r.carve = carve::CarveOptions::from_config(c.table("carve"));
+  r.segmentation = carve::SegmentationOptions::from_config(c.table("segmentation"));
 
   const Config demo = c.table("demo");
   r.voxel_size = demo.get_in_range("voxel_size", 0.02, 0.002, 0.2);
+  return r;
+}
+
+RunConfig shortcut_run_config(const std::filesystem::path& dataset, const std::string& filter) {
+  RunConfig r;
+  r.file = Config::parse(fmt::format("[filter]\ntype = \"{}\"\n", filter), "--filter");
+  r.filter_options = r.file.table("filter");
+  r.filter = r.filter_options.require<std::string>("type");
+  r.body_file = config_dir() / "body" / "default.toml";
+  r.dataset = dataset;
   return r;
 }
 

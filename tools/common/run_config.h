@@ -2,6 +2,8 @@
 #pragma once
 
 #include "mocap/config.h"
+#include "mocap/carve/carver.h"
+#include "mocap/carve/segmentation.h"
 #include "mocap/likelihood/overlap_likelihood.h"
 
 #include <cstdint>
@@ -22,11 +24,15 @@ struct RunConfig {
   std::uint64_t seed = 1;                       // [run] seed
   int threads = 0;                              // [run] threads (0: all cores)
   likelihood::LikelihoodOptions likelihood;     // [likelihood]
+  carve::CarveOptions carve;                    // [carve]
+  carve::SegmentationOptions segmentation;      // [segmentation]
   double voxel_size = 0.02;                     // [demo] voxel_size
 };
 
 /// Reads the run config; relative paths are taken from the config file's folder, and a body
 /// file path without a folder is looked up in the shipped configs/body/ too.
 RunConfig read_run_config(const std::filesystem::path& file);
+/// The shortcut `--dataset DIR --filter NAME`: defaults for everything else.
+RunConfig shortcut_run_config(const std::filesystem::path& dataset, const std::string& filter);
 
 }  // namespace mocap::tools

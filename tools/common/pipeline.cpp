@@ -1,0 +1,199 @@
+#include "common/pipeline.h"
+
+#include "mocap/atomic_file.h"
+#include "mocap/carve/carver.h"
+#include "mocap/carve/components.h"
+#include "mocap/carve/mesh.h"
+#include "mocap/carve/segmentation.h"
+#include "mocap/error.h"
+#include "mocap/evaluator.h"
+#include "mocap/likelihood/overlap_likelihood.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+namespace mocap::tools {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Automatic initialisation: a standing pose over the largest carved blob, turned to the yaw
+// (of 24) that the likelihood likes best.
+Eigen::VectorXd automatic_pose(const BodyModel& body, const likelihood::OverlapLikelihood& lik, const VoxelGrid& grid) {
+  const VoxelGrid blob = carve::largest_component(grid);
+  if (blob.count() == 0) throw Error("automatic initialisation: the first frame carves to nothing (no person?)");
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int y = 0; y < blob.ny(); ++y)
+    for (int x = 0; x < blob.nx(); ++x)
+      for (int z = 0; z < blob.nz(); ++z)
+        if (blob.get(x, y, z)) sum += blob.centre(x, y, z);
+  const Eigen::Vector3d c = sum / double(blob.count());
+  auto scratch = lik.make_scratch();
+  Eigen::VectorXd best = body.standing_pose(c.x(), c.y());
+  double best_w = -1e9;
+  const int yaw = body.dof_index("root_yaw");
+  for (int k = 0; k < 24 && yaw >= 0; ++k) {
+    Eigen::VectorXd q = body.standing_pose(c.x(), c.y());
+    q[yaw] = -std::numbers::pi + 2 * std::numbers::pi * k / 24;
+    q = body.clamp(q);
+    const double w = lik.log_weight(q.data(), -1, *scratch);
+    if (w > best_w) {
+      best_w = w;
+      best = q;
+    }
+  }
+  return best;
+}
+
+double wrapped_deg(double a) { return std::abs(std::remainder(a, 2 * std::numbers::pi)) * 180 / std::numbers::pi; }
+
+}  // namespace
+
+PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm,
+                            FilterHandle& filter, const std::filesystem::path& out, Logger& log,
+                            const std::atomic<bool>& stop) {
+  PipelineResult result;
+  result.out = out;
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) throw Error(fmt::format("{}: cannot create the output folder: {}", out.string(), ec.message()));
+  const int frames = rc.frames > 0 ? std::min(rc.frames, ds.frames) : ds.frames;
+
+  std::vector<Camera> cams;
+  for (const auto& c : ds.cameras) cams.push_back(c.camera);
+  std::vector<carve::Mesh> meshes;
+  for (const auto& o : ds.occluders) meshes.push_back(carve::read_obj(o.mesh, o.unit_scale));
+  const VoxelGrid volume = VoxelGrid::covering(ds.volume_min, ds.volume_max, ds.voxel_size);
+  carve::CarveOptions co = rc.carve;
+  co.threads = rc.threads;
+  carve::SilhouetteCarver carver(cams, volume, meshes, co);
+  for (const auto& n : carver.notes()) log.warn(n);
+  std::vector<carve::Segmenter> segmenters;
+  for (const auto& c : ds.cameras) {
+    segmenters.emplace_back(rc.segmentation);
+    if (!c.masks) {
+      std::vector<cv::Mat> bg;
+      for (const auto& b : c.background) bg.push_back(carve::read_image(b, c.camera.width, c.camera.height));
+      segmenters.back().train(bg);
+    }
+  }
+  likelihood::OverlapLikelihood lik(body, shbm, rc.likelihood);
+  ParticleEvaluator evaluator(rc.threads);
+
+  std::optional<std::vector<JointPositions>> truth_joints;
+  if (ds.joints) truth_joints = read_joints_csv(*ds.joints, ds.frames);
+  std::optional<std::vector<Eigen::VectorXd>> truth_angles;
+  if (ds.angles) truth_angles = read_poses_csv(*ds.angles, body, ds.frames);
+
+  double t_segment = 0, t_carve = 0, t_track = 0, t_write = 0;
+  std::vector<Eigen::VectorXd> poses;
+  std::vector<JointPositions> joints;
+  std::vector<double> joint_err, angle_err;
+  std::vector<double> per_joint(15, 0.0);
+  VoxelGrid grid;
+  const auto t_start = Clock::now();
+  for (int f = 0; f < frames && !stop; ++f) {
+    auto t0 = Clock::now();
+    std::vector<cv::Mat> masks(ds.cameras.size());
+    for (std::size_t c = 0; c < ds.cameras.size(); ++c) {
+      const auto& dc = ds.cameras[c];
+      const auto path = dc.masks ? ds.mask_path(int(c), f) : ds.image_path(int(c), f);
+      if (!std::filesystem::exists(path)) {
+        log.warn(fmt::format("frame {}: {} is missing; camera {} sits this frame out", f, path.string(), dc.camera.name));
+        continue;
+      }
+      try {
+        masks[c] = dc.masks ? carve::read_mask(path, dc.camera.width, dc.camera.height)
+                            : segmenters[c].apply(carve::read_image(path, dc.camera.width, dc.camera.height));
+      } catch (const Error& e) {
+        log.warn(fmt::format("frame {}: {}; camera {} sits this frame out", f, e.what(), dc.camera.name));
+      }
+    }
+    auto t1 = Clock::now();
+    t_segment += std::chrono::duration<double>(t1 - t0).count();
+    const carve::CarveReport rep = carver.carve(masks, grid);
+    auto t2 = Clock::now();
+    t_carve += std::chrono::duration<double>(t2 - t1).count();
+    lik.set_grid(&grid);
+    evaluator.set_likelihood(&lik);
+    if (f == 0) {
+      Eigen::VectorXd q0;
+      if (ds.initial_pose) q0 = read_poses_csv(*ds.initial_pose, body, 1)[0];
+      else if (truth_angles) q0 = (*truth_angles)[0];
+      else q0 = automatic_pose(body, lik, grid);
+      filter.reset(q0);
+    }
+    const Estimate e = filter.step({f, &evaluator});
+    t_track += since(t2);
+    if (e.degenerate || !e.note.empty()) log.warn(fmt::format("frame {}: {}", f, e.note));
+    poses.push_back(e.pose);
+    joints.push_back(body.joint_positions(e.pose));
+    if (truth_joints) {
+      double m = 0;
+      for (std::size_t j = 0; j < 15; ++j) {
+        const double d = (joints.back()[j] - (*truth_joints)[std::size_t(f)][j]).norm() * 1000;
+        m += d / 15;
+        per_joint[j] += d;
+      }
+      joint_err.push_back(m);
+    }
+    if (truth_angles) {
+      double m = 0;
+      int n = 0;
+      for (int d = 0; d < body.dof_count(); ++d) {
+        const Dof& dof = body.dofs()[std::size_t(d)];
+        if (!dof.rotational() || dof.link == 0) continue;  // joint angles, not the root
+        m += wrapped_deg(e.pose[d] - (*truth_angles)[std::size_t(f)][d]);
+        ++n;
+      }
+      angle_err.push_back(m / std::max(n, 1));
+    }
+    result.frames_done = f + 1;
+    if ((f + 1) % 10 == 0 || f + 1 == frames)
+      std::fprintf(stderr, "\rmocap-run: frame %d/%d, %.1f frames/s%s", f + 1, frames, (f + 1) / since(t_start),
+                   rep.warnings.empty() ? "" : " (cameras missing)");
+  }
+  std::fprintf(stderr, "\n");
+  result.interrupted = stop && result.frames_done < frames;
+  const auto tw = Clock::now();
+  write_poses_csv(out / "poses.csv", body, poses);
+  write_joints_csv(out / "joints.csv", joints);
+  auto mean_sd = [](const std::vector<double>& v) {
+    double m = 0, s = 0;
+    for (double x : v) m += x / double(v.size());
+    for (double x : v) s += (x - m) * (x - m) / double(v.size());
+    return std::pair{m, std::sqrt(s)};
+  };
+  const int n = result.frames_done;
+  std::string metrics = fmt::format("{{\n  \"filter\": \"{}\",\n  \"frames\": {},\n  \"interrupted\": {},\n  \"fps\": {:.2f},\n"
+                                    "  \"evaluations_per_frame\": {}",
+                                    filter.name(), n, result.interrupted, n / std::max(t_track, 1e-9),
+                                    n ? evaluator.evaluations() / n : 0);
+  if (!joint_err.empty()) {
+    const auto [m, s] = mean_sd(joint_err);
+    metrics += fmt::format(",\n  \"mean_joint_error_mm\": {:.3f},\n  \"std_joint_error_mm\": {:.3f},\n  \"per_joint_error_mm\": {{", m, s);
+    for (std::size_t j = 0; j < 15; ++j)
+      metrics += fmt::format("{}\"{}\": {:.3f}", j ? ", " : "", kJointNames[j], per_joint[j] / std::max(n, 1));
+    metrics += "}";
+  }
+  if (!angle_err.empty()) {
+    const auto [m, s] = mean_sd(angle_err);
+    metrics += fmt::format(",\n  \"mean_angle_error_deg\": {:.3f},\n  \"std_angle_error_deg\": {:.3f}", m, s);
+  }
+  metrics += fmt::format(",\n  \"seconds\": {{\"segment\": {:.3f}, \"carve\": {:.3f}, \"track\": {:.3f}}}\n}}\n", t_segment,
+                         t_carve, t_track);
+  write_text_atomically(out / "metrics.json", metrics);
+  t_write = since(tw);
+  log.info(fmt::format("{} frames in {}: segment {:.2f} s, carve {:.2f} s, track {:.2f} s ({:.1f} frames/s), write {:.2f} s",
+                       n, out.string(), t_segment, t_carve, t_track, n / std::max(t_track, 1e-9), t_write));
+  if (!joint_err.empty()) log.info(fmt::format("mean joint error {:.1f} mm", mean_sd(joint_err).first));
+  return result;
+}
+
+}  // namespace mocap::tools
