@@ -62,6 +62,13 @@ std::vector<int> systematic_resample(const Eigen::VectorXd& w, int n, Rng& rng) 
   return idx;
 }
 
+Eigen::MatrixXd resampled(const Eigen::MatrixXd& X, const Eigen::VectorXd& w, int n, Rng& rng) {
+  const std::vector<int> idx = systematic_resample(w, n, rng);
+  Eigen::MatrixXd Y(X.rows(), n);
+  for (int j = 0; j < n; ++j) Y.col(j) = X.col(idx[std::size_t(j)]);
+  return Y;
+}
+
 void propagate(Eigen::MatrixXd& X, const Eigen::VectorXd& sigma, const BodyModel& body, std::uint64_t seed,
                std::uint64_t frame, std::uint64_t stage) {
   const int d = body.dof_count();

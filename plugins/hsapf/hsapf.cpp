@@ -58,7 +58,7 @@ class HierarchicalAnnealedFilter final : public Filter {
       X_.push_back(std::move(X));
       w_.push_back(Eigen::VectorXd::Constant(n_[std::size_t(i)], 1.0 / n_[std::size_t(i)]));
     }
-    expand_ = 1.0;
+    recovery_.reset();
   }
 
   Estimate step(const FrameContext& f) override {
@@ -72,14 +72,12 @@ class HierarchicalAnnealedFilter final : public Filter {
       Eigen::MatrixXd Y;
       if (i == 0) {
         Rng rng(seed_, frame, rng_stage(RngStep::Resample, 0), 0);
-        const std::vector<int> idx = systematic_resample(w_[0], n, rng);
-        Y.resize(X_[0].rows(), n);
-        for (int j = 0; j < n; ++j) Y.col(j) = X_[0].col(idx[std::size_t(j)]);
+        Y = resampled(X_[0], w_[0], n, rng);
       } else {
         Y = hsapf::crossover(X_[std::size_t(i - 1)], w_[std::size_t(i - 1)], X_[std::size_t(i)], w_[std::size_t(i)],
                              shbm_.level(i - 1).dofs, n, high_, seed_, frame, rng_stage(RngStep::Crossover, std::uint32_t(i)));
       }
-      propagate(Y, hsapf::level_sigma(shbm_, i, sigma_, alpha_) * expand_, body_, seed_, frame,
+      propagate(Y, hsapf::level_sigma(shbm_, i, sigma_, alpha_) * recovery_.factor(), body_, seed_, frame,
                 rng_stage(RngStep::Propagate, std::uint32_t(i)));
       f.evaluator->evaluate(Y, i, lw);
       X_[std::size_t(i)] = std::move(Y);
@@ -89,15 +87,13 @@ class HierarchicalAnnealedFilter final : public Filter {
     const Eigen::MatrixXd& last = X_.back();
     const Eigen::VectorXd& wl = w_.back();
     e.best_log_weight = lw.maxCoeff();
-    if (e.best_log_weight <= -1.0) {
+    if (recovery_.lost(e.best_log_weight)) {
       e.degenerate = true;
-      e.note = "no particle overlaps the data: holding the last estimate and widening the search";
-      expand_ = std::min(4.0, expand_ * 2);
+      e.note = Recovery::kNote;
       for (auto& w : w_) w.setConstant(1.0 / double(w.size()));
       e.pose = estimate_;
       return e;
     }
-    expand_ = 1.0;
     estimate_ = weighted_mean(last, wl, body_);
     // Back-propagation through G: every lower model takes its variables from the last model's
     // filtered set (drawn by weight); its own previous values are replaced entirely.
@@ -133,7 +129,7 @@ class HierarchicalAnnealedFilter final : public Filter {
   std::vector<Eigen::MatrixXd> X_;
   std::vector<Eigen::VectorXd> w_;
   Eigen::VectorXd estimate_;
-  double expand_ = 1.0;
+  Recovery recovery_;
 };
 
 }  // namespace

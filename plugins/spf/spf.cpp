@@ -37,16 +37,14 @@ class StandardParticleFilter final : public Filter {
     X_ = estimate_.replicate(1, n_);
     propagate(X_, sigma_, body_, seed_, 0, rng_stage(RngStep::Init));
     w_ = Eigen::VectorXd::Constant(n_, 1.0 / n_);
-    expand_ = 1.0;
+    recovery_.reset();
   }
 
   Estimate step(const FrameContext& f) override {
     if (X_.cols() == 0) throw Error("step() before reset()");
     Rng rng(seed_, std::uint64_t(f.frame), rng_stage(RngStep::Resample), 0);
-    const std::vector<int> idx = systematic_resample(w_, n_, rng);
-    Eigen::MatrixXd Y(X_.rows(), n_);
-    for (int j = 0; j < n_; ++j) Y.col(j) = X_.col(idx[std::size_t(j)]);
-    propagate(Y, sigma_ * expand_, body_, seed_, std::uint64_t(f.frame), rng_stage(RngStep::Propagate));
+    Eigen::MatrixXd Y = resampled(X_, w_, n_, rng);
+    propagate(Y, sigma_ * recovery_.factor(), body_, seed_, std::uint64_t(f.frame), rng_stage(RngStep::Propagate));
     Eigen::VectorXd lw;
     f.evaluator->evaluate(Y, -1, lw);
     X_ = std::move(Y);
@@ -54,15 +52,13 @@ class StandardParticleFilter final : public Filter {
     Estimate e;
     e.evaluations = n_;
     e.best_log_weight = lw.maxCoeff();
-    if (e.best_log_weight <= -1.0) {  // no particle overlaps the data
+    if (recovery_.lost(e.best_log_weight)) {
       e.degenerate = true;
-      e.note = "no particle overlaps the data: holding the last estimate and widening the search";
-      expand_ = std::min(4.0, expand_ * 2);
+      e.note = Recovery::kNote;
       w_.setConstant(1.0 / n_);
       e.pose = estimate_;
       return e;
     }
-    expand_ = 1.0;
     estimate_ = weighted_mean(X_, w_, body_);
     e.pose = estimate_;
     return e;
@@ -76,7 +72,7 @@ class StandardParticleFilter final : public Filter {
   Eigen::VectorXd sigma_;
   Eigen::MatrixXd X_;
   Eigen::VectorXd w_, estimate_;
-  double expand_ = 1.0;
+  Recovery recovery_;
 };
 
 }  // namespace

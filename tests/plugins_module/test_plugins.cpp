@@ -143,3 +143,40 @@ TEST_CASE("options are validated with the file, line and key") {
   CHECK_THROWS_WITH_AS(track("apf", 1, 1, "survival = 2.0\n"), doctest::Contains("key 'survival': value 2 is out of range"), Error);
   CHECK_THROWS_WITH_AS(track("spf", 1, 1, "particels = 10\n"), doctest::Contains("unknown key 'particels'"), Error);
 }
+
+TEST_CASE("a frame with an empty volume: no NaN, the tracker says so and recovers") {
+  const Config cfg = Config::parse("type = \"hsapf\"\n", "test [filter]");
+  StderrLogger log(LogLevel::Error);
+  FilterSetup setup;
+  setup.body = &body();
+  setup.shbm = &body().shbm();
+  setup.options = &cfg;
+  setup.seed = 5;
+  setup.log = &log;
+  PluginLoader loader({test::plugin_dir()});
+  for (const char* name : {"spf", "apf", "hsapf"}) {
+    auto filter = loader.create((test::plugin_dir() / (std::string(name) + ".so")).string(), setup);
+    likelihood::OverlapLikelihood lik(body(), body().shbm());
+    ParticleEvaluator ev(2);
+    filter->reset(tools::walking_motion(body(), 0));
+    const VoxelGrid empty = VoxelGrid::covering({-1.5, -1.5, 0}, {1.5, 1.5, 2}, 0.02);
+    double last_error = 0;
+    for (int f = 0; f < 8; ++f) {
+      const Eigen::VectorXd truth = tools::walking_motion(body(), f);
+      const VoxelGrid full = tools::person_grid(body(), truth, 0.02, 5, 50 + std::uint64_t(f));
+      lik.set_grid(f == 2 || f == 3 ? &empty : &full);
+      ev.set_likelihood(&lik);
+      const Estimate e = filter->step({f, &ev});
+      CHECK(e.pose.allFinite());
+      if (f == 2 || f == 3) {
+        CHECK(e.degenerate);
+        CHECK(e.note.find("no particle overlaps") != std::string::npos);
+      }
+      const auto est = body().joint_positions(e.pose), ref = body().joint_positions(truth);
+      last_error = 0;
+      for (std::size_t j = 0; j < 15; ++j) last_error += (est[j] - ref[j]).norm() / 15;
+    }
+    CAPTURE(name);
+    CHECK(last_error < 0.15);  // found the person again
+  }
+}

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -31,6 +32,31 @@ double beta_for_survival(const Eigen::VectorXd& log_weights, double survival, do
 
 /// Systematic resampling: N indices drawn in proportion to `weights` with one uniform number.
 std::vector<int> systematic_resample(const Eigen::VectorXd& weights, int n, Rng& rng);
+
+/// The columns of `particles` chosen by systematic resampling of `weights` (n of them).
+Eigen::MatrixXd resampled(const Eigen::MatrixXd& particles, const Eigen::VectorXd& weights, int n, Rng& rng);
+
+/// The trackers' shared answer to frames where no particle overlaps the data at all (every
+/// log weight -1: the person left the volume, or the filter lost them): say so, hold the last
+/// estimate, and widen the search (the spread doubles, up to 4x) until the person is found.
+class Recovery {
+ public:
+  static constexpr const char* kNote = "no particle overlaps the data: holding the last estimate and widening the search";
+  /// True when the frame is lost (and widens the search); false resets the spread.
+  bool lost(double best_log_weight) {
+    if (best_log_weight <= -1.0) {
+      factor_ = std::min(4.0, factor_ * 2);
+      return true;
+    }
+    factor_ = 1.0;
+    return false;
+  }
+  double factor() const { return factor_; }
+  void reset() { factor_ = 1.0; }
+
+ private:
+  double factor_ = 1.0;
+};
 
 /// Adds N(0, sigma_i^2) to every DoF i with sigma_i > 0, each particle from its own stream
 /// Rng(seed, frame, stage, j), then clamps into the joint limits.
