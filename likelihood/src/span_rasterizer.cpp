@@ -12,7 +12,7 @@ namespace mocap::likelihood {
 
 // Rows of one shape gathered for the two passes.
 struct RowBatch {
-  static constexpr int kSize = 256;
+  static constexpr int kSize = 2048;  // at least a grid's nx (checked by the rasterizer)
   int n = 0;
   alignas(64) double dx[kSize], dy[kSize];
   alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize];
@@ -31,8 +31,9 @@ struct Target {
   RowBatch* batch;
   const std::uint64_t* z;
   std::uint64_t* d;
-  std::uint32_t* touched;  // room for every word of d
-  std::size_t n_touched;
+  std::uint32_t* row_epoch;  // per z-row: the call that last wrote its words of d
+  std::uint32_t epoch;       // this call
+  std::size_t wpr;
   OverlapCounts counts;
   std::int64_t spans;
 };
@@ -41,38 +42,48 @@ struct Target {
 // escapes), added to the target at the end.
 struct Tally {
   std::int64_t body = 0, overlap = 0, spans = 0;
-  std::size_t touched = 0;
 };
 
 [[gnu::always_inline]] inline void add_word(const Target& t, Tally& c, std::size_t i, std::uint64_t m) {
   const std::uint64_t old = t.d[i];
-  t.touched[c.touched] = std::uint32_t(i);  // kept only if this call is the word's first
-  c.touched += std::size_t((old == 0) & (m != 0));
   const std::uint64_t fresh = m & ~old;
   t.d[i] = old | m;
   c.body += std::popcount(fresh);
   c.overlap += std::popcount(fresh & t.z[i]);
 }
 
+// Adds the span k0..k1 of z-row `row` (its index: iy * nx + ix) to D. The first span a row
+// gets in a call overwrites the row's words of d, so d never needs clearing between calls.
 [[gnu::always_inline]] inline void add_span(const Target& t, Tally& c, std::size_t row, int k0, int k1) {
   ++c.spans;
   const int w0 = k0 >> 6, w1 = k1 >> 6;
   const std::uint64_t lo_mask = ~std::uint64_t(0) << (k0 & 63);
   const std::uint64_t hi_mask = ~std::uint64_t(0) >> (63 - (k1 & 63));
-  if (w0 == w1) {  // the common case; which case a row is runs in long streaks
-    add_word(t, c, row + std::size_t(w0), lo_mask & hi_mask);
+  const std::size_t off = row * t.wpr;
+  if (t.row_epoch[row] != t.epoch) [[likely]] {
+    t.row_epoch[row] = t.epoch;
+    for (std::size_t w = 0; w < t.wpr; ++w) {
+      const int wi = int(w);
+      const std::uint64_t m = wi < w0 || wi > w1 ? 0 : (wi == w0 ? lo_mask : ~std::uint64_t(0)) & (wi == w1 ? hi_mask : ~std::uint64_t(0));
+      t.d[off + w] = m;
+      c.overlap += std::popcount(m & t.z[off + w]);
+    }
+    c.body += k1 - k0 + 1;
     return;
   }
-  add_word(t, c, row + std::size_t(w0), lo_mask);
-  for (int w = w0 + 1; w < w1; ++w) add_word(t, c, row + std::size_t(w), ~std::uint64_t(0));
-  add_word(t, c, row + std::size_t(w1), hi_mask);
+  if (w0 == w1) {  // the common case; which case a row is runs in long streaks
+    add_word(t, c, off + std::size_t(w0), lo_mask & hi_mask);
+    return;
+  }
+  add_word(t, c, off + std::size_t(w0), lo_mask);
+  for (int w = w0 + 1; w < w1; ++w) add_word(t, c, off + std::size_t(w), ~std::uint64_t(0));
+  add_word(t, c, off + std::size_t(w1), hi_mask);
 }
 
 [[gnu::always_inline]] inline void commit(Target& t, const Tally& c) {
   t.counts.body += c.body;
   t.counts.overlap += c.overlap;
   t.spans += c.spans;
-  t.n_touched = c.touched;
 }
 
 [[gnu::always_inline]] inline bool inside(const Target& t, const PosedShape& s, int i, int j, int k) {
@@ -134,9 +145,7 @@ struct Quadric {
   const double A2 = m22 * m00 - m02 * m02, A1 = m22 * m01 - m02 * m12, Ayy = m22 * m11 - m12 * m12;
   const double inv_A2 = 1.0 / A2;
   const double disc_eps = 1e-12 * m22;
-  const int wpr = g.words_per_row();
   Tally c;
-  c.touched = t.n_touched;
   // Each line's footprint first, for all lines at once (vectorised, off the rows' critical
   // path): rows whose centre lies in the footprint, widened by a hair so that rows exactly on
   // its edge are not lost to rounding (they are then settled by the guard below).
@@ -167,7 +176,7 @@ struct Quadric {
       if (flag == 1) {
         double disc, lo, hi;
         row_ends(q, b.dx[r], b.dy[r], disc, lo, hi);
-        const std::size_t row_index = b.row[r] / std::size_t(wpr);
+        const std::size_t row_index = b.row[r];
         const int i = int(row_index % std::size_t(nx)), j = int(row_index / std::size_t(nx));
         if (k0 - lo < kGuard && k0 >= 0 && k0 < nz && !inside(t, s, i, j, k0)) ++k0;
         if (lo - (k0 - 1) < kGuard && k0 - 1 >= 0 && k0 - 1 < nz && inside(t, s, i, j, k0 - 1)) --k0;
@@ -183,16 +192,20 @@ struct Quadric {
   // Gather the footprint's rows into batches, so the passes run over many rows at a time.
   b.n = 0;
   for (int j = j0; j <= j1; ++j) {
-    const int i0 = t.line_i0[j - j0], i1 = t.line_i1[j - j0];
+    const int i0 = t.line_i0[j - j0], n = t.line_i1[j - j0] - i0 + 1;
+    if (n <= 0) continue;
+    if (b.n + n > RowBatch::kSize) flush();
     const double dy = j - gc.y();
-    std::size_t row = g.row_offset(std::max(i0, 0), j);
-    for (int i = i0; i <= i1; ++i, row += std::size_t(wpr)) {
-      const int r = b.n++;
-      b.dx[r] = i - gc.x();
-      b.dy[r] = dy;
-      b.row[r] = row;
-      if (b.n == RowBatch::kSize) flush();
+    const std::size_t row0 = std::size_t(j) * std::size_t(nx) + std::size_t(i0);
+    double* __restrict dx_out = b.dx + b.n;
+    double* __restrict dy_out = b.dy + b.n;
+    std::size_t* __restrict row_out = b.row + b.n;
+    for (int r = 0; r < n; ++r) {
+      dx_out[r] = (i0 + r) - gc.x();
+      dy_out[r] = dy;
+      row_out[r] = row0 + std::size_t(r);
     }
+    b.n += n;
   }
   flush();
   commit(t, c);
@@ -212,7 +225,6 @@ struct Quadric {
   const Eigen::Vector3d dl = s.Rt.col(2) * vs;  // local step per voxel along z
   auto F = [&](int i, int j, int k) { return s.shape->inside_outside(s.to_local(g.centre(i, j, k))); };
   Tally c;
-  c.touched = t.n_touched;
   for (int j = j0; j <= j1; ++j) {
     for (int i = i0; i <= i1; ++i) {
       const Eigen::Vector3d l0 = s.to_local(g.centre(i, j, 0));
@@ -264,7 +276,7 @@ struct Quadric {
         const int m = l + (h - l + 1) / 2;
         if (F(i, j, m) <= 1.0) l = m; else h = m - 1;
       }
-      add_span(t, c, g.row_offset(i, j), first, l);
+      add_span(t, c, std::size_t(j) * std::size_t(nx) + std::size_t(i), first, l);
     }
   }
   commit(t, c);
@@ -285,13 +297,15 @@ void rasterize_all(Target& t, std::span<const PosedShape> shapes) {
 SpanRasterizer::SpanRasterizer(const VoxelGrid& like)
     : d_(like.words().size(), 0), line_i0_(std::size_t(like.ny())), line_i1_(std::size_t(like.ny())),
       batch_(std::make_unique<RowBatch>()) {
-  touched_.assign(d_.size() + 1, 0);
+  row_epoch_.assign(std::size_t(like.nx()) * std::size_t(like.ny()), 0);
 }
 
 SpanRasterizer::~SpanRasterizer() = default;
 SpanRasterizer::SpanRasterizer(SpanRasterizer&&) noexcept = default;
 
 OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedShape> shapes) {
+  if (Z.nx() > RowBatch::kSize)
+    throw Error(fmt::format("span rasterizer: grids wider than {} voxels are not supported", RowBatch::kSize));
   if (Z.words().size() != d_.size())
     throw Error(fmt::format("span rasterizer: grid of {} words, scratch made for {}", Z.words().size(), d_.size()));
 
@@ -299,9 +313,13 @@ OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedSha
     line_i0_.resize(std::size_t(Z.ny()));
     line_i1_.resize(std::size_t(Z.ny()));
   }
-  Target t{Z, line_i0_.data(), line_i1_.data(), batch_.get(), Z.words().data(), d_.data(), touched_.data(), 0, {}, 0};
+  if (++epoch_ == 0) {  // wrapped: every row's words are stale
+    std::fill(row_epoch_.begin(), row_epoch_.end(), 0);
+    epoch_ = 1;
+  }
+  Target t{Z, line_i0_.data(), line_i1_.data(), batch_.get(), Z.words().data(), d_.data(), row_epoch_.data(), epoch_,
+           std::size_t(Z.words_per_row()), {}, 0};
   rasterize_all(t, shapes);
-  for (std::size_t w = 0; w < t.n_touched; ++w) d_[touched_[w]] = 0;
   spans_ = t.spans;
   return t.counts;
 }

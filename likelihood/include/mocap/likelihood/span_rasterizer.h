@@ -5,7 +5,8 @@
 // footprint of rows from the projected ellipse) and by a search with the inside-outside
 // function for other exponents (convex shapes meet a line in one interval). Intervals are
 // OR-ed into a per-thread bit grid shaped like Z, so a voxel inside two shapes counts once,
-// and only the bits new to D are counted against Z. Voxel centres within 1e-6 voxel of an
+// and only the bits new to D are counted against Z (a row's first span in a call simply
+// overwrites its words, so the bit grid is never cleared). Voxel centres within 1e-6 voxel of an
 // analytic boundary are decided by the inside-outside function itself, so the counts equal
 // the reference's (reference.h) exactly, ties included.
 #pragma once
@@ -34,8 +35,9 @@ class SpanRasterizer {
   std::int64_t last_spans() const { return spans_; }
 
  private:
-  std::vector<std::uint64_t> d_;        // D as bits, all zero between calls
-  std::vector<std::uint32_t> touched_;  // words of d_ set by this call
+  std::vector<std::uint64_t> d_;           // D as bits; a row's words are valid when its epoch is this call's
+  std::vector<std::uint32_t> row_epoch_;   // per z-row: the call that last wrote it
+  std::uint32_t epoch_ = 0;
   std::vector<std::int32_t> line_i0_, line_i1_;  // each line's first and last row
   std::unique_ptr<RowBatch> batch_;
   std::int64_t spans_ = 0;
