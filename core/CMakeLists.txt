@@ -4,6 +4,7 @@ add_library(mocap_core SHARED
   src/atomic_file.cpp
   src/body_model.cpp
   src/bvh.cpp
+  src/bvh_writer.cpp
   src/camera.cpp
   src/camera_io.cpp
   src/config.cpp

@@ -74,7 +74,8 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     const tools::PipelineResult r = tools::run_pipeline(rc, ds, body, shbm, *filter, out, log, g_stop);
-    fmt::print("outputs   {}: poses.csv, joints.csv, metrics.json ({} frames{})\n", r.out.string(), r.frames_done,
+    fmt::print("outputs   {}: poses.csv, joints.csv, motion.bvh, angles.png, metrics.json, overlays/ ({} frames{})\n",
+               r.out.string(), r.frames_done,
                r.interrupted ? ", interrupted" : "");
     return r.interrupted ? tools::kInterrupted : tools::kOk;
   }

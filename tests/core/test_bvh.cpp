@@ -142,3 +142,31 @@ TEST_CASE("malformed BVH files name the line and the problem") {
                          Error);
   }
 }
+
+TEST_CASE("a body model's motion written as BVH reads back to the same joint positions") {
+  const BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
+  std::vector<Eigen::VectorXd> poses = {body.standing_pose(0.2, -0.1), body.standing_pose(0.5, 0.3)};
+  poses[1][body.dof_index("root_yaw")] = 2.5;
+  poses[1][body.dof_index("root_pitch")] = 0.3;
+  poses[1][body.dof_index("lknee_flex")] = 1.1;
+  poses[1][body.dof_index("rshoulder_abduct")] = 0.7;
+  poses[1][body.dof_index("spine_flex")] = 0.4;
+  const auto file = test::scratch_dir("bvh-write") / "motion.bvh";
+  write_body_bvh(file, body, poses, 25.0);
+  BvhReadOptions o;
+  o.skip_tpose = false;
+  const BvhMotion m = read_bvh(file, o);
+  CHECK(m.frames() == 2);
+  CHECK(m.frame_time == doctest::Approx(0.04));
+  for (int f = 0; f < 2; ++f) {
+    const auto links = body.forward(poses[std::size_t(f)]);
+    const auto p = m.positions(f);
+    for (int l = 0; l < body.link_count(); ++l) {
+      const int j = m.joint_index(body.links()[std::size_t(l)].name);
+      REQUIRE(j >= 0);
+      const Eigen::Vector3d y_up = p[std::size_t(j)];
+      const Eigen::Vector3d z_up(y_up.x(), -y_up.z(), y_up.y());  // back from (x, z, -y)
+      CHECK((z_up - links[std::size_t(l)].p).norm() < 1e-5);
+    }
+  }
+}

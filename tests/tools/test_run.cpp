@@ -1,6 +1,7 @@
 // mocap-run as a user runs it: on a dataset folder (rendered masks of a walking subject with
 // ground truth), with each tracker, a missing frame of one camera, and bad input.
 #include "common/scene.h"
+#include "mocap/bvh.h"
 #include "mocap/camera.h"
 #include "mocap/dataset.h"
 #include "support/test_paths.h"
@@ -93,6 +94,11 @@ TEST_CASE("swapping trackers is one argument; each writes poses, joints and metr
     CHECK(json_number(m, "frames") == kFrames);
     CHECK(read_poses_csv(out / "poses.csv", body(), kFrames).size() == kFrames);
     CHECK(read_joints_csv(out / "joints.csv", kFrames).size() == kFrames);
+    BvhReadOptions keep;
+    keep.skip_tpose = false;
+    CHECK(read_bvh(out / "motion.bvh", keep).frames() == kFrames);
+    CHECK(!cv::imread((out / "angles.png").string()).empty());
+    CHECK(!cv::imread((out / "overlays" / "00000_C1.png").string()).empty());
   }
 }
 

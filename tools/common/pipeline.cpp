@@ -1,5 +1,8 @@
 #include "common/pipeline.h"
 
+#include "common/outputs.h"
+#include "mocap/bvh.h"
+
 #include "mocap/atomic_file.h"
 #include "mocap/carve/carver.h"
 #include "mocap/carve/components.h"
@@ -154,6 +157,19 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
       }
       angle_err.push_back(m / std::max(n, 1));
     }
+    if (rc.overlay_every > 0 && f % rc.overlay_every == 0) {
+      std::filesystem::create_directories(out / "overlays");
+      for (std::size_t c = 0; c < ds.cameras.size(); ++c) {
+        const auto& dc = ds.cameras[c];
+        cv::Mat picture;
+        if (dc.images && std::filesystem::exists(ds.image_path(int(c), f)))
+          picture = carve::read_image(ds.image_path(int(c), f), dc.camera.width, dc.camera.height);
+        else if (!masks[c].empty())
+          picture = masks[c] / 2;  // the mask, dimmed
+        if (!picture.empty())
+          write_overlay(out / "overlays" / fmt::format("{:05d}_{}.png", f, dc.camera.name), picture, dc.camera, body, e.pose);
+      }
+    }
     result.frames_done = f + 1;
     if ((f + 1) % 10 == 0 || f + 1 == frames)
       std::fprintf(stderr, "\rmocap-run: frame %d/%d, %.1f frames/s%s", f + 1, frames, (f + 1) / since(t_start),
@@ -164,6 +180,8 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
   const auto tw = Clock::now();
   write_poses_csv(out / "poses.csv", body, poses);
   write_joints_csv(out / "joints.csv", joints);
+  write_body_bvh(out / "motion.bvh", body, poses, ds.fps);
+  write_angles_plot(out / "angles.png", body, poses, truth_angles ? &*truth_angles : nullptr, ds.fps);
   auto mean_sd = [](const std::vector<double>& v) {
     double m = 0, s = 0;
     for (double x : v) m += x / double(v.size());

@@ -26,6 +26,7 @@ struct RunConfig {
   likelihood::LikelihoodOptions likelihood;     // [likelihood]
   carve::CarveOptions carve;                    // [carve]
   carve::SegmentationOptions segmentation;      // [segmentation]
+  int overlay_every = 25;                       // [output] overlay_every (0: no overlays)
   double voxel_size = 0.02;                     // [demo] voxel_size
 };
 

@@ -7,6 +7,8 @@
 // endings both read. Every error names the file, the line and the problem.
 #pragma once
 
+#include "mocap/body_model.h"
+
 #include <Eigen/Core>
 
 #include <filesystem>
@@ -50,6 +52,13 @@ struct BvhMotion {
 };
 
 BvhMotion read_bvh(const std::filesystem::path& file, const BvhReadOptions& options = {});
+
+/// Writes a body model's motion as BVH, atomically: one BVH joint per link (OFFSETs in metres,
+/// rotation channels as the body file lists them, "-x" axes written with the sign flipped),
+/// End Sites at the tip joints, the root's position and Z-X-Y orientation in a y-up world as
+/// BVH tools (Blender's importer) expect: (x, y, z) of mocap become (x, z, -y).
+void write_body_bvh(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& poses,
+                    double fps);
 /// The same from text (`source` names it in messages).
 BvhMotion parse_bvh(const std::string& text, const std::string& source, const BvhReadOptions& options = {});
 
