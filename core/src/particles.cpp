@@ -83,6 +83,19 @@ void propagate(Eigen::MatrixXd& X, const Eigen::VectorXd& sigma, const BodyModel
   }
 }
 
+void finish_frame(Estimate& e, double best_log_weight, const Eigen::MatrixXd& X, Eigen::VectorXd& w,
+                  Eigen::VectorXd& estimate, Recovery& recovery, const BodyModel& body) {
+  e.best_log_weight = best_log_weight;
+  if (recovery.lost(best_log_weight)) {
+    e.degenerate = true;
+    e.note = Recovery::kNote;
+    w.setConstant(1.0 / double(w.size()));
+  } else {
+    estimate = weighted_mean(X, w, body);
+  }
+  e.pose = estimate;
+}
+
 Eigen::VectorXd default_sigma(const BodyModel& body) {
   Eigen::VectorXd s(body.dof_count());
   for (int i = 0; i < body.dof_count(); ++i) s[i] = 0.5 * body.dofs()[std::size_t(i)].motion;

@@ -86,15 +86,11 @@ class HierarchicalAnnealedFilter final : public Filter {
     }
     const Eigen::MatrixXd& last = X_.back();
     const Eigen::VectorXd& wl = w_.back();
-    e.best_log_weight = lw.maxCoeff();
-    if (recovery_.lost(e.best_log_weight)) {
-      e.degenerate = true;
-      e.note = Recovery::kNote;
+    finish_frame(e, lw.maxCoeff(), last, w_.back(), estimate_, recovery_, body_);
+    if (e.degenerate) {
       for (auto& w : w_) w.setConstant(1.0 / double(w.size()));
-      e.pose = estimate_;
       return e;
     }
-    estimate_ = weighted_mean(last, wl, body_);
     // Back-propagation through G: every lower model takes its variables from the last model's
     // filtered set (drawn by weight); its own previous values are replaced entirely.
     for (int i = 0; i + 1 < m; ++i) {
@@ -103,7 +99,6 @@ class HierarchicalAnnealedFilter final : public Filter {
                                             rng_stage(RngStep::Crossover, std::uint32_t(100 + i)));
       w_[std::size_t(i)].setConstant(1.0 / n_[std::size_t(i)]);
     }
-    e.pose = estimate_;
     return e;
   }
 

@@ -51,16 +51,7 @@ class StandardParticleFilter final : public Filter {
     w_ = normalized_weights(lw, beta_);
     Estimate e;
     e.evaluations = n_;
-    e.best_log_weight = lw.maxCoeff();
-    if (recovery_.lost(e.best_log_weight)) {
-      e.degenerate = true;
-      e.note = Recovery::kNote;
-      w_.setConstant(1.0 / n_);
-      e.pose = estimate_;
-      return e;
-    }
-    estimate_ = weighted_mean(X_, w_, body_);
-    e.pose = estimate_;
+    finish_frame(e, lw.maxCoeff(), X_, w_, estimate_, recovery_, body_);
     return e;
   }
 

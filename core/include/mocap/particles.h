@@ -9,6 +9,7 @@
 #pragma once
 
 #include "mocap/body_model.h"
+#include "mocap/filter.h"
 #include "mocap/rng.h"
 
 #include <Eigen/Core>
@@ -57,6 +58,12 @@ class Recovery {
  private:
   double factor_ = 1.0;
 };
+
+/// Closes a frame from the final particle set (X, w): the weighted mean becomes `estimate`, or,
+/// when `recovery` finds the frame lost, the last estimate is held, the frame flagged and `w`
+/// made uniform. Fills e.pose, e.best_log_weight, e.degenerate and e.note.
+void finish_frame(Estimate& e, double best_log_weight, const Eigen::MatrixXd& X, Eigen::VectorXd& w,
+                  Eigen::VectorXd& estimate, Recovery& recovery, const BodyModel& body);
 
 /// Adds N(0, sigma_i^2) to every DoF i with sigma_i > 0, each particle from its own stream
 /// Rng(seed, frame, stage, j), then clamps into the joint limits.
