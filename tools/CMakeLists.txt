@@ -1,5 +1,5 @@
 # Command-line programs, built into build/bin.
-add_library(mocap_tool_common STATIC common/tool_main.cpp common/run_config.cpp common/scene.cpp common/pipeline.cpp common/outputs.cpp)
+add_library(mocap_tool_common STATIC common/tool_main.cpp common/run_config.cpp common/scene.cpp common/pipeline.cpp common/outputs.cpp common/mask_noise.cpp)
 target_include_directories(mocap_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(mocap_tool_common PUBLIC
   MOCAP_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
