@@ -2,6 +2,7 @@
 
 #include "mocap/config.h"
 #include "mocap/error.h"
+#include "occluder_scene.h"
 
 #include <Eigen/Geometry>
 #include <embree3/rtcore.h>
@@ -75,7 +76,7 @@ void check_device(RTCDevice device, const char* what) {
 }
 
 RTCGeometry triangle_geometry(RTCDevice device, const std::vector<Eigen::Vector3f>& v,
-                              const std::vector<std::array<unsigned, 3>>& tris, bool collect = true) {
+                              const std::vector<std::array<unsigned, 3>>& tris) {
   RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
   auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                                          3 * sizeof(float), std::max<std::size_t>(v.size(), 1)));
@@ -93,7 +94,7 @@ RTCGeometry triangle_geometry(RTCDevice device, const std::vector<Eigen::Vector3
   }
   for (std::size_t i = 0; i < tris.size(); ++i)
     for (int k = 0; k < 3; ++k) ib[3 * i + std::size_t(k)] = tris[i][std::size_t(k)];
-  if (collect) rtcSetGeometryIntersectFilterFunction(g, collect_hit);
+  rtcSetGeometryIntersectFilterFunction(g, collect_hit);
   rtcCommitGeometry(g);
   return g;
 }
@@ -385,7 +386,6 @@ struct SilhouetteCarver::Impl {
     RTCGeometry fg = triangle_geometry(device, v, t);
     rtcAttachGeometryByID(scene, fg, kFrustum);
     rtcReleaseGeometry(fg);
-    RTCScene occ = nullptr;
     if (!occluders.empty()) {
       v.clear();
       t.clear();
@@ -393,18 +393,8 @@ struct SilhouetteCarver::Impl {
       RTCGeometry sg = triangle_geometry(device, v, t);
       rtcAttachGeometryByID(scene, sg, kShadow);
       rtcReleaseGeometry(sg);
-      occ = rtcNewScene(device);
-      for (const auto& m : occluders) {
-        std::vector<Eigen::Vector3f> mv;
-        std::vector<std::array<unsigned, 3>> mt;
-        for (const auto& p : m.vertices) mv.push_back(p.cast<float>());
-        for (const auto& tri : m.triangles) mt.push_back({unsigned(tri[0]), unsigned(tri[1]), unsigned(tri[2])});
-        RTCGeometry mg = triangle_geometry(device, mv, mt, false);
-        rtcAttachGeometry(occ, mg);
-        rtcReleaseGeometry(mg);
-      }
-      rtcCommitScene(occ);
     }
+    const OccluderScene occ(occluders);
     rtcCommitScene(scene);
     check_device(device, "building a camera's field of view");
     // Start where the camera sees nothing: far above (behind it or out of its image), else far below.
@@ -426,7 +416,6 @@ struct SilhouetteCarver::Impl {
     }
     if (!ok_up && !ok_down) {
       rtcReleaseScene(scene);
-      if (occ) rtcReleaseScene(occ);
       throw Error(fmt::format("camera {}: sees the whole vertical extent above and below the volume; "
                               "column carving needs one end out of view",
                               cam.name));
@@ -438,23 +427,8 @@ struct SilhouetteCarver::Impl {
         Scratch& s = scratch.local();
         for (int ix = 0; ix < g.nx(); ++ix) {
           const Eigen::Vector3d base = g.centre(ix, iy, 0);
-          bool hidden = false;
-          if (occ) {
-            RTCIntersectContext octx;
-            rtcInitIntersectContext(&octx);
-            RTCRay ray{};
-            const Eigen::Vector3d o(base.x(), base.y(), start), d = c.centre - o;
-            ray.org_x = float(o.x());
-            ray.org_y = float(o.y());
-            ray.org_z = float(o.z());
-            ray.dir_x = float(d.x());
-            ray.dir_y = float(d.y());
-            ray.dir_z = float(d.z());
-            ray.tfar = 1.0f;
-            ray.mask = ~0u;
-            rtcOccluded1(occ, &octx, &ray);
-            hidden = ray.tfar < 0;
-          }
+          // Whether the start is hidden, so that crossing the shadow volumes toggles from there.
+          bool hidden = occ.blocked({base.x(), base.y(), start}, c.centre);
           const int n = cast_segment(scene, s, {base.x(), base.y(), start}, {base.x(), base.y(), stop}, cam.name.c_str());
           std::uint64_t* row = c.seen.data() + g.row_offset(ix, iy);
           bool in_view = false;
@@ -475,7 +449,6 @@ struct SilhouetteCarver::Impl {
       });
     });
     rtcReleaseScene(scene);
-    if (occ) rtcReleaseScene(occ);
   }
 };
 

@@ -83,6 +83,13 @@ void propagate(Eigen::MatrixXd& X, const Eigen::VectorXd& sigma, const BodyModel
   }
 }
 
+Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& pose, int n, const Eigen::VectorXd& sigma,
+                                  std::uint64_t seed, std::uint32_t index) {
+  Eigen::MatrixXd X = body.clamp(pose).replicate(1, n);
+  propagate(X, sigma, body, seed, 0, rng_stage(RngStep::Init, index));
+  return X;
+}
+
 void finish_frame(Estimate& e, double best_log_weight, const Eigen::MatrixXd& X, Eigen::VectorXd& w,
                   Eigen::VectorXd& estimate, Recovery& recovery, const BodyModel& body) {
   e.best_log_weight = best_log_weight;

@@ -53,9 +53,7 @@ class HierarchicalAnnealedFilter final : public Filter {
     X_.clear();
     w_.clear();
     for (int i = 0; i < shbm_.size(); ++i) {
-      Eigen::MatrixXd X = estimate_.replicate(1, n_[std::size_t(i)]);
-      propagate(X, sigma_, body_, seed_, 0, rng_stage(RngStep::Init, std::uint32_t(i)));
-      X_.push_back(std::move(X));
+      X_.push_back(initial_particles(body_, estimate_, n_[std::size_t(i)], sigma_, seed_, std::uint32_t(i)));
       w_.push_back(Eigen::VectorXd::Constant(n_[std::size_t(i)], 1.0 / n_[std::size_t(i)]));
     }
     recovery_.reset();

@@ -34,8 +34,7 @@ class StandardParticleFilter final : public Filter {
   void reset(const Eigen::VectorXd& q) override {
     body_.check_pose(q, "spf: initial pose");
     estimate_ = body_.clamp(q);
-    X_ = estimate_.replicate(1, n_);
-    propagate(X_, sigma_, body_, seed_, 0, rng_stage(RngStep::Init));
+    X_ = initial_particles(body_, estimate_, n_, sigma_, seed_);
     w_ = Eigen::VectorXd::Constant(n_, 1.0 / n_);
     recovery_.reset();
   }

@@ -59,6 +59,11 @@ class Recovery {
   double factor_ = 1.0;
 };
 
+/// A filter's starting set: n copies of `pose` (clamped into the limits) spread by `sigma`,
+/// from the streams of stage rng_stage(Init, index).
+Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& pose, int n, const Eigen::VectorXd& sigma,
+                                  std::uint64_t seed, std::uint32_t index = 0);
+
 /// Closes a frame from the final particle set (X, w): the weighted mean becomes `estimate`, or,
 /// when `recovery` finds the frame lost, the last estimate is held, the frame flagged and `w`
 /// made uniform. Fills e.pose, e.best_log_weight, e.degenerate and e.note.
