@@ -13,6 +13,7 @@ add_library(mocap_core SHARED
   src/log.cpp
   src/particles.cpp
   src/plugin_loader.cpp
+  src/retarget.cpp
   src/shbm.cpp
   src/voxel_grid.cpp)
 add_library(mocap::core ALIAS mocap_core)

@@ -1,5 +1,6 @@
 #include "mocap/body_model.h"
 
+#include "mocap/atomic_file.h"
 #include "mocap/config.h"
 #include "mocap/error.h"
 #include "mocap/rng.h"
@@ -146,7 +147,7 @@ Eigen::VectorXd BodyModel::clamp(const Eigen::VectorXd& q) const {
   return out;
 }
 
-BodyModel BodyModel::varied(std::uint64_t seed, double fraction) const {
+BodyModel BodyModel::varied(std::uint64_t seed, double fraction, bool lengths) const {
   if (!(fraction >= 0 && fraction < 1)) throw Error(fmt::format("body variation {} must lie in [0, 1)", fraction));
   BodyModel b = *this;
   Rng rng(seed, 0, rng_stage(RngStep::User, 1), 0);
@@ -155,11 +156,13 @@ BodyModel BodyModel::varied(std::uint64_t seed, double fraction) const {
   for (std::size_t l = 0; l < b.links_.size(); ++l) {
     Link& link = b.links_[l];
     length[l] = factor();
+    if (!lengths) length[l] = 1.0;
     link.offset *= link.parent >= 0 ? length[std::size_t(link.parent)] : 1.0;
     if (link.shape) {
       auto& s = *link.shape;
-      s.centre *= length[l];
-      s.semi_axes.z() *= length[l];
+      const double along = lengths ? length[l] : factor();
+      s.centre *= along;
+      s.semi_axes.z() *= along;
       const double girth = factor();
       s.semi_axes.x() *= girth;
       s.semi_axes.y() *= girth;
@@ -169,6 +172,48 @@ BodyModel BodyModel::varied(std::uint64_t seed, double fraction) const {
   }
   for (auto& j : b.joints_) j.at *= length[std::size_t(j.link)];
   b.name_ = fmt::format("{} (varied by up to {:.0f}%, seed {})", name_, 100 * fraction, seed);
+  return b;
+}
+
+BodyScales BodyScales::ones(int links) {
+  BodyScales s;
+  s.offset.assign(std::size_t(links), Eigen::Vector3d::Ones());
+  s.site.fill(Eigen::Vector3d::Ones());
+  return s;
+}
+
+BodyModel BodyModel::with_scales(const BodyScales& scales, std::string name) const {
+  if (scales.offset.size() != links_.size())
+    throw Error(fmt::format("{} link scales given, body '{}' has {} links", scales.offset.size(), name_, links_.size()));
+  auto check = [](const Eigen::Vector3d& s) {
+    if (!(s.minCoeff() > 0 && s.allFinite())) throw Error("body scales must be positive and finite");
+  };
+  for (const auto& s : scales.offset) check(s);
+  for (const auto& s : scales.site) check(s);
+  BodyModel b = *this;
+  // Per link: its longest vector (a child's offset or a joint site), before and after.
+  std::vector<double> before(links_.size(), 0.0), after(links_.size(), 0.0);
+  auto note = [&](int l, const Eigen::Vector3d& v, const Eigen::Vector3d& s) {
+    if (v.norm() > before[std::size_t(l)]) {
+      before[std::size_t(l)] = v.norm();
+      after[std::size_t(l)] = v.cwiseProduct(s).norm();
+    }
+  };
+  for (std::size_t l = 0; l < links_.size(); ++l) {
+    b.links_[l].offset = links_[l].offset.cwiseProduct(scales.offset[l]);
+    if (links_[l].parent >= 0) note(links_[l].parent, links_[l].offset, scales.offset[l]);
+  }
+  for (std::size_t j = 0; j < joints_.size(); ++j) {
+    b.joints_[j].at = joints_[j].at.cwiseProduct(scales.site[j]);
+    note(joints_[j].link, joints_[j].at, scales.site[j]);
+  }
+  for (std::size_t l = 0; l < links_.size(); ++l)
+    if (b.links_[l].shape && before[l] > 0) {
+      const double r = after[l] / before[l];
+      b.links_[l].shape->centre *= r;
+      b.links_[l].shape->semi_axes.z() *= r;
+    }
+  b.name_ = std::move(name);
   return b;
 }
 
@@ -238,5 +283,51 @@ JointPositions BodyModel::joint_positions(const std::vector<LinkPose>& links) co
 }
 
 JointPositions BodyModel::joint_positions(const Eigen::VectorXd& q) const { return joint_positions(forward(q)); }
+
+}  // namespace mocap
+
+namespace mocap {
+
+void BodyModel::save(const std::filesystem::path& file) const {
+  auto vec = [](const Eigen::Vector3d& v) { return fmt::format("[{}, {}, {}]", v.x(), v.y(), v.z()); };
+  auto quoted = [](const std::string& s) {
+    std::string out = "\"";
+    for (const char c : s) {
+      if (c == '"' || c == '\\') out += '\\';
+      out += c;
+    }
+    return out + "\"";
+  };
+  std::string t = fmt::format("# Written by mocap (BodyModel::save); format: docs/body-model.md.\nname = {}\n", quoted(name_));
+  for (const Link& l : links_) {
+    t += fmt::format("\n[[link]]\nname = {}\n", quoted(l.name));
+    if (l.parent >= 0) t += fmt::format("parent = {}\n", quoted(links_[std::size_t(l.parent)].name));
+    t += fmt::format("offset = {}\n", vec(l.offset));
+    if (!l.dofs.empty()) {
+      t += "dof = [\n";
+      for (const int d : l.dofs) {
+        const Dof& dof = dofs_[std::size_t(d)];
+        static constexpr const char* kAxis[] = {"tx", "ty", "tz", "x", "y", "z"};
+        const double unit = dof.rotational() ? 180.0 / std::numbers::pi : 1.0;
+        t += fmt::format("  {{ name = {}, axis = \"{}{}\", min = {}, max = {}, motion = {} }},\n", quoted(dof.name),
+                         dof.sign < 0 ? "-" : "", kAxis[int(dof.type)], dof.min * unit, dof.max * unit, dof.motion * unit);
+      }
+      t += "]\n";
+    }
+    if (l.shape)
+      t += fmt::format("shape = {{ centre = {}, semi_axes = {}, exponents = [{}, {}] }}\n", vec(l.shape->centre),
+                       vec(l.shape->semi_axes), l.shape->e1, l.shape->e2);
+  }
+  t += "\n[joints]\n";
+  for (const JointSite& j : joints_)
+    t += fmt::format("{} = {{ link = {}, at = {} }}\n", j.name, quoted(links_[std::size_t(j.link)].name), vec(j.at));
+  for (const ShbmLevel& level : shbm_.levels()) {
+    t += fmt::format("\n[[shbm]]\nname = {}\nadds = [", quoted(level.name));
+    for (std::size_t i = 0; i < level.new_links.size(); ++i)
+      t += fmt::format("{}{}", i ? ", " : "", quoted(links_[std::size_t(level.new_links[i])].name));
+    t += "]\n";
+  }
+  write_text_atomically(file, t);
+}
 
 }  // namespace mocap

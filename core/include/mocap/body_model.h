@@ -64,6 +64,13 @@ inline constexpr std::array<std::string_view, 15> kJointNames = {
     "rwrist", "lhip",   "lknee", "lankle",    "rhip",   "rknee",  "rankle"};
 using JointPositions = std::array<Eigen::Vector3d, 15>;
 
+/// Per-axis factors on a body's kinematic vectors (see BodyModel::with_scales).
+struct BodyScales {
+  std::vector<Eigen::Vector3d> offset;            // per link, on its offset in the parent's frame
+  std::array<Eigen::Vector3d, 15> site;           // per joint, on its place in its link's frame
+  static BodyScales ones(int links);
+};
+
 class BodyModel {
  public:
   /// Reads a body file (TOML). Every problem is a mocap::Error naming file, line and key.
@@ -90,7 +97,15 @@ class BodyModel {
   /// Another subject of the same build: every link offset, joint site and shape size scaled by
   /// its own factor in [1 - fraction, 1 + fraction], exponents likewise (kept in (0, 2]),
   /// drawn from `seed`. Data made with it is never scored by the model that made it.
-  BodyModel varied(std::uint64_t seed, double fraction) const;
+  /// With `lengths` false only the shapes vary (sizes, centres, exponents); the kinematics
+  /// (offsets, joint sites) stay, so the varied subject's joints are this body's joints.
+  BodyModel varied(std::uint64_t seed, double fraction, bool lengths = true) const;
+  /// This body with each link's offset and each joint site multiplied per axis by its own
+  /// factors: a subject of other proportions (what retargeting fits). A link's shape follows
+  /// the change of its longest vector (centre and long semi-axis).
+  BodyModel with_scales(const BodyScales& scales, std::string name) const;
+  /// Writes this body as a body file (TOML) that load() reads back to the same model, atomically.
+  void save(const std::filesystem::path& file) const;
   bool within_limits(const Eigen::VectorXd& q) const;
   /// Throws mocap::Error if q has the wrong size or a non-finite entry.
   void check_pose(const Eigen::VectorXd& q, std::string_view what) const;
