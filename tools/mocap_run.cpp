@@ -23,6 +23,7 @@
 #include <chrono>
 #include <csignal>
 #include <numbers>
+#include <optional>
 
 namespace {
 
@@ -44,6 +45,11 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
         const std::string& out_dir) {
   if (threads) rc.threads = *threads;
   if (seed) rc.seed = *seed;
+  // A dataset may carry the subject's proportions (body.toml of mocap-synth); a run config's
+  // [body] file wins over it.
+  std::optional<Dataset> dataset;
+  if (rc.dataset) dataset = Dataset::load(*rc.dataset);
+  if (dataset && dataset->body && !rc.body_given) rc.body_file = *dataset->body;
   const BodyModel body = BodyModel::load(rc.body_file);
   const Shbm shbm = rc.shbm_file ? Shbm::load(*rc.shbm_file, body) : body.shbm();
 
@@ -66,8 +72,8 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
                lv.new_dofs.size());
   fmt::print("  filter    {} from {}: {}\n", filter->name(), filter->origin(), filter->description());
   fmt::print("  seed      {}, threads {}\n", rc.seed, rc.threads == 0 ? std::string("all") : std::to_string(rc.threads));
-  if (rc.dataset) {
-    const Dataset ds = Dataset::load(*rc.dataset);
+  if (dataset) {
+    const Dataset& ds = *dataset;
     const std::filesystem::path out = out_dir.empty() ? std::filesystem::path("mocap-out") / ds.name : std::filesystem::path(out_dir);
     fmt::print("  dataset   {} ({}): {} cameras, {} frames at {} fps\n", ds.name, rc.dataset->string(), ds.cameras.size(),
                ds.frames, ds.fps);

@@ -144,6 +144,7 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
     if (!std::filesystem::exists(p)) t.fail(key, fmt::format("'{}' not found", p.string()));
     return p;
   };
+  d.body = optional_file(c, "body");
   d.initial_pose = optional_file(c, "initial_pose");
   const Config gt = c.table("ground_truth");
   d.joints = optional_file(gt, "joints");

@@ -3,6 +3,7 @@
 #include "mocap/error.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -178,15 +179,24 @@ BodyScales fit_scales(const BodyModel& body, const std::vector<Eigen::VectorXd>&
 Retargeting retarget(const BvhMotion& motion, const BodyModel& body, const RetargetOptions& options) {
   if (motion.frames() < 1) throw Error(fmt::format("{}: no frames to retarget", motion.source));
   const auto map = map_bvh_joints(motion);
-  Retargeting out{body, BodyScales::ones(body.link_count()), {}, {}, {}, 0, 0, Eigen::Vector3d::Zero()};
+  Retargeting out{body, BodyScales::ones(body.link_count()), {}, {}, {}, 0, 0, 0, Eigen::Vector3d::Zero()};
   out.joints.resize(std::size_t(motion.frames()));
   double lowest = 1e300;
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
   for (int f = 0; f < motion.frames(); ++f) {
     out.joints[std::size_t(f)] = bvh_joints(motion, map, f);
     for (const auto& p : motion.positions(f)) lowest = std::min(lowest, p.y());
-    lo = lo.cwiseMin(out.joints[std::size_t(f)][0].head<2>());
-    hi = hi.cwiseMax(out.joints[std::size_t(f)][0].head<2>());
+  }
+  const Eigen::Vector2d travel = (out.joints.back()[0] - out.joints.front()[0]).head<2>();
+  if (options.align && travel.norm() >= 0.5) {
+    out.turn = -std::atan2(travel.y(), travel.x());
+    const Eigen::Matrix3d Rz = Eigen::AngleAxisd(out.turn, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    for (auto& frame : out.joints)
+      for (auto& p : frame) p = Rz * p;
+  }
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+  for (const auto& frame : out.joints) {
+    lo = lo.cwiseMin(frame[0].head<2>());
+    hi = hi.cwiseMax(frame[0].head<2>());
   }
   if (options.centre) {
     out.shift.head<2>() = -(lo + hi) / 2;

@@ -74,6 +74,7 @@ TEST_CASE("link scales: a body with other lengths is recovered by the scale fit"
   // The End Sites of the writer sit at the tip joints (head top, wrists, ankles), as retargeting expects.
   RetargetOptions o;
   o.centre = false;
+  o.align = false;
   const Retargeting r = retarget(m, body(), o);
   CHECK(r.mean_residual_mm < 2.0);
   CHECK(r.scales.offset[std::size_t(body().link_index("l_shin"))].z() == doctest::Approx(1.1).epsilon(0.01));

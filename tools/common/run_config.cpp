@@ -31,6 +31,7 @@ RunConfig read_run_config(const std::filesystem::path& path) {
   r.threads = int(run.get_in_range("threads", std::int64_t(0), 0, 1024));
 
   const Config body = c.table("body");
+  r.body_given = body.has("file");
   r.body_file = find_shipped(body, "file", "body", config_dir() / "body" / "default.toml");
   if (body.has("shbm")) r.shbm_file = find_shipped(body, "shbm", "shbm", {});
 

@@ -16,6 +16,7 @@ namespace mocap::tools {
 struct RunConfig {
   Config file = Config::empty();
   std::filesystem::path body_file;              // [body] file
+  bool body_given = false;                      // [body] file was set (else a dataset's own body is used)
   std::optional<std::filesystem::path> shbm_file;  // [body] shbm: another hierarchy
   std::string filter;                           // [filter] type
   Config filter_options = Config::empty();      // the [filter] table (the plugin reads it)

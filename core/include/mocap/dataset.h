@@ -38,6 +38,7 @@ struct Dataset {
   Eigen::Vector3d volume_min = Eigen::Vector3d::Zero(), volume_max = Eigen::Vector3d::Zero();
   double voxel_size = 0.02;
   std::vector<DatasetOccluder> occluders;
+  std::optional<std::filesystem::path> body;          // a body file with the subject's proportions (a hint for trackers)
   std::optional<std::filesystem::path> initial_pose;  // CSV: a header of DoF names, one row (degrees, metres)
   std::optional<std::filesystem::path> joints;        // CSV: frame, then <joint>_x/_y/_z in mm for the 15 joints
   std::optional<std::filesystem::path> angles;        // CSV: frame, then body DoFs (degrees, metres)

@@ -30,7 +30,8 @@ struct RetargetOptions {
   int fit_frames = 40;          // frames (evenly spread) used to fit the limb lengths
   int rounds = 10;              // alternations of scale and angle fits
   bool fit_lengths = true;      // false: keep the body's own lengths
-  bool centre = true;           // move the motion: its mid-sequence root over (0, 0), the lowest joint at 0.05 m
+  bool centre = true;           // move the motion: the root's extent centred over (0, 0), the lowest BVH point at z = 0
+  bool align = true;            // turn the motion about z so that it travels along +x (when it travels 0.5 m or more)
 };
 
 struct Retargeting {
@@ -41,7 +42,8 @@ struct Retargeting {
   std::array<double, 15> residual_mm{};    // mean over frames of each joint's fit error
   double mean_residual_mm = 0;             // mean over joints and frames
   double max_residual_mm = 0;
-  Eigen::Vector3d shift = Eigen::Vector3d::Zero();  // added to every BVH position (centring)
+  double turn = 0;                                  // radians about z, applied first (align)
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();  // then added to every BVH position (centring)
 };
 
 Retargeting retarget(const BvhMotion& motion, const BodyModel& body, const RetargetOptions& options = {});
