@@ -50,7 +50,8 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
   std::optional<Dataset> dataset;
   if (rc.dataset) dataset = Dataset::load(*rc.dataset);
   if (dataset && dataset->body && !rc.body_given) rc.body_file = *dataset->body;
-  const BodyModel body = BodyModel::load(rc.body_file);
+  // The body's per-frame motions are for its motion_fps; a dataset at another rate scales them.
+  const BodyModel body = dataset ? BodyModel::load(rc.body_file).at_frame_rate(dataset->fps) : BodyModel::load(rc.body_file);
   const Shbm shbm = rc.shbm_file ? Shbm::load(*rc.shbm_file, body) : body.shbm();
 
   StderrLogger log;

@@ -44,6 +44,7 @@ BodyModel BodyModel::load(const std::filesystem::path& file) { return from_confi
 BodyModel BodyModel::from_config(const Config& cfg) {
   BodyModel b;
   b.name_ = cfg.get<std::string>("name", "body");
+  b.motion_fps_ = cfg.get_in_range("motion_fps", 25.0, 0.1, 10000.0);
   const auto links = cfg.tables("link");
   if (links.empty()) cfg.fail("link", "a body file needs at least one [[link]]");
   for (const auto& lc : links) {
@@ -175,6 +176,14 @@ BodyModel BodyModel::varied(std::uint64_t seed, double fraction, bool lengths) c
   return b;
 }
 
+BodyModel BodyModel::at_frame_rate(double fps) const {
+  if (!(fps > 0 && std::isfinite(fps))) throw Error(fmt::format("frame rate {} must be positive", fps));
+  BodyModel b = *this;
+  for (auto& d : b.dofs_) d.motion *= motion_fps_ / fps;
+  b.motion_fps_ = fps;
+  return b;
+}
+
 BodyScales BodyScales::ones(int links) {
   BodyScales s;
   s.offset.assign(std::size_t(links), Eigen::Vector3d::Ones());
@@ -298,7 +307,8 @@ void BodyModel::save(const std::filesystem::path& file) const {
     }
     return out + "\"";
   };
-  std::string t = fmt::format("# Written by mocap (BodyModel::save); format: docs/body-model.md.\nname = {}\n", quoted(name_));
+  std::string t = fmt::format("# Written by mocap (BodyModel::save); format: docs/body-model.md.\nname = {}\nmotion_fps = {}\n",
+                              quoted(name_), motion_fps_);
   for (const Link& l : links_) {
     t += fmt::format("\n[[link]]\nname = {}\n", quoted(l.name));
     if (l.parent >= 0) t += fmt::format("parent = {}\n", quoted(links_[std::size_t(l.parent)].name));

@@ -78,6 +78,11 @@ class BodyModel {
   static BodyModel from_config(const Config& config);
 
   const std::string& name() const { return name_; }
+  /// The frame rate the DoFs' `motion` values are given for (body file key motion_fps, 25).
+  double motion_fps() const { return motion_fps_; }
+  /// This body for a sequence at `fps`: every motion scaled by motion_fps() / fps (smooth
+  /// motion changes in proportion to the time between frames).
+  BodyModel at_frame_rate(double fps) const;
   int dof_count() const { return int(dofs_.size()); }
   int link_count() const { return int(links_.size()); }
   const std::vector<Dof>& dofs() const { return dofs_; }
@@ -118,6 +123,7 @@ class BodyModel {
 
  private:
   std::string name_;
+  double motion_fps_ = 25;
   std::vector<Dof> dofs_;
   std::vector<Link> links_;
   std::array<JointSite, 15> joints_;
