@@ -1,5 +1,5 @@
 # Command-line programs, built into build/bin.
-add_library(mocap_tool_common STATIC common/tool_main.cpp common/run_config.cpp common/scene.cpp common/pipeline.cpp common/outputs.cpp common/mask_noise.cpp common/render.cpp common/synth.cpp)
+add_library(mocap_tool_common STATIC common/tool_main.cpp common/run_config.cpp common/scene.cpp common/pipeline.cpp common/outputs.cpp common/mask_noise.cpp common/render.cpp common/synth.cpp common/eval.cpp)
 target_include_directories(mocap_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(mocap_tool_common PUBLIC
   MOCAP_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
@@ -12,7 +12,10 @@ target_link_libraries(mocap-run PRIVATE mocap_tool_common mocap_warnings mocap_c
 add_executable(mocap-synth mocap_synth.cpp)
 target_link_libraries(mocap-synth PRIVATE mocap_tool_common mocap_warnings mocap_codegen)
 
+add_executable(mocap-eval mocap_eval.cpp)
+target_link_libraries(mocap-eval PRIVATE mocap_tool_common mocap_warnings mocap_codegen)
+
 add_executable(mocap-bench mocap_bench.cpp bench/likelihood_bench.cpp bench/carve_bench.cpp)
 target_link_libraries(mocap-bench PRIVATE mocap_tool_common mocap_carve TBB::tbb mocap_warnings mocap_codegen)
 
-install(TARGETS mocap-run mocap-synth mocap-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS mocap-run mocap-synth mocap-eval mocap-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

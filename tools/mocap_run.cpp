@@ -147,25 +147,41 @@ int main(int argc, char** argv) {
     app.add_option("--out,-o", out, "output folder");
     app.add_option("--threads,-j", threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
     app.add_option("--seed", seed, "random seed (overrides [run] seed)");
+    std::optional<int> frames;
+    app.add_option("--frames", frames, "frames to track (overrides [run] frames; 0: all)")->check(CLI::Range(0, 10'000'000));
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
       return app.exit(e) == 0 ? tools::kOk : tools::kUsage;
     }
     if (list) return list_plugins();
-    if (!dataset.empty()) {
-      if (!config.empty() || demo) {
-        fmt::print(stderr, "mocap-run: error: --dataset goes with --filter, not with --config or --demo\n");
+    if (!dataset.empty() && !config.empty()) {
+      // A run config on another dataset (what mocap-eval does): --dataset replaces [dataset] path.
+      if (demo || !filter_name.empty()) {
+        fmt::print(stderr, "mocap-run: error: --config with --dataset takes the filter from the config, not --filter or --demo\n");
         return tools::kUsage;
       }
-      return run(tools::shortcut_run_config(dataset, filter_name.empty() ? "hsapf" : filter_name), "--dataset " + dataset,
-                 threads, seed, out);
+      tools::RunConfig rc = tools::read_run_config(config);
+      rc.dataset = dataset;
+      if (frames) rc.frames = *frames;
+      return run(rc, config, threads, seed, out);
+    }
+    if (!dataset.empty()) {
+      if (demo) {
+        fmt::print(stderr, "mocap-run: error: --dataset goes with --filter or --config, not with --demo\n");
+        return tools::kUsage;
+      }
+      tools::RunConfig rc = tools::shortcut_run_config(dataset, filter_name.empty() ? "hsapf" : filter_name);
+      if (frames) rc.frames = *frames;
+      return run(rc, "--dataset " + dataset, threads, seed, out);
     }
     if (demo) config = (tools::config_dir() / "demo.toml").string();
     if (config.empty()) {
       fmt::print(stderr, "mocap-run: error: give --config FILE, --dataset DIR or --demo (see --help)\n");
       return tools::kUsage;
     }
-    return run(tools::read_run_config(config), config, threads, seed, out);
+    tools::RunConfig rc = tools::read_run_config(config);
+    if (frames) rc.frames = *frames;
+    return run(rc, config, threads, seed, out);
   });
 }

@@ -16,8 +16,11 @@
 // Options ([filter] table):
 //   particles    = [250, 500, 250]  particles of each model, one count per model
 //   alpha        = 0.5              eq. 6's factor on variables filtered by earlier models
-//   survival     = 0.5              target survival rate of each model's weights
-//   high_pairing = 0.8              share of crossover pairs that are high-weight with high-weight
+//   survival     = 0.2              target survival rate of each model's weights
+//   high_pairing = 0.95             share of crossover pairs that are high-weight with high-weight
+// (survival and high_pairing were chosen on CMU 02_01 rendered at 60 fps, 3 seeds: survival
+// 0.5 / 0.3 / 0.2 gave 56 / 45 / 47 mm, and with high_pairing 0.95 instead of 0.8, 44 mm;
+// docs/RESULTS.md.)
 //   sigma_scale  = 1.0              sigma, in units of half the largest expected motion per DoF
 #include "crossover.h"
 #include "mocap/body_model.h"
@@ -41,8 +44,8 @@ class HierarchicalAnnealedFilter final : public Filter {
         shbm_(*s.shbm),
         seed_(s.seed),
         alpha_(s.options->get_in_range("alpha", 0.5, 0.0, 1.0)),
-        survival_(s.options->get_in_range("survival", 0.5, 0.01, 1.0)),
-        high_(s.options->get_in_range("high_pairing", 0.8, 0.0, 1.0)),
+        survival_(s.options->get_in_range("survival", 0.2, 0.01, 1.0)),
+        high_(s.options->get_in_range("high_pairing", 0.95, 0.0, 1.0)),
         sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)) {
     for (const double c : particle_counts(*s.options, shbm_.size())) n_.push_back(int(c));
   }

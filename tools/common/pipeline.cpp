@@ -94,7 +94,7 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
   std::optional<std::vector<Eigen::VectorXd>> truth_angles;
   if (ds.angles) truth_angles = read_poses_csv(*ds.angles, body, ds.frames);
 
-  double t_segment = 0, t_carve = 0, t_track = 0, t_write = 0;
+  double t_decode = 0, t_segment = 0, t_carve = 0, t_track = 0, t_write = 0;
   std::vector<Eigen::VectorXd> poses;
   std::vector<JointPositions> joints;
   std::vector<double> joint_err, angle_err;
@@ -112,14 +112,21 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
         continue;
       }
       try {
-        masks[c] = dc.masks ? carve::read_mask(path, dc.camera.width, dc.camera.height)
-                            : segmenters[c].apply(carve::read_image(path, dc.camera.width, dc.camera.height));
+        const auto td = Clock::now();
+        if (dc.masks) {
+          masks[c] = carve::read_mask(path, dc.camera.width, dc.camera.height);
+          t_decode += since(td);
+        } else {
+          const cv::Mat image = carve::read_image(path, dc.camera.width, dc.camera.height);
+          t_decode += since(td);
+          masks[c] = segmenters[c].apply(image);
+        }
       } catch (const Error& e) {
         log.warn(fmt::format("frame {}: {}; camera {} sits this frame out", f, e.what(), dc.camera.name));
       }
     }
     auto t1 = Clock::now();
-    t_segment += std::chrono::duration<double>(t1 - t0).count();
+    t_segment += std::chrono::duration<double>(t1 - t0).count();  // decoding included here, taken out below
     const carve::CarveReport rep = carver.carve(masks, grid);
     auto t2 = Clock::now();
     t_carve += std::chrono::duration<double>(t2 - t1).count();
@@ -189,10 +196,12 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
     return std::pair{m, std::sqrt(s)};
   };
   const int n = result.frames_done;
+  t_segment -= t_decode;
+  const double processing = t_segment + t_carve + t_track;  // the whole run but image decoding and writing
   std::string metrics = fmt::format("{{\n  \"filter\": \"{}\",\n  \"frames\": {},\n  \"interrupted\": {},\n  \"fps\": {:.2f},\n"
-                                    "  \"evaluations_per_frame\": {}",
+                                    "  \"fps_whole_run\": {:.2f},\n  \"evaluations_per_frame\": {}",
                                     filter.name(), n, result.interrupted, n / std::max(t_track, 1e-9),
-                                    n ? evaluator.evaluations() / n : 0);
+                                    n / std::max(processing, 1e-9), n ? evaluator.evaluations() / n : 0);
   if (!joint_err.empty()) {
     const auto [m, s] = mean_sd(joint_err);
     metrics += fmt::format(",\n  \"mean_joint_error_mm\": {:.3f},\n  \"std_joint_error_mm\": {:.3f},\n  \"per_joint_error_mm\": {{", m, s);
@@ -204,12 +213,21 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
     const auto [m, s] = mean_sd(angle_err);
     metrics += fmt::format(",\n  \"mean_angle_error_deg\": {:.3f},\n  \"std_angle_error_deg\": {:.3f}", m, s);
   }
-  metrics += fmt::format(",\n  \"seconds\": {{\"segment\": {:.3f}, \"carve\": {:.3f}, \"track\": {:.3f}}}\n}}\n", t_segment,
-                         t_carve, t_track);
+  auto list = [](const std::vector<double>& v) {
+    std::string t;
+    for (std::size_t i = 0; i < v.size(); ++i) t += fmt::format("{}{:.3f}", i ? ", " : "", v[i]);
+    return t;
+  };
+  if (!joint_err.empty()) metrics += fmt::format(",\n  \"frame_joint_error_mm\": [{}]", list(joint_err));
+  if (!angle_err.empty()) metrics += fmt::format(",\n  \"frame_angle_error_deg\": [{}]", list(angle_err));
+  metrics += fmt::format(",\n  \"seconds\": {{\"decode\": {:.3f}, \"segment\": {:.3f}, \"carve\": {:.3f}, \"track\": {:.3f}}}\n}}\n",
+                         t_decode, t_segment, t_carve, t_track);
   write_text_atomically(out / "metrics.json", metrics);
   t_write = since(tw);
-  log.info(fmt::format("{} frames in {}: segment {:.2f} s, carve {:.2f} s, track {:.2f} s ({:.1f} frames/s), write {:.2f} s",
-                       n, out.string(), t_segment, t_carve, t_track, n / std::max(t_track, 1e-9), t_write));
+  log.info(fmt::format("{} frames in {}: decode {:.2f} s, segment {:.2f} s, carve {:.2f} s, track {:.2f} s, write {:.2f} s; "
+                       "{:.1f} frames/s tracking, {:.1f} frames/s whole run (decoding and writing aside)",
+                       n, out.string(), t_decode, t_segment, t_carve, t_track, t_write, n / std::max(t_track, 1e-9),
+                       n / std::max(processing, 1e-9)));
   if (!joint_err.empty()) log.info(fmt::format("mean joint error {:.1f} mm", mean_sd(joint_err).first));
   return result;
 }

@@ -1,0 +1,425 @@
+#include "common/eval.h"
+
+#include "common/outputs.h"
+#include "mocap/atomic_file.h"
+#include "mocap/config.h"
+#include "mocap/dataset.h"
+#include "mocap/error.h"
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <mutex>
+#include <spawn.h>
+#include <sstream>
+#include <sys/wait.h>
+#include <thread>
+#include <fcntl.h>
+
+extern char** environ;
+
+namespace mocap::tools {
+
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The few shapes of JSON that mocap-run's metrics.json holds: a number, an array of numbers,
+// an object of numbers, each found by its key.
+std::optional<double> json_number(const std::string& j, const std::string& key) {
+  const auto at = j.find("\"" + key + "\":");
+  if (at == std::string::npos) return std::nullopt;
+  const char* p = j.c_str() + at + key.size() + 3;
+  char* end = nullptr;
+  const double v = std::strtod(p, &end);
+  if (end == p) return std::nullopt;
+  return v;
+}
+
+std::vector<double> json_numbers(const std::string& j, const std::string& key, char open, char close) {
+  std::vector<double> out;
+  const auto at = j.find("\"" + key + "\":");
+  if (at == std::string::npos) return out;
+  auto b = j.find(open, at), e = j.find(close, at);
+  if (b == std::string::npos || e == std::string::npos || e < b) return out;
+  std::string body = j.substr(b + 1, e - b - 1);
+  for (char& c : body)
+    if (c == ',') c = ' ';
+  std::istringstream in(body);
+  std::string tok;
+  while (in >> tok) {
+    if (tok.back() == ':' || tok.front() == '"') {
+      const auto colon = tok.find("\":");
+      if (colon == std::string::npos) continue;
+      tok = tok.substr(colon + 2);
+      if (tok.empty()) continue;
+    }
+    out.push_back(std::strtod(tok.c_str(), nullptr));
+  }
+  return out;
+}
+
+std::string slug(const std::string& s) {
+  std::string out;
+  for (const char c : s) out += std::isalnum(static_cast<unsigned char>(c)) ? char(std::tolower(c)) : '-';
+  return out;
+}
+
+struct MeanSd {
+  double mean = 0, sd = 0;
+};
+MeanSd mean_sd(const std::vector<double>& v) {
+  MeanSd r;
+  if (v.empty()) return r;
+  for (const double x : v) r.mean += x / double(v.size());
+  for (const double x : v) r.sd += (x - r.mean) * (x - r.mean) / double(v.size());
+  r.sd = std::sqrt(r.sd);
+  return r;
+}
+
+// Runs mocap-run with its output into `log`; the exit status, or -signal.
+int spawn(const std::vector<std::string>& args, const std::filesystem::path& log) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw Error(fmt::format("cannot start {}: {}", args[0], std::strerror(rc)));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return WIFSIGNALED(status) ? -WTERMSIG(status) : -1;
+}
+
+std::string last_error_line(const std::filesystem::path& log) {
+  std::istringstream in(slurp(log));
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (line.find("error") != std::string::npos) last = line;
+  }
+  return last;
+}
+
+const cv::Scalar kColours[] = {{40, 40, 200}, {200, 120, 30}, {40, 160, 40}, {160, 40, 160}, {30, 160, 200}, {90, 90, 90}};
+
+void plot_lines(const std::filesystem::path& file, const std::string& title, const std::string& unit,
+                const std::vector<std::string>& names, const std::vector<std::vector<double>>& ys, const std::vector<double>& xs,
+                const std::string& xlabel) {
+  const int W = 900, H = 500, L = 70, R = 20, T = 40, B = 60;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  double lo = 0, hi = 1;
+  for (const auto& y : ys)
+    for (const double v : y) hi = std::max(hi, v);
+  hi *= 1.1;
+  double xlo = xs.empty() ? 0 : xs.front(), xhi = xs.empty() ? 1 : xs.back();
+  if (xhi <= xlo) xhi = xlo + 1;
+  const cv::Rect box(L, T, W - L - R, H - T - B);
+  cv::rectangle(img, box, {0, 0, 0}, 1);
+  const double step = std::pow(10.0, std::floor(std::log10(hi / 2)));
+  for (double t = 0; t <= hi; t += step * (hi / step > 8 ? 2 : 1)) {
+    const int y = box.y + box.height - int((t - lo) / (hi - lo) * box.height);
+    cv::line(img, {box.x, y}, {box.x + box.width, y}, {225, 225, 225}, 1);
+    cv::putText(img, fmt::format("{:g}", t), {5, y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {80, 80, 80}, 1, cv::LINE_AA);
+  }
+  cv::putText(img, title, {L, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(img, unit, {5, T - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(img, fmt::format("{} ({:g} to {:g})", xlabel, xlo, xhi), {L, H - 30}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1,
+              cv::LINE_AA);
+  for (std::size_t k = 0; k < ys.size(); ++k) {
+    const cv::Scalar col = kColours[k % 6];
+    auto pt = [&](std::size_t i) {
+      const double x = (xs[i] - xlo) / (xhi - xlo), y = (ys[k][i] - lo) / (hi - lo);
+      return cv::Point(box.x + int(x * box.width), box.y + box.height - int(y * box.height));
+    };
+    const std::size_t n = std::min(ys[k].size(), xs.size());
+    for (std::size_t i = 1; i < n; ++i) cv::line(img, pt(i - 1), pt(i), col, 2, cv::LINE_AA);
+    if (n == 1) cv::circle(img, pt(0), 4, col, cv::FILLED);
+    cv::putText(img, names[k], {L + 10 + int(k) * 150, H - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, col, 2, cv::LINE_AA);
+  }
+  write_png(file, img);
+}
+
+std::string paper(const std::optional<double>& v) { return v ? fmt::format("{:.2f}", *v) : "-"; }
+
+}  // namespace
+
+Suite Suite::load(const std::filesystem::path& file) {
+  const Config c = Config::load(file);
+  Suite s;
+  s.file = file;
+  s.name = c.get<std::string>("name", file.stem().string());
+  for (const double v : c.get<std::vector<double>>("seeds", {1.0})) {
+    if (!(v >= 0 && v == std::floor(v) && v < 9e15)) c.fail("seeds", "seeds must be whole numbers >= 0");
+    s.seeds.push_back(std::uint64_t(v));
+  }
+  if (s.seeds.empty()) c.fail("seeds", "give at least one seed");
+  s.frames = int(c.get_in_range("frames", std::int64_t(0), 0, 10'000'000));
+  s.parallel = int(c.get_in_range("parallel", std::int64_t(0), 0, 1024));
+  s.threads = int(c.get_in_range("threads", std::int64_t(1), 1, 1024));
+  for (const Config& d : c.tables("dataset")) {
+    SuiteDataset sd;
+    sd.path = d.require_path("path");
+    sd.name = d.get<std::string>("name", sd.path.filename().string());
+    if (!std::filesystem::exists(sd.path / "dataset.toml"))
+      d.fail("path", fmt::format("'{}' is not a dataset folder (no dataset.toml; make it with the suite's script)",
+                                 sd.path.string()));
+    s.datasets.push_back(sd);
+  }
+  for (const Config& t : c.tables("tracker")) {
+    SuiteTracker st;
+    st.name = t.require<std::string>("name");
+    st.config = t.require_path("config");
+    if (!std::filesystem::exists(st.config)) t.fail("config", fmt::format("run config '{}' not found", st.config.string()));
+    if (t.has("paper_mu")) st.paper_mu = t.get_in_range("paper_mu", 0.0, 0.0, 1e6);
+    if (t.has("paper_mu_theta")) st.paper_mu_theta = t.get_in_range("paper_mu_theta", 0.0, 0.0, 1e6);
+    for (const auto& o : s.trackers)
+      if (slug(o.name) == slug(st.name)) t.fail("name", fmt::format("tracker '{}' is named twice", st.name));
+    s.trackers.push_back(st);
+  }
+  if (s.datasets.empty()) c.fail("dataset", "a suite needs at least one [[dataset]]");
+  if (s.trackers.empty()) c.fail("tracker", "a suite needs at least one [[tracker]]");
+  c.check_unused();
+  return s;
+}
+
+RunMetrics read_run_metrics(const std::filesystem::path& file) {
+  RunMetrics m;
+  if (!std::filesystem::exists(file)) {
+    m.error = "no metrics.json";
+    return m;
+  }
+  const std::string j = slurp(file);
+  const auto frames = json_number(j, "frames"), mu = json_number(j, "mean_joint_error_mm");
+  if (!frames || j.find("\"interrupted\": false") == std::string::npos || j.rfind('}') == std::string::npos) {
+    m.error = "metrics.json is incomplete or the run was interrupted";
+    return m;
+  }
+  m.frames = int(*frames);
+  m.mu = mu.value_or(NAN);
+  m.sigma = json_number(j, "std_joint_error_mm").value_or(NAN);
+  m.mu_theta = json_number(j, "mean_angle_error_deg").value_or(NAN);
+  m.sigma_theta = json_number(j, "std_angle_error_deg").value_or(NAN);
+  m.fps = json_number(j, "fps").value_or(NAN);
+  m.fps_whole = json_number(j, "fps_whole_run").value_or(NAN);
+  m.evaluations = json_number(j, "evaluations_per_frame").value_or(NAN);
+  m.per_joint = json_numbers(j, "per_joint_error_mm", '{', '}');
+  m.frame_error = json_numbers(j, "frame_joint_error_mm", '[', ']');
+  m.frame_angle_error = json_numbers(j, "frame_angle_error_deg", '[', ']');
+  if (!mu) {
+    m.error = "the dataset has no ground truth";
+    return m;
+  }
+  m.ok = true;
+  return m;
+}
+
+std::vector<SuiteRun> expand(const Suite& s, const std::filesystem::path& out) {
+  std::vector<SuiteRun> runs;
+  for (int d = 0; d < int(s.datasets.size()); ++d)
+    for (int t = 0; t < int(s.trackers.size()); ++t)
+      for (const auto seed : s.seeds)
+        runs.push_back({d, t, seed,
+                        out / "runs" / slug(s.datasets[std::size_t(d)].name) / slug(s.trackers[std::size_t(t)].name) /
+                            fmt::format("seed-{}", seed)});
+  return runs;
+}
+
+int run_suite(const Suite& s, const EvalOptions& o) {
+  const auto runs = expand(s, o.out);
+  std::vector<RunMetrics> results(runs.size());
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (o.resume) {
+      results[i] = read_run_metrics(runs[i].dir / "metrics.json");
+      if (results[i].ok) continue;
+    }
+    todo.push_back(i);
+  }
+  const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  const int parallel = s.parallel > 0 ? s.parallel : std::max(1, cores / s.threads);
+  if (!o.quiet)
+    fmt::print("mocap-eval: {} runs ({} datasets x {} trackers x {} seeds), {} to do, {} at a time, {} thread{} each\n",
+               runs.size(), s.datasets.size(), s.trackers.size(), s.seeds.size(), todo.size(), parallel, s.threads,
+               s.threads == 1 ? "" : "s");
+  std::atomic<std::size_t> next{0};
+  std::atomic<int> done{0};
+  std::mutex print;
+  auto worker = [&] {
+    for (std::size_t k; (k = next++) < todo.size();) {
+      const std::size_t i = todo[k];
+      const SuiteRun& r = runs[i];
+      std::filesystem::create_directories(r.dir);
+      std::filesystem::remove(r.dir / "metrics.json");
+      std::vector<std::string> args = {o.mocap_run.string(),
+                                       "--config", s.trackers[std::size_t(r.tracker)].config.string(),
+                                       "--dataset", s.datasets[std::size_t(r.dataset)].path.string(),
+                                       "--out", r.dir.string(),
+                                       "--seed", std::to_string(r.seed),
+                                       "--threads", std::to_string(s.threads)};
+      if (s.frames > 0) args.insert(args.end(), {"--frames", std::to_string(s.frames)});
+      const int rc = spawn(args, r.dir / "run.log");
+      results[i] = read_run_metrics(r.dir / "metrics.json");
+      if (rc != 0) {
+        results[i].ok = false;
+        results[i].error = fmt::format("mocap-run exited with {}{}: {}", rc < 0 ? "signal " : "status ", std::abs(rc),
+                                       last_error_line(r.dir / "run.log"));
+      }
+      const int n = ++done;
+      if (!o.quiet) {
+        std::lock_guard lock(print);
+        const auto& m = results[i];
+        fmt::print("  [{}/{}] {} / {} / seed {}: {}\n", n, todo.size(), s.datasets[std::size_t(r.dataset)].name,
+                   s.trackers[std::size_t(r.tracker)].name, r.seed,
+                   m.ok ? fmt::format("mu {:.1f} mm, mu_theta {:.2f} deg, {:.0f} frames/s", m.mu, m.mu_theta, m.fps)
+                        : "FAILED: " + m.error);
+        std::fflush(stdout);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int w = 0; w < parallel; ++w) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  write_report(s, runs, results, o.out);
+  int failed = 0;
+  for (const auto& r : results) failed += !r.ok;
+  return failed;
+}
+
+void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::vector<RunMetrics>& results,
+                  const std::filesystem::path& out) {
+  std::filesystem::create_directories(out);
+  std::string json = fmt::format("{{\n  \"suite\": \"{}\",\n  \"seeds\": [{}],\n  \"datasets\": [", s.name, fmt::join(s.seeds, ", "));
+  std::string md = fmt::format("# {}\n\nμ, σ: mean and standard deviation over frames of the mean error of the 15 joints "
+                               "(mm); μθ, σθ: the same for the mean absolute joint-angle error (degrees; "
+                               "docs/metrics.md). Each cell: mean ± spread (standard deviation) over {} seed{}.\n",
+                               s.name, s.seeds.size(), s.seeds.size() == 1 ? "" : "s");
+  std::string failed_json;
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    if (!results[i].ok)
+      failed_json += fmt::format("{}\n    {{\"dataset\": \"{}\", \"tracker\": \"{}\", \"seed\": {}, \"error\": \"{}\"}}",
+                                 failed_json.empty() ? "" : ",", s.datasets[std::size_t(runs[i].dataset)].name,
+                                 s.trackers[std::size_t(runs[i].tracker)].name, runs[i].seed, [&] {
+                                   std::string e;
+                                   for (const char c : results[i].error) e += c == '"' || c == '\\' ? '\'' : c;
+                                   return e;
+                                 }());
+  for (std::size_t d = 0; d < s.datasets.size(); ++d) {
+    const std::string ds = s.datasets[d].name;
+    md += fmt::format("\n## {}\n\n| tracker | μ (mm) | σ (mm) | μθ (deg) | σθ (deg) | frames/s (tracking) | frames/s (whole run) | "
+                      "evaluations/frame | runs | paper μ | paper μθ |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+                      ds);
+    json += fmt::format("{}\n    {{\"name\": \"{}\", \"trackers\": [", d ? "," : "", ds);
+    std::vector<MeanSd> mus(s.trackers.size()), mts(s.trackers.size());
+    std::vector<std::vector<double>> curves(s.trackers.size());
+    std::vector<std::string> names;
+    for (std::size_t t = 0; t < s.trackers.size(); ++t) {
+      std::vector<double> mu, sg, mt, st, fps, whole, ev, seed_mu;
+      std::vector<double> joints(15, 0.0);
+      std::vector<double> curve;
+      int ok = 0, bad = 0;
+      std::string per_seed;
+      for (std::size_t i = 0; i < runs.size(); ++i) {
+        if (runs[i].dataset != int(d) || runs[i].tracker != int(t)) continue;
+        const RunMetrics& m = results[i];
+        if (!m.ok) {
+          ++bad;
+          continue;
+        }
+        ++ok;
+        mu.push_back(m.mu);
+        sg.push_back(m.sigma);
+        mt.push_back(m.mu_theta);
+        st.push_back(m.sigma_theta);
+        fps.push_back(m.fps);
+        whole.push_back(m.fps_whole);
+        ev.push_back(m.evaluations);
+        per_seed += fmt::format("{}\"{}\": {:.3f}", per_seed.empty() ? "" : ", ", runs[i].seed, m.mu);
+        for (std::size_t j = 0; j < 15 && j < m.per_joint.size(); ++j) joints[j] += m.per_joint[j];
+        if (curve.empty()) curve.assign(m.frame_error.size(), 0.0);
+        for (std::size_t f = 0; f < curve.size() && f < m.frame_error.size(); ++f) curve[f] += m.frame_error[f];
+      }
+      for (auto& v : joints) v /= std::max(ok, 1);
+      for (auto& v : curve) v /= std::max(ok, 1);
+      curves[t] = curve;
+      names.push_back(s.trackers[t].name);
+      mus[t] = mean_sd(mu);
+      mts[t] = mean_sd(mt);
+      const auto f = [](const MeanSd& x, int prec) { return fmt::format("{:.{}f} ± {:.{}f}", x.mean, prec, x.sd, prec); };
+      md += fmt::format("| {} | {} | {} | {} | {} | {:.0f} | {:.0f} | {:.0f} | {}{} | {} | {} |\n", s.trackers[t].name, f(mus[t], 1),
+                        f(mean_sd(sg), 1), f(mts[t], 2), f(mean_sd(st), 2), mean_sd(fps).mean, mean_sd(whole).mean,
+                        mean_sd(ev).mean, ok, bad ? fmt::format(" ({} failed)", bad) : "", paper(s.trackers[t].paper_mu),
+                        paper(s.trackers[t].paper_mu_theta));
+      auto js = [](const MeanSd& x) { return fmt::format("{{\"mean\": {:.3f}, \"sd\": {:.3f}}}", x.mean, x.sd); };
+      std::string pj;
+      for (std::size_t j = 0; j < 15; ++j) pj += fmt::format("{}\"{}\": {:.3f}", j ? ", " : "", kJointNames[j], joints[j]);
+      json += fmt::format("{}\n      {{\"name\": \"{}\", \"runs\": {}, \"failed\": {}, \"mean_joint_error_mm\": {}, "
+                          "\"std_joint_error_mm\": {}, \"mean_angle_error_deg\": {}, \"std_angle_error_deg\": {}, "
+                          "\"evaluations_per_frame\": {:.0f}, \"per_joint_error_mm\": {{{}}}, \"seed_mean_joint_error_mm\": {{{}}}}}",
+                          t ? "," : "", s.trackers[t].name, ok, bad, js(mus[t]), js(mean_sd(sg)), js(mts[t]), js(mean_sd(st)),
+                          mean_sd(ev).mean, pj, per_seed);
+    }
+    json += "],\n      \"reductions\": [";
+    md += "\nRelative reductions (1 - later / earlier), ours and the paper's:\n\n| from → to | μ | μθ | paper μ | paper μθ |\n|---|---|---|---|---|\n";
+    bool first = true;
+    for (std::size_t a = 0; a < s.trackers.size(); ++a)
+      for (std::size_t b = a + 1; b < s.trackers.size(); ++b) {
+        const double rm = 1 - mus[b].mean / mus[a].mean, rt = 1 - mts[b].mean / mts[a].mean;
+        const auto& A = s.trackers[a];
+        const auto& B = s.trackers[b];
+        std::optional<double> pm, pt;
+        if (A.paper_mu && B.paper_mu) pm = 1 - *B.paper_mu / *A.paper_mu;
+        if (A.paper_mu_theta && B.paper_mu_theta) pt = 1 - *B.paper_mu_theta / *A.paper_mu_theta;
+        auto pc = [](const std::optional<double>& v) { return v ? fmt::format("{:.1f}%", 100 * *v) : std::string("-"); };
+        md += fmt::format("| {} → {} | {:.1f}% | {:.1f}% | {} | {} |\n", A.name, B.name, 100 * rm, 100 * rt, pc(pm), pc(pt));
+        json += fmt::format("{}\n        {{\"from\": \"{}\", \"to\": \"{}\", \"mu\": {:.4f}, \"mu_theta\": {:.4f}}}", first ? "" : ",",
+                            A.name, B.name, rm, rt);
+        first = false;
+      }
+    json += "]}";
+    // Error over time (seed mean) and each tracker's Fig. 5 (its first seed's run).
+    std::vector<double> xs;
+    std::size_t longest = 0;
+    for (const auto& c : curves) longest = std::max(longest, c.size());
+    for (std::size_t f = 0; f < longest; ++f) xs.push_back(double(f));
+    const std::string plot = fmt::format("error_{}.png", slug(ds));
+    plot_lines(out / plot, fmt::format("{}: mean joint error per frame (mean over seeds)", ds), "mm", names, curves, xs, "frame");
+    md += fmt::format("\n![error over time]({})\n", plot);
+    for (std::size_t t = 0; t < s.trackers.size(); ++t)
+      for (std::size_t i = 0; i < runs.size(); ++i)
+        if (runs[i].dataset == int(d) && runs[i].tracker == int(t) && results[i].ok &&
+            std::filesystem::exists(runs[i].dir / "angles.png")) {
+          const std::string a = fmt::format("angles_{}_{}.png", slug(ds), slug(s.trackers[t].name));
+          std::filesystem::copy_file(runs[i].dir / "angles.png", out / a, std::filesystem::copy_options::overwrite_existing);
+          md += fmt::format("\n{} (seed {}), elbow and knee angles against the ground truth (the paper's Fig. 5):\n\n![{}]({})\n",
+                            s.trackers[t].name, runs[i].seed, s.trackers[t].name, a);
+          break;
+        }
+  }
+  json += fmt::format("\n  ],\n  \"failed\": [{}\n  ]\n}}\n", failed_json);
+  if (!failed_json.empty()) {
+    md += "\n## Failed runs\n\n";
+    for (std::size_t i = 0; i < runs.size(); ++i)
+      if (!results[i].ok)
+        md += fmt::format("- {} / {} / seed {}: {}\n", s.datasets[std::size_t(runs[i].dataset)].name,
+                          s.trackers[std::size_t(runs[i].tracker)].name, runs[i].seed, results[i].error);
+  }
+  write_text_atomically(out / "results.json", json);
+  write_text_atomically(out / "results.md", md);
+}
+
+}  // namespace mocap::tools

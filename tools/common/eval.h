@@ -1,0 +1,74 @@
+// mocap-eval: a suite of runs (datasets x trackers x seeds), each a mocap-run in its own
+// process, and the report over them (docs/eval.md).
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace mocap::tools {
+
+struct SuiteDataset {
+  std::string name;
+  std::filesystem::path path;
+};
+
+struct SuiteTracker {
+  std::string name;
+  std::filesystem::path config;                 // a run config ([filter], [likelihood], ...)
+  std::optional<double> paper_mu, paper_mu_theta;  // the paper's figures, shown beside ours
+};
+
+struct Suite {
+  std::string name;
+  std::filesystem::path file;
+  std::vector<SuiteDataset> datasets;
+  std::vector<SuiteTracker> trackers;
+  std::vector<std::uint64_t> seeds;
+  int frames = 0;      // 0: all
+  int parallel = 0;    // runs at once (0: the cores / threads per run)
+  int threads = 1;     // threads of each run
+
+  static Suite load(const std::filesystem::path& file);
+};
+
+/// One run of the suite; its seed depends only on the entry, never on the order.
+struct SuiteRun {
+  int dataset = 0, tracker = 0;
+  std::uint64_t seed = 0;
+  std::filesystem::path dir;  // OUT/runs/<dataset>/<tracker>/seed-<s>
+};
+
+/// What a run's metrics.json says (only what the report needs).
+struct RunMetrics {
+  bool ok = false;
+  std::string error;
+  int frames = 0;
+  double mu = 0, sigma = 0, mu_theta = 0, sigma_theta = 0, fps = 0, fps_whole = 0, evaluations = 0;
+  std::vector<double> per_joint, frame_error, frame_angle_error;
+};
+
+RunMetrics read_run_metrics(const std::filesystem::path& metrics_json);
+
+struct EvalOptions {
+  std::filesystem::path out;
+  bool resume = false;            // run only what has no valid result
+  std::filesystem::path mocap_run;  // the program (default: beside mocap-eval)
+  bool quiet = false;
+};
+
+/// Expands the suite into its runs (datasets x trackers x seeds, in that order).
+std::vector<SuiteRun> expand(const Suite& suite, const std::filesystem::path& out);
+
+/// Runs what is needed (all, or with resume the runs without a valid metrics.json), in
+/// parallel, then writes results.json, results.md and the plots into options.out.
+/// Returns the number of runs that failed.
+int run_suite(const Suite& suite, const EvalOptions& options);
+
+/// Writes the report from the runs' results (also what rank 0 does after a cluster run).
+void write_report(const Suite& suite, const std::vector<SuiteRun>& runs, const std::vector<RunMetrics>& results,
+                  const std::filesystem::path& out);
+
+}  // namespace mocap::tools
