@@ -188,6 +188,7 @@ BodyScales BodyScales::ones(int links) {
   BodyScales s;
   s.offset.assign(std::size_t(links), Eigen::Vector3d::Ones());
   s.site.fill(Eigen::Vector3d::Ones());
+  s.girth.assign(std::size_t(links), 1.0);
   return s;
 }
 
@@ -199,6 +200,10 @@ BodyModel BodyModel::with_scales(const BodyScales& scales, std::string name) con
   };
   for (const auto& s : scales.offset) check(s);
   for (const auto& s : scales.site) check(s);
+  if (!scales.girth.empty() && scales.girth.size() != links_.size())
+    throw Error(fmt::format("{} girth factors given, body '{}' has {} links", scales.girth.size(), name_, links_.size()));
+  for (const double g : scales.girth)
+    if (!(g > 0 && std::isfinite(g))) throw Error("body girth factors must be positive and finite");
   BodyModel b = *this;
   // Per link: its longest vector (a child's offset or a joint site), before and after.
   std::vector<double> before(links_.size(), 0.0), after(links_.size(), 0.0);
@@ -216,12 +221,18 @@ BodyModel BodyModel::with_scales(const BodyScales& scales, std::string name) con
     b.joints_[j].at = joints_[j].at.cwiseProduct(scales.site[j]);
     note(joints_[j].link, joints_[j].at, scales.site[j]);
   }
-  for (std::size_t l = 0; l < links_.size(); ++l)
-    if (b.links_[l].shape && before[l] > 0) {
+  for (std::size_t l = 0; l < links_.size(); ++l) {
+    if (!b.links_[l].shape) continue;
+    if (before[l] > 0) {
       const double r = after[l] / before[l];
       b.links_[l].shape->centre *= r;
       b.links_[l].shape->semi_axes.z() *= r;
     }
+    if (!scales.girth.empty()) {
+      b.links_[l].shape->semi_axes.x() *= scales.girth[l];
+      b.links_[l].shape->semi_axes.y() *= scales.girth[l];
+    }
+  }
   b.name_ = std::move(name);
   return b;
 }

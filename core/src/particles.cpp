@@ -103,6 +103,30 @@ void finish_frame(Estimate& e, double best_log_weight, const Eigen::MatrixXd& X,
   e.pose = estimate;
 }
 
+RootVelocity::RootVelocity(const BodyModel& body, bool on) : on_(on) {
+  if (body.link_count() > 0)
+    for (const int d : body.links()[0].dofs)
+      if (!body.dofs()[std::size_t(d)].rotational()) dofs_.push_back(d);
+  velocity_ = Eigen::VectorXd::Zero(Eigen::Index(dofs_.size()));
+}
+
+void RootVelocity::reset(const Eigen::VectorXd& pose) {
+  last_ = pose;
+  velocity_.setZero();
+}
+
+void RootVelocity::predict(Eigen::MatrixXd& particles) const {
+  if (!on_) return;
+  for (std::size_t k = 0; k < dofs_.size(); ++k) particles.row(dofs_[k]).array() += velocity_[Eigen::Index(k)];
+}
+
+void RootVelocity::update(const Eigen::VectorXd& estimate, bool held) {
+  if (!on_) return;
+  for (std::size_t k = 0; k < dofs_.size(); ++k)
+    velocity_[Eigen::Index(k)] = held || last_.size() == 0 ? 0.0 : estimate[dofs_[k]] - last_[dofs_[k]];
+  last_ = estimate;
+}
+
 Eigen::VectorXd default_sigma(const BodyModel& body) {
   Eigen::VectorXd s(body.dof_count());
   for (int i = 0; i < body.dof_count(); ++i) s[i] = 0.5 * body.dofs()[std::size_t(i)].motion;

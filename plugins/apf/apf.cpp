@@ -11,6 +11,7 @@
 //   layers      = 4      annealing layers per frame
 //   survival    = 0.5    target survival rate of each layer
 //   shrink      = 0.5    factor on the spread from one layer to the next
+//   root_velocity = false  predict the root's position from its last displacement (not the paper's)
 //   sigma_scale = 1.0    spread of the first layer, in units of half the largest expected motion
 //
 // If no particle overlaps the data, the filter says so, keeps its last estimate and widens
@@ -37,7 +38,8 @@ class AnnealedParticleFilter final : public Filter {
         layers_(int(s.options->get_in_range("layers", std::int64_t(4), 1, 100))),
         survival_(s.options->get_in_range("survival", 0.5, 0.01, 1.0)),
         shrink_(s.options->get_in_range("shrink", 0.5, 0.01, 1.0)),
-        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)) {}
+        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
+        velocity_(body_, s.options->get<bool>("root_velocity", false)) {}
 
   void reset(const Eigen::VectorXd& q) override {
     body_.check_pose(q, "apf: initial pose");
@@ -45,6 +47,7 @@ class AnnealedParticleFilter final : public Filter {
     X_ = initial_particles(body_, estimate_, n_, sigma_, seed_);
     w_ = Eigen::VectorXd::Constant(n_, 1.0 / n_);
     recovery_.reset();
+    velocity_.reset(estimate_);
   }
 
   Estimate step(const FrameContext& f) override {
@@ -54,6 +57,7 @@ class AnnealedParticleFilter final : public Filter {
     for (int m = 0; m < layers_; ++m) {
       Rng rng(seed_, std::uint64_t(f.frame), rng_stage(RngStep::Resample, std::uint32_t(m)), 0);
       Eigen::MatrixXd Y = resampled(X_, w_, n_, rng);
+      if (m == 0) velocity_.predict(Y);
       propagate(Y, sigma_ * (recovery_.factor() * std::pow(shrink_, m)), body_, seed_, std::uint64_t(f.frame),
                 rng_stage(RngStep::Propagate, std::uint32_t(m)));
       f.evaluator->evaluate(Y, -1, lw);
@@ -62,6 +66,7 @@ class AnnealedParticleFilter final : public Filter {
       e.evaluations += n_;
     }
     finish_frame(e, lw.maxCoeff(), X_, w_, estimate_, recovery_, body_);
+    velocity_.update(estimate_, e.degenerate);
     return e;
   }
 
@@ -74,6 +79,7 @@ class AnnealedParticleFilter final : public Filter {
   Eigen::MatrixXd X_;
   Eigen::VectorXd w_, estimate_;
   Recovery recovery_;
+  RootVelocity velocity_;
 };
 
 }  // namespace

@@ -8,6 +8,7 @@
 //   particles   = 1000   number of particles
 //   beta        = 20.0   fixed exponent of the likelihood (eq. 8 alone varies only within [1/e, 1])
 //   sigma_scale = 1.0    propagation spread, in units of half the largest expected motion per DoF
+//   root_velocity = false  predict the root's position from its last displacement (not in eq. 3)
 //
 // If no particle overlaps the data at all (the person left the volume), the filter says so,
 // keeps its last estimate and doubles its spread (up to 4x) until it finds the person again.
@@ -29,7 +30,8 @@ class StandardParticleFilter final : public Filter {
         seed_(s.seed),
         n_(int(s.options->get_in_range("particles", std::int64_t(1000), 1, 10'000'000))),
         beta_(s.options->get_in_range("beta", 20.0, 1e-3, 1e5)),
-        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)) {}
+        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
+        velocity_(body_, s.options->get<bool>("root_velocity", false)) {}
 
   void reset(const Eigen::VectorXd& q) override {
     body_.check_pose(q, "spf: initial pose");
@@ -37,12 +39,14 @@ class StandardParticleFilter final : public Filter {
     X_ = initial_particles(body_, estimate_, n_, sigma_, seed_);
     w_ = Eigen::VectorXd::Constant(n_, 1.0 / n_);
     recovery_.reset();
+    velocity_.reset(estimate_);
   }
 
   Estimate step(const FrameContext& f) override {
     if (X_.cols() == 0) throw Error("step() before reset()");
     Rng rng(seed_, std::uint64_t(f.frame), rng_stage(RngStep::Resample), 0);
     Eigen::MatrixXd Y = resampled(X_, w_, n_, rng);
+    velocity_.predict(Y);
     propagate(Y, sigma_ * recovery_.factor(), body_, seed_, std::uint64_t(f.frame), rng_stage(RngStep::Propagate));
     Eigen::VectorXd lw;
     f.evaluator->evaluate(Y, -1, lw);
@@ -51,6 +55,7 @@ class StandardParticleFilter final : public Filter {
     Estimate e;
     e.evaluations = n_;
     finish_frame(e, lw.maxCoeff(), X_, w_, estimate_, recovery_, body_);
+    velocity_.update(estimate_, e.degenerate);
     return e;
   }
 
@@ -63,6 +68,7 @@ class StandardParticleFilter final : public Filter {
   Eigen::MatrixXd X_;
   Eigen::VectorXd w_, estimate_;
   Recovery recovery_;
+  RootVelocity velocity_;
 };
 
 }  // namespace

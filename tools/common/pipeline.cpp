@@ -1,6 +1,7 @@
 #include "common/pipeline.h"
 
 #include "common/outputs.h"
+#include "common/render.h"
 #include "mocap/bvh.h"
 
 #include "mocap/atomic_file.h"
@@ -13,6 +14,7 @@
 #include "mocap/likelihood/overlap_likelihood.h"
 
 #include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -26,9 +28,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-// Automatic initialisation: a standing pose over the largest carved blob, turned to the yaw
-// (of 24) that the likelihood likes best.
-Eigen::VectorXd automatic_pose(const BodyModel& body, const likelihood::OverlapLikelihood& lik, const VoxelGrid& grid) {
+// Automatic initialisation (docs/run-config.md): a standing pose over the largest carved blob,
+// turned to the heading (of 24) that scores best, a grid search of each shoulder and hip over
+// its first two DoFs, then a pattern search over every DoF: each in turn tries 15 values
+// around its current one (half its range either way, translations +-0.3 m), keeping the best,
+// the steps narrowed each sweep. Scored by the bidirectional likelihood, which also asks
+// that the foreground be explained (eq. 8 alone cannot tell a raised arm from a hanging one).
+Eigen::VectorXd automatic_pose(const BodyModel& body, const Shbm& shbm, const VoxelGrid& grid) {
   const VoxelGrid blob = carve::largest_component(grid);
   if (blob.count() == 0) throw Error("automatic initialisation: the first frame carves to nothing (no person?)");
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -37,18 +43,59 @@ Eigen::VectorXd automatic_pose(const BodyModel& body, const likelihood::OverlapL
       for (int z = 0; z < blob.nz(); ++z)
         if (blob.get(x, y, z)) sum += blob.centre(x, y, z);
   const Eigen::Vector3d c = sum / double(blob.count());
+  likelihood::LikelihoodOptions lo;
+  lo.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
+  likelihood::OverlapLikelihood lik(body, shbm, lo);
+  lik.set_grid(&grid);
   auto scratch = lik.make_scratch();
+  auto score = [&](const Eigen::VectorXd& q) { return lik.log_weight(q.data(), -1, *scratch); };
   Eigen::VectorXd best = body.standing_pose(c.x(), c.y());
-  double best_w = -1e9;
+  double best_w = score(best);
   const int yaw = body.dof_index("root_yaw");
   for (int k = 0; k < 24 && yaw >= 0; ++k) {
     Eigen::VectorXd q = body.standing_pose(c.x(), c.y());
     q[yaw] = -std::numbers::pi + 2 * std::numbers::pi * k / 24;
     q = body.clamp(q);
-    const double w = lik.log_weight(q.data(), -1, *scratch);
+    const double w = score(q);
     if (w > best_w) {
       best_w = w;
       best = q;
+    }
+  }
+  // Limbs: the first two DoFs of every link that has two or more (shoulders, hips) searched
+  // together on a grid, since one alone seldom moves a limb from hanging to where it is.
+  for (int l = 1; l < body.link_count(); ++l) {
+    const auto& dofs = body.links()[std::size_t(l)].dofs;
+    if (dofs.size() < 2) continue;
+    const Dof &a = body.dofs()[std::size_t(dofs[0])], &b = body.dofs()[std::size_t(dofs[1])];
+    const Eigen::VectorXd start = best;
+    for (int i = 0; i <= 12; ++i)
+      for (int j = 0; j <= 12; ++j) {
+        Eigen::VectorXd q = start;
+        q[dofs[0]] = a.min + (a.max - a.min) * i / 12.0;
+        q[dofs[1]] = b.min + (b.max - b.min) * j / 12.0;
+        const double w = score(q);
+        if (w > best_w) {
+          best_w = w;
+          best = q;
+        }
+      }
+  }
+  for (int sweep = 0; sweep < 4; ++sweep) {
+    const double narrow = std::pow(0.35, sweep);
+    for (int d = 0; d < body.dof_count(); ++d) {
+      const Dof& dof = body.dofs()[std::size_t(d)];
+      const double half = (dof.rotational() ? 0.5 * (dof.max - dof.min) : 0.3) * narrow;
+      const double centre = best[d];
+      for (int k = -7; k <= 7; ++k) {
+        Eigen::VectorXd q = best;
+        q[d] = std::clamp(centre + half * k / 7.0, dof.min, dof.max);
+        const double w = score(q);
+        if (w > best_w) {
+          best_w = w;
+          best = q;
+        }
+      }
     }
   }
   return best;
@@ -87,6 +134,13 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
     }
   }
   likelihood::OverlapLikelihood lik(body, shbm, rc.likelihood);
+  RenderOptions silhouette_options;
+  silhouette_options.room = false;
+  silhouette_options.noise_sigma = 0;
+  silhouette_options.threads = rc.threads;
+  const SubjectRenderer silhouettes(cams, silhouette_options);  // the model's silhouettes, for overlays and IoU
+  std::vector<double> iou_sum(cams.size(), 0.0);
+  std::vector<int> iou_n(cams.size(), 0);
   ParticleEvaluator evaluator(rc.threads);
 
   std::optional<std::vector<JointPositions>> truth_joints;
@@ -136,10 +190,12 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
       Eigen::VectorXd q0;
       if (ds.initial_pose) q0 = read_poses_csv(*ds.initial_pose, body, 1)[0];
       else if (truth_angles) q0 = (*truth_angles)[0];
-      else q0 = automatic_pose(body, lik, grid);
+      else q0 = automatic_pose(body, shbm, grid);
       filter.reset(q0);
     }
-    const Estimate e = filter.step({f, &evaluator});
+    // Several steps on one frame (a fit): each its own random streams, frame f * iterations + k.
+    Estimate e;
+    for (int k = 0; k < rc.iterations; ++k) e = filter.step({f * rc.iterations + k, &evaluator});
     t_track += since(t2);
     if (e.degenerate || !e.note.empty()) log.warn(fmt::format("frame {}: {}", f, e.note));
     poses.push_back(e.pose);
@@ -166,6 +222,7 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
     }
     if (rc.overlay_every > 0 && f % rc.overlay_every == 0) {
       std::filesystem::create_directories(out / "overlays");
+      const RenderedFrame sil = silhouettes.render(body, e.pose, 0, f);
       for (std::size_t c = 0; c < ds.cameras.size(); ++c) {
         const auto& dc = ds.cameras[c];
         cv::Mat picture;
@@ -173,8 +230,22 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
           picture = carve::read_image(ds.image_path(int(c), f), dc.camera.width, dc.camera.height);
         else if (!masks[c].empty())
           picture = masks[c] / 2;  // the mask, dimmed
-        if (!picture.empty())
-          write_overlay(out / "overlays" / fmt::format("{:05d}_{}.png", f, dc.camera.name), picture, dc.camera, body, e.pose);
+        if (picture.empty()) continue;
+        // The model's silhouette outlined (green), and its overlap with the mask when there is one.
+        cv::Mat colour;
+        cv::cvtColor(picture, colour, cv::COLOR_GRAY2BGR);
+        const cv::Mat& model = sil.masks[c];
+        std::vector<std::vector<cv::Point>> outline;
+        cv::findContours(model.clone(), outline, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+        cv::drawContours(colour, outline, -1, {40, 220, 40}, 1, cv::LINE_AA);
+        if (!masks[c].empty()) {
+          const double both = cv::countNonZero(model & masks[c]), either = cv::countNonZero(model | masks[c]);
+          if (either > 0) {
+            iou_sum[c] += both / either;
+            ++iou_n[c];
+          }
+        }
+        write_overlay(out / "overlays" / fmt::format("{:05d}_{}.png", f, dc.camera.name), colour, dc.camera, body, e.pose);
       }
     }
     result.frames_done = f + 1;
@@ -220,6 +291,19 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
   };
   if (!joint_err.empty()) metrics += fmt::format(",\n  \"frame_joint_error_mm\": [{}]", list(joint_err));
   if (!angle_err.empty()) metrics += fmt::format(",\n  \"frame_angle_error_deg\": [{}]", list(angle_err));
+  {
+    std::string per;
+    double sum = 0;
+    int n_cams = 0;
+    for (std::size_t c = 0; c < cams.size(); ++c)
+      if (iou_n[c] > 0) {
+        per += fmt::format("{}\"{}\": {:.4f}", per.empty() ? "" : ", ", cams[c].name, iou_sum[c] / iou_n[c]);
+        sum += iou_sum[c] / iou_n[c];
+        ++n_cams;
+      }
+    if (n_cams > 0)
+      metrics += fmt::format(",\n  \"silhouette_iou\": {{{}}},\n  \"mean_silhouette_iou\": {:.4f}", per, sum / n_cams);
+  }
   metrics += fmt::format(",\n  \"seconds\": {{\"decode\": {:.3f}, \"segment\": {:.3f}, \"carve\": {:.3f}, \"track\": {:.3f}}}\n}}\n",
                          t_decode, t_segment, t_carve, t_track);
   write_text_atomically(out / "metrics.json", metrics);

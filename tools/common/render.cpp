@@ -282,7 +282,7 @@ SubjectRenderer::SubjectRenderer(std::vector<Camera> cameras, RenderOptions opti
   for (const Camera& cam : I.cams) {
     cv::Mat bg(cam.height, cam.width, CV_8U, cv::Scalar(0));
     const Eigen::Vector3d C = cam.centre();
-    I.arena.execute([&] {
+    if (options.room) I.arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, cam.height), [&](const tbb::blocked_range<int>& rows) {
         RTCIntersectContext ctx;
         for (int y = rows.begin(); y < rows.end(); ++y)

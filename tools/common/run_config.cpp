@@ -29,6 +29,7 @@ RunConfig read_run_config(const std::filesystem::path& path) {
   r.frames = int(run.get_in_range("frames", std::int64_t(0), 0, 10'000'000));
   r.seed = std::uint64_t(run.get_in_range("seed", std::int64_t(1), 0, std::numeric_limits<std::int64_t>::max()));
   r.threads = int(run.get_in_range("threads", std::int64_t(0), 0, 1024));
+  r.iterations = int(run.get_in_range("iterations", std::int64_t(1), 1, 100'000));
 
   const Config body = c.table("body");
   r.body_given = body.has("file");

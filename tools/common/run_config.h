@@ -24,6 +24,7 @@ struct RunConfig {
   int frames = 0;                               // [run] frames (0: all)
   std::uint64_t seed = 1;                       // [run] seed
   int threads = 0;                              // [run] threads (0: all cores)
+  int iterations = 1;                           // [run] iterations: filter steps per frame (a fit of a few frames)
   likelihood::LikelihoodOptions likelihood;     // [likelihood]
   carve::CarveOptions carve;                    // [carve]
   carve::SegmentationOptions segmentation;      // [segmentation]

@@ -68,6 +68,7 @@ using JointPositions = std::array<Eigen::Vector3d, 15>;
 struct BodyScales {
   std::vector<Eigen::Vector3d> offset;            // per link, on its offset in the parent's frame
   std::array<Eigen::Vector3d, 15> site;           // per joint, on its place in its link's frame
+  std::vector<double> girth;                      // per link, on its shape's two cross semi-axes (x, y)
   static BodyScales ones(int links);
 };
 
@@ -107,7 +108,8 @@ class BodyModel {
   BodyModel varied(std::uint64_t seed, double fraction, bool lengths = true) const;
   /// This body with each link's offset and each joint site multiplied per axis by its own
   /// factors: a subject of other proportions (what retargeting fits). A link's shape follows
-  /// the change of its longest vector (centre and long semi-axis).
+  /// the change of its longest vector (centre and long semi-axis) and its girth factor (the
+  /// cross semi-axes).
   BodyModel with_scales(const BodyScales& scales, std::string name) const;
   /// Writes this body as a body file (TOML) that load() reads back to the same model, atomically.
   void save(const std::filesystem::path& file) const;

@@ -70,6 +70,24 @@ Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& 
 void finish_frame(Estimate& e, double best_log_weight, const Eigen::MatrixXd& X, Eigen::VectorXd& w,
                   Eigen::VectorXd& estimate, Recovery& recovery, const BodyModel& body);
 
+/// An optional constant-velocity prediction of the root's position (the trackers' option
+/// `root_velocity`, off by default: the paper's motion model is eq. 3's random walk). Before a
+/// frame's propagation every particle's root translation moves by the estimate's displacement
+/// over the last frame; a held (lost) frame stops it.
+class RootVelocity {
+ public:
+  RootVelocity(const BodyModel& body, bool on);
+  bool on() const { return on_; }
+  void reset(const Eigen::VectorXd& pose);
+  void predict(Eigen::MatrixXd& particles) const;
+  void update(const Eigen::VectorXd& estimate, bool held);
+
+ private:
+  bool on_ = false;
+  std::vector<int> dofs_;  // the root's translational DoFs
+  Eigen::VectorXd last_, velocity_;
+};
+
 /// Adds N(0, sigma_i^2) to every DoF i with sigma_i > 0, each particle from its own stream
 /// Rng(seed, frame, stage, j), then clamps into the joint limits.
 void propagate(Eigen::MatrixXd& particles, const Eigen::VectorXd& sigma, const BodyModel& body, std::uint64_t seed,
