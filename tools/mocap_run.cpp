@@ -53,8 +53,7 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
   // The body's per-frame motions are for its motion_fps; a dataset at another rate scales them.
   BodyModel loaded = BodyModel::load(rc.body_file);
   if (dataset && dataset->body_shape && !rc.body_given)  // bodytrack's body shape file: the subject's proportions
-    loaded = loaded.with_scales(bodytrack_body_scales(*dataset->body_shape, loaded),
-                                fmt::format("{} with the proportions of {}", loaded.name(), dataset->body_shape->string()));
+    loaded = bodytrack_body(*dataset->body_shape, loaded);
   const BodyModel body = dataset ? loaded.at_frame_rate(dataset->fps) : loaded;
   const Shbm shbm = rc.shbm_file ? Shbm::load(*rc.shbm_file, body) : body.shbm();
 

@@ -184,6 +184,16 @@ BodyModel BodyModel::at_frame_rate(double fps) const {
   return b;
 }
 
+BodyModel BodyModel::with_shape_exponents(int link, double e1, double e2) const {
+  if (link < 0 || link >= link_count() || !links_[std::size_t(link)].shape)
+    throw Error(fmt::format("body '{}': link {} has no shape", name_, link));
+  if (!(e1 > 0 && e1 <= 2 && e2 > 0 && e2 <= 2)) throw Error(fmt::format("exponents [{}, {}] must lie in (0, 2]", e1, e2));
+  BodyModel b = *this;
+  b.links_[std::size_t(link)].shape->e1 = e1;
+  b.links_[std::size_t(link)].shape->e2 = e2;
+  return b;
+}
+
 BodyScales BodyScales::ones(int links) {
   BodyScales s;
   s.offset.assign(std::size_t(links), Eigen::Vector3d::Ones());

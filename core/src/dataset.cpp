@@ -210,6 +210,16 @@ BodyScales bodytrack_body_scales(const std::filesystem::path& f, const BodyModel
   return s;
 }
 
+BodyModel bodytrack_body(const std::filesystem::path& shape_file, const BodyModel& body) {
+  BodyModel b = body.with_scales(bodytrack_body_scales(shape_file, body),
+                                 fmt::format("{} with the proportions of {}", body.name(), shape_file.string()));
+  for (const char* n : {"pelvis", "torso", "head", "l_upperarm", "r_upperarm", "l_forearm", "r_forearm", "l_thigh", "r_thigh",
+                        "l_shin", "r_shin"})
+    if (const int l = b.link_index(n); l >= 0 && b.links()[std::size_t(l)].shape)
+      b = b.with_shape_exponents(l, 0.4, b.links()[std::size_t(l)].shape->e2);
+  return b;
+}
+
 std::string frame_file(const std::string& pattern, int index) {
   const auto pos = pattern.find('%');
   if (pos == std::string::npos) return pattern;

@@ -111,6 +111,8 @@ class BodyModel {
   /// the change of its longest vector (centre and long semi-axis) and its girth factor (the
   /// cross semi-axes).
   BodyModel with_scales(const BodyScales& scales, std::string name) const;
+  /// This body with link `link`'s shape exponents replaced (each in (0, 2]).
+  BodyModel with_shape_exponents(int link, double e1, double e2) const;
   /// Writes this body as a body file (TOML) that load() reads back to the same model, atomically.
   void save(const std::filesystem::path& file) const;
   bool within_limits(const Eigen::VectorXd& q) const;

@@ -65,6 +65,9 @@ struct Dataset {
 /// shins, shoulders' width, upper arms, forearms, head (left and right averaged). Errors name
 /// the file and the line.
 BodyScales bodytrack_body_scales(const std::filesystem::path& shape_file, const BodyModel& body);
+/// `body` with those proportions and, as bodytrack models every part as a frustum,
+/// flat-ended super-ellipsoids (e1 = 0.4) that resemble them.
+BodyModel bodytrack_body(const std::filesystem::path& shape_file, const BodyModel& body);
 
 /// Writes the file name for frame `index` of a printf-style pattern with one integer field.
 std::string frame_file(const std::string& pattern, int index);
