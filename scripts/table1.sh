@@ -1,23 +1,100 @@
 #!/usr/bin/env bash
-# Reproduces docs/RESULTS.md's Table 1: renders the evaluation datasets from the CMU motion
-# capture in ../shared/data (mocap-synth: default rig and noise, 60 fps like HumanEva-I), runs
-# configs/eval/table1.toml with mocap-eval, and writes the report into eval-out/ (and, with
-# --publish, docs/RESULTS.md with its pictures in docs/results/).
+# Reproduces docs/RESULTS.md: renders the evaluation datasets from the CMU motion capture in
+# ../shared/data (mocap-synth: default rig and noise, 60 fps like HumanEva-I), runs
+# configs/eval/table1.toml (the paper's protocol) and configs/eval/velocity.toml (a variant)
+# with mocap-eval, fits the real bodytrack frame with each tracker, and writes the reports into
+# eval-out/. With --publish it also writes docs/RESULTS.md and its pictures in docs/results/.
 #
 #   bash scripts/table1.sh [--publish]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-data="${MOCAP_SHARED_DATA:-$root/../shared/data}/mocap/cmu"
+shared="${MOCAP_SHARED_DATA:-$root/../shared/data}"
+cmu="$shared/mocap/cmu"
+bodytrack="$shared/bodytrack-sequenceB/sequenceB_1"
 bin="$root/build/bin"
+out="$root/eval-out"
 [ -x "$bin/mocap-eval" ] || cmake --workflow --preset release
-[ -f "$data/02_01.bvh" ] || { echo "table1.sh: $data/02_01.bvh not found (the shared data folder)" >&2; exit 1; }
-mkdir -p "$root/eval-data"
+[ -f "$cmu/02_01.bvh" ] || { echo "table1.sh: $cmu/02_01.bvh not found (the shared data folder)" >&2; exit 1; }
+mkdir -p "$root/eval-data" "$out"
 start=$(date +%s)
+
 # CMU's headers say 30 fps; both clips were captured at 120 Hz (their PROVENANCE.md).
-"$bin/mocap-synth" --bvh "$data/02_01.bvh" --bvh-fps 120 --fps 60 --seed 1 --out "$root/eval-data/walk-02_01" --force --quiet
-"$bin/mocap-synth" --bvh "$data/49_04.bvh" --bvh-fps 120 --fps 60 --seed 2 --out "$root/eval-data/run-49_04" --force --quiet
-"$bin/mocap-eval" "$root/configs/eval/table1.toml" --out "$root/eval-out/table1"
-echo "table1.sh: $(( $(date +%s) - start )) s in all"
-if [ "${1:-}" = "--publish" ]; then
-  python3 "$root/scripts/results_md.py" "$root/eval-out/table1" "$root/docs" "$(( $(date +%s) - start ))"
-fi
+"$bin/mocap-synth" --bvh "$cmu/02_01.bvh" --bvh-fps 120 --fps 60 --seed 1 --out "$root/eval-data/walk-02_01" --force --quiet \
+  | tee "$out/synth-02_01.txt"
+"$bin/mocap-synth" --bvh "$cmu/49_04.bvh" --bvh-fps 120 --fps 60 --seed 2 --out "$root/eval-data/run-49_04" --force --quiet \
+  | tee "$out/synth-49_04.txt"
+"$bin/mocap-eval" "$root/configs/eval/table1.toml" --out "$out/table1"
+"$bin/mocap-eval" "$root/configs/eval/velocity.toml" --out "$out/velocity"
+
+# The real frame: automatic initialisation and a 40-step fit with each tracker.
+for f in spf apf hsapf; do
+  sed "s/^type = .*/type = \"$f\"/" "$root/configs/bodytrack/fit.toml" > "$out/bodytrack-$f.toml"
+  "$bin/mocap-run" --config "$out/bodytrack-$f.toml" --dataset "$bodytrack" --out "$out/bodytrack/$f" > "$out/bodytrack-$f.log" 2>&1
+done
+seconds=$(( $(date +%s) - start ))
+echo "table1.sh: $seconds s in all"
+[ "${1:-}" = "--publish" ] || exit 0
+
+# docs/RESULTS.md: written from the outputs above, never by hand (the discussion excepted,
+# which is docs/results-discussion.md).
+docs="$root/docs"
+pics="$docs/results"
+rm -rf "$pics" && mkdir -p "$pics"
+for suite in table1 velocity; do
+  for p in "$out/$suite"/*.png; do cp "$p" "$pics/${suite}_$(basename "$p")"; done
+done
+for c in 1 2 3 4; do cp "$out/bodytrack/hsapf/overlays/00000_CAM$c.png" "$pics/bodytrack_hsapf_CAM$c.png"; done
+iou() { grep -o "\"$2\": [0-9.]*" "$out/bodytrack/$1/metrics.json" | head -1 | awk '{print $2}'; }
+cpu=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
+{
+  echo "# Results"
+  echo
+  echo "Written by \`bash scripts/table1.sh --publish\` on $(date -u +%Y-%m-%d) from commit \`$(git -C "$root" rev-parse --short HEAD)\`:"
+  echo "$(nproc) cores ($cpu), $mem, Debian $(cat /etc/debian_version 2>/dev/null || echo '?'). The whole script took $seconds s."
+  echo "Every table and picture below comes from that run; the discussion at the end is ours."
+  echo
+  echo "Commands (all in \`scripts/table1.sh\`):"
+  echo
+  echo '```sh'
+  echo "build/bin/mocap-synth --bvh ../shared/data/mocap/cmu/02_01.bvh --bvh-fps 120 --fps 60 --seed 1 --out eval-data/walk-02_01"
+  echo "build/bin/mocap-synth --bvh ../shared/data/mocap/cmu/49_04.bvh --bvh-fps 120 --fps 60 --seed 2 --out eval-data/run-49_04"
+  echo "build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1"
+  echo "build/bin/mocap-eval configs/eval/velocity.toml --out eval-out/velocity"
+  echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
+  echo '```'
+  echo
+  echo "The datasets (mocap-synth's summaries):"
+  echo
+  echo '```'
+  cat "$out/synth-02_01.txt" "$out/synth-49_04.txt"
+  echo '```'
+  echo
+  echo "## Table 1: the paper's protocol"
+  echo
+  sed -e '1d' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/table1_\1)/' "$out/table1/results.md"
+  echo
+  echo "## A variant: the root's position predicted from its last displacement"
+  echo
+  sed -e '1d' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/velocity_\1)/' "$out/velocity/results.md"
+  echo
+  echo "## The real frame: PARSEC bodytrack sequenceB_1"
+  echo
+  echo "Automatic initialisation, then 40 filter steps on the one frame (bidirectional likelihood),"
+  echo "with the default body given the sequence's proportions (docs/dataset-format.md). IoU between"
+  echo "the fitted model's silhouette and the real mask of each camera:"
+  echo
+  echo "| tracker | CAM1 | CAM2 | CAM3 | CAM4 | mean |"
+  echo "|---|---|---|---|---|---|"
+  for f in spf apf hsapf; do
+    echo "| $f | $(iou $f CAM1) | $(iou $f CAM2) | $(iou $f CAM3) | $(iou $f CAM4) | $(iou $f mean_silhouette_iou) |"
+  done
+  echo
+  echo "HS-APF's fit (the model's outline in green, its skeleton in yellow):"
+  echo
+  for c in 1 2 3 4; do echo "![CAM$c](results/bodytrack_hsapf_CAM$c.png)"; done
+  echo
+  cat "$docs/results-discussion.md"
+} > "$docs/RESULTS.md.tmp"
+mv "$docs/RESULTS.md.tmp" "$docs/RESULTS.md"
+echo "table1.sh: wrote $docs/RESULTS.md"

@@ -44,5 +44,5 @@ target_include_directories(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hs
 target_sources(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hsapf/crossover.cpp)
 add_dependencies(test_plugins mocap_plugin_hold mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
 
-mocap_test(tools SOURCES tools/test_run.cpp tools/test_noise.cpp tools/test_synth.cpp LIBRARIES mocap_tool_common opencv_imgcodecs fmt::fmt)
-add_dependencies(test_tools mocap-run mocap-synth mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
+mocap_test(tools SOURCES tools/test_run.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp LIBRARIES mocap_tool_common opencv_imgcodecs fmt::fmt)
+add_dependencies(test_tools mocap-run mocap-synth mocap-eval mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)

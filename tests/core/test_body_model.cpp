@@ -10,6 +10,8 @@
 #include <numbers>
 
 using mocap::BodyModel;
+using mocap::BodyScales;
+using mocap::Error;
 
 namespace {
 
@@ -186,4 +188,23 @@ TEST_CASE("super-ellipsoid closed-form volume against known solids") {
   s.e1 = 0.01;
   s.e2 = 1;  // nearly a cylinder of radii a1, a2 and half height a3
   CHECK(s.volume() == doctest::Approx(kPi * 0.1 * 0.2 * 0.6).epsilon(0.02));
+}
+
+TEST_CASE("motions scale with the frame rate; girth and exponents change the shapes") {
+  const BodyModel b = BodyModel::load(mocap::test::config_dir() / "body" / "default.toml");
+  CHECK(b.motion_fps() == 25.0);
+  const BodyModel b60 = b.at_frame_rate(60);
+  const int knee = b.dof_index("lknee_flex");
+  CHECK(b60.dofs()[std::size_t(knee)].motion == doctest::Approx(b.dofs()[std::size_t(knee)].motion * 25.0 / 60.0));
+  CHECK(b60.motion_fps() == 60.0);
+  CHECK_THROWS_AS(b.at_frame_rate(0), Error);
+  BodyScales s = BodyScales::ones(b.link_count());
+  const int shin = b.link_index("l_shin");
+  s.girth[std::size_t(shin)] = 1.5;
+  const BodyModel g = b.with_scales(s, "girth");
+  CHECK(g.links()[std::size_t(shin)].shape->semi_axes.x() == doctest::Approx(1.5 * b.links()[std::size_t(shin)].shape->semi_axes.x()));
+  CHECK(g.links()[std::size_t(shin)].shape->semi_axes.z() == doctest::Approx(b.links()[std::size_t(shin)].shape->semi_axes.z()));
+  const BodyModel e = b.with_shape_exponents(shin, 0.4, 1.0);
+  CHECK(e.links()[std::size_t(shin)].shape->e1 == 0.4);
+  CHECK_THROWS_AS(b.with_shape_exponents(shin, 2.5, 1.0), Error);
 }

@@ -105,3 +105,40 @@ TEST_CASE("poses and joints CSV: round trip, units, and bad files") {
   CHECK_THROWS_WITH_AS(read_poses_csv(dir / "nan.csv", body()), doctest::Contains("nan.csv:2: column 'root_pitch': 'abc' is not a number"),
                        Error);
 }
+
+TEST_CASE("PARSEC bodytrack's layout reads as a dataset, with the subject's proportions") {
+  const std::filesystem::path rel = "bodytrack-sequenceB/sequenceB_1";
+  if (!test::have_data(rel / "CALIB" / "Camera1.cal")) return;
+  const Dataset d = Dataset::load(test::data_dir() / rel);
+  CHECK(d.layout == "bodytrack");
+  CHECK(d.frames == 1);
+  REQUIRE(d.cameras.size() == 4);
+  CHECK(d.cameras[0].camera.width == 640);
+  CHECK(d.cameras[2].camera.height == 480);
+  CHECK(std::filesystem::exists(d.image_path(3, 0)));
+  CHECK(std::filesystem::exists(d.mask_path(1, 0)));
+  // The camera centres of PROVENANCE.md (mm), the volume between them.
+  CHECK((d.cameras[0].camera.centre() - Eigen::Vector3d(2.761, 2.547, 2.539)).norm() < 0.01);
+  CHECK(d.volume_min.z() == 0.0);
+  CHECK(d.volume_max.x() < 2.854);
+  REQUIRE(d.body_shape);
+  const BodyModel b = bodytrack_body(*d.body_shape, body());
+  const auto j = b.joint_positions(b.zero_pose());
+  // Its lengths (PROVENANCE.md, to 0.1 mm): left thigh 424.8 and right 393.6 mm (averaged), shins 449.1 and 464.7, head 268.
+  CHECK((j[10] - j[9]).norm() == doctest::Approx((0.4248 + 0.3936) / 2).epsilon(1e-3));
+  CHECK((j[11] - j[10]).norm() == doctest::Approx((0.4491 + 0.4647) / 2).epsilon(1e-3));
+  CHECK((j[2] - j[1]).norm() == doctest::Approx(0.268).epsilon(1e-3));
+  CHECK(b.links()[std::size_t(b.link_index("torso"))].shape->e1 == 0.4);
+}
+
+TEST_CASE("a bodytrack body shape file with a wrong count or a bad number is refused, naming it") {
+  const auto d = test::scratch_dir("bodytrack-shape");
+  std::ofstream(d / "short.txt") << "1 2 3\n";
+  CHECK_THROWS_WITH_AS(bodytrack_body_scales(d / "short.txt", body()), doctest::Contains("short.txt: 3 numbers"), Error);
+  std::ofstream(d / "bad.txt") << "1\n2\nx7\n";
+  CHECK_THROWS_WITH_AS(bodytrack_body_scales(d / "bad.txt", body()), doctest::Contains("bad.txt:3: 'x7' is not a number"),
+                       Error);
+  std::filesystem::create_directories(d / "seq" / "CALIB");
+  std::filesystem::create_directories(d / "seq" / "CAM1");
+  CHECK_THROWS_WITH_AS(Dataset::load(d / "seq"), doctest::Contains("no CALIB/Camera1.cal"), Error);
+}

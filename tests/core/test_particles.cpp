@@ -97,3 +97,27 @@ TEST_CASE("estimates average angles as angles and the root as a rotation") {
   CHECK(same[pitch] == doctest::Approx(0.3));
   CHECK(std::abs(same[body().dof_index("root_roll")]) < 1e-9);
 }
+
+TEST_CASE("root velocity: particles move by the last displacement; off, or after a held frame, they do not") {
+  Eigen::VectorXd q = body().standing_pose(0.0, 0.0);
+  RootVelocity v(body(), true), off(body(), false);
+  v.reset(q);
+  off.reset(q);
+  Eigen::VectorXd q1 = q;
+  q1[body().dof_index("root_tx")] += 0.05;
+  q1[body().dof_index("root_tz")] -= 0.01;
+  q1[body().dof_index("root_yaw")] += 0.3;  // rotations are not predicted
+  v.update(q1, false);
+  off.update(q1, false);
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(body().dof_count(), 3), Y = X;
+  v.predict(X);
+  off.predict(Y);
+  CHECK(X(body().dof_index("root_tx"), 2) == doctest::Approx(0.05));
+  CHECK(X(body().dof_index("root_tz"), 0) == doctest::Approx(-0.01));
+  CHECK(X(body().dof_index("root_yaw"), 1) == 0.0);
+  CHECK(Y.isZero());
+  v.update(q1, true);  // a held frame
+  X.setZero();
+  v.predict(X);
+  CHECK(X.isZero());
+}

@@ -125,3 +125,72 @@ TEST_CASE("bad input: a clear message, a non-zero exit, no output") {
   CHECK(slurp("run.log").find("filter plugin 'nosuchfilter' not found") != std::string::npos);
   CHECK(run("--frobnicate") == 2);
 }
+
+namespace {
+// metrics.json without its timings (the only lines that may differ between two runs).
+std::string without_timings(const std::string& json) {
+  std::string out, line;
+  std::istringstream in(json);
+  while (std::getline(in, line))
+    if (line.find("\"fps") == std::string::npos && line.find("\"seconds\"") == std::string::npos) out += line + "\n";
+  return out;
+}
+}  // namespace
+
+TEST_CASE("the same seed gives byte-identical outputs on 1 and 2 threads") {
+  const auto d = test::scratch_dir("run-threads");
+  for (const char* f : {"hsapf", "apf"}) {
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 7 --threads 1 --out {}", dataset().string(), f,
+                            (d / f / "one").string())) == 0);
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 7 --threads 2 --out {}", dataset().string(), f,
+                            (d / f / "two").string())) == 0);
+    for (const char* file : {"poses.csv", "joints.csv", "motion.bvh", "angles.png", "overlays/00000_C2.png"}) {
+      const std::string a = slurp(d / f / "one" / file), b = slurp(d / f / "two" / file);
+      CHECK(!a.empty());
+      CHECK_MESSAGE(a == b, f << " " << file);
+    }
+    CHECK(without_timings(slurp(d / f / "one" / "metrics.json")) == without_timings(slurp(d / f / "two" / "metrics.json")));
+    // Another seed, another run.
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 8 --threads 2 --out {}", dataset().string(), f,
+                            (d / f / "other").string())) == 0);
+    CHECK(slurp(d / f / "one" / "poses.csv") != slurp(d / f / "other" / "poses.csv"));
+  }
+}
+
+TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames done") {
+  const auto d = test::scratch_dir("run-sigint");
+  // A slow run: 400 filter steps on each frame.
+  std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n";
+  const auto out = d / "out";
+  const std::string cmd = fmt::format("{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
+                                      "kill -INT $pid; wait $pid",
+                                      (test::bin_dir() / "mocap-run").string(), (d / "slow.toml").string(),
+                                      dataset().string(), out.string(), (d / "log").string());
+  const int rc = std::system(("bash -c '" + cmd + "'").c_str());
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 130);
+  const std::string m = slurp(out / "metrics.json");
+  CHECK(m.find("\"interrupted\": true") != std::string::npos);
+  const int done = int(json_number(m, "frames"));
+  CHECK(done < kFrames);
+  CHECK(read_poses_csv(out / "poses.csv", body(), done).size() == std::size_t(done));
+  CHECK(read_joints_csv(out / "joints.csv", done).size() == std::size_t(done));
+  BvhReadOptions keep;
+  keep.skip_tpose = false;
+  if (done > 0) CHECK(read_bvh(out / "motion.bvh", keep).frames() == done);
+  for (const auto& e : std::filesystem::recursive_directory_iterator(out))  // no temporary files left
+    CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
+}
+
+TEST_CASE("the real bodytrack frame: automatic initialisation and a fit; the model's silhouettes overlap the masks") {
+  const std::filesystem::path rel = "bodytrack-sequenceB/sequenceB_1";
+  if (!test::have_data(rel / "CALIB" / "Camera1.cal")) return;
+  const auto out = test::scratch_dir("run-bodytrack");
+  REQUIRE(run(fmt::format("--config {} --dataset {} --out {}", (test::config_dir() / "bodytrack" / "fit.toml").string(),
+                          (test::data_dir() / rel).string(), out.string())) == 0);
+  const std::string m = slurp(out / "metrics.json");
+  const double iou = json_number(m, "mean_silhouette_iou");
+  MESSAGE("bodytrack sequenceB_1, HS-APF fit: mean silhouette IoU " << iou);
+  CHECK(iou >= 0.6);
+  CHECK(!cv::imread((out / "overlays" / "00000_CAM3.png").string()).empty());
+}

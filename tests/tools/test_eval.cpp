@@ -1,0 +1,91 @@
+// mocap-eval as a user runs it: a small suite, its report, a failed run that does not stop the
+// suite, and --resume running only what is missing, with the same results.
+#include "common/eval.h"
+#include "common/scene.h"
+#include "common/synth.h"
+#include "support/test_paths.h"
+
+#include <doctest/doctest.h>
+#include <fmt/format.h>
+
+#include <fstream>
+#include <sstream>
+
+using namespace mocap;
+
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int eval(const std::string& args, const std::filesystem::path& log) {
+  const std::string cmd = (test::bin_dir() / "mocap-eval").string() + " " + args + " > " + log.string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+// A suite of two trackers and two seeds on a 6-frame rendered walk.
+std::filesystem::path suite(const std::filesystem::path& d, bool with_bad) {
+  tools::SynthOptions o;
+  o.demo = true;
+  o.frames = 6;
+  o.out = d / "walk";
+  o.images = false;
+  o.background_frames = 0;
+  tools::make_dataset(o);
+  std::ofstream(d / "apf.toml") << "[filter]\ntype = \"apf\"\nparticles = 100\nlayers = 2\n";
+  std::ofstream(d / "hsapf.toml") << "[filter]\ntype = \"hsapf\"\nparticles = [60, 100, 60]\n";
+  std::ofstream(d / "bad.toml") << "[filter]\ntype = \"hsapf\"\nparticles = [1, 2]\n";
+  std::ofstream s(d / "suite.toml");
+  s << "name = \"small\"\nseeds = [3, 4]\n[[dataset]]\nname = \"walk\"\npath = \"walk\"\n"
+    << "[[tracker]]\nname = \"APF\"\nconfig = \"apf.toml\"\npaper_mu = 143.16\npaper_mu_theta = 10.79\n"
+    << "[[tracker]]\nname = \"HS-APF\"\nconfig = \"hsapf.toml\"\npaper_mu = 115.21\npaper_mu_theta = 7.21\n";
+  if (with_bad) s << "[[tracker]]\nname = \"broken\"\nconfig = \"bad.toml\"\n";
+  return d / "suite.toml";
+}
+
+}  // namespace
+
+TEST_CASE("a suite: every run, the table with spreads over seeds, reductions beside the paper's, plots") {
+  const auto d = test::scratch_dir("eval-suite");
+  const auto file = suite(d, true);
+  CHECK(eval(fmt::format("{} --out {}", file.string(), (d / "out").string()), d / "log") == 1);  // one tracker fails
+  const std::string log = slurp(d / "log");
+  CHECK(log.find("6 runs") != std::string::npos);
+  CHECK(log.find("broken / seed 3: FAILED") != std::string::npos);
+  const std::string md = slurp(d / "out" / "results.md"), json = slurp(d / "out" / "results.json");
+  CHECK(md.find("| APF |") != std::string::npos);
+  CHECK(md.find("| HS-APF |") != std::string::npos);
+  CHECK(md.find("APF → HS-APF") != std::string::npos);
+  CHECK(md.find("19.5%") != std::string::npos);  // the paper's APF -> HS-APF reduction, 1 - 115.21 / 143.16
+  CHECK(md.find("Failed runs") != std::string::npos);
+  CHECK(md.find("needs one count per model") != std::string::npos);
+  CHECK(json.find("\"seed_mean_joint_error_mm\": {\"3\":") != std::string::npos);
+  CHECK(std::filesystem::exists(d / "out" / "error_walk.png"));
+  CHECK(std::filesystem::exists(d / "out" / "angles_walk_hs-apf.png"));
+  // The seed mean in the table is the mean of the runs' own metrics.
+  const auto a = tools::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json");
+  const auto b = tools::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-4" / "metrics.json");
+  REQUIRE(a.ok);
+  REQUIRE(b.ok);
+  CHECK(md.find(fmt::format("| APF | {:.1f} ±", (a.mu + b.mu) / 2)) != std::string::npos);
+}
+
+TEST_CASE("--resume runs only the runs without a valid result, and the results are the same") {
+  const auto d = test::scratch_dir("eval-resume");
+  const auto file = suite(d, false);
+  REQUIRE(eval(fmt::format("{} --out {}", file.string(), (d / "out").string()), d / "log1") == 0);
+  const std::string first = slurp(d / "out" / "runs" / "walk" / "hs-apf" / "seed-4" / "poses.csv");
+  // A run killed part-way leaves no (or an incomplete) metrics.json.
+  std::filesystem::remove(d / "out" / "runs" / "walk" / "hs-apf" / "seed-4" / "metrics.json");
+  std::ofstream(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json") << "{\n  \"filter\": \"apf\",\n";
+  REQUIRE(eval(fmt::format("{} --out {} --resume", file.string(), (d / "out").string()), d / "log2") == 0);
+  const std::string log = slurp(d / "log2");
+  CHECK(log.find("4 runs (1 datasets x 2 trackers x 2 seeds), 2 to do") != std::string::npos);
+  CHECK(slurp(d / "out" / "runs" / "walk" / "hs-apf" / "seed-4" / "poses.csv") == first);
+  CHECK(tools::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json").ok);
+}
