@@ -44,5 +44,13 @@ target_include_directories(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hs
 target_sources(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hsapf/crossover.cpp)
 add_dependencies(test_plugins mocap_plugin_hold mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
 
-mocap_test(tools SOURCES tools/test_run.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp LIBRARIES mocap_tool_common opencv_imgcodecs fmt::fmt)
-add_dependencies(test_tools mocap-run mocap-synth mocap-eval mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
+# A full disk, simulated: LD_PRELOADed by the fault tests (tests/support/disk_full.cpp).
+add_library(test_disk_full MODULE support/disk_full.cpp)
+set_target_properties(test_disk_full PROPERTIES PREFIX "" OUTPUT_NAME disk_full LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+target_link_libraries(test_disk_full PRIVATE ${CMAKE_DL_LIBS})
+
+mocap_test(tools SOURCES tools/test_run.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp LIBRARIES mocap_tool_common opencv_imgcodecs fmt::fmt)
+target_compile_definitions(test_tools PRIVATE MOCAP_TEST_DISK_FULL="${CMAKE_CURRENT_BINARY_DIR}/disk_full.so")
+add_dependencies(test_tools test_disk_full test_plugins_bad mocap-run mocap-synth mocap-eval mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
+
+add_subdirectory(fuzz)

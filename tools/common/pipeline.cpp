@@ -105,14 +105,35 @@ double wrapped_deg(double a) { return std::abs(std::remainder(a, 2 * std::number
 
 }  // namespace
 
+namespace {
+PipelineResult run_pipeline_in(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm,
+                               FilterHandle& filter, const std::filesystem::path& out, Logger& log,
+                               const std::atomic<bool>& stop);
+}  // namespace
+
 PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm,
                             FilterHandle& filter, const std::filesystem::path& out, Logger& log,
                             const std::atomic<bool>& stop) {
-  PipelineResult result;
-  result.out = out;
+  // A run that fails leaves no half-written folder: what it made is removed (a folder that
+  // existed before keeps its other files; each output file is replaced whole or not at all).
+  const bool created = !std::filesystem::exists(out);
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
   if (ec) throw Error(fmt::format("{}: cannot create the output folder: {}", out.string(), ec.message()));
+  try {
+    return run_pipeline_in(rc, ds, body, shbm, filter, out, log, stop);
+  } catch (...) {
+    if (created) std::filesystem::remove_all(out, ec);
+    throw;
+  }
+}
+
+namespace {
+PipelineResult run_pipeline_in(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm,
+                               FilterHandle& filter, const std::filesystem::path& out, Logger& log,
+                               const std::atomic<bool>& stop) {
+  PipelineResult result;
+  result.out = out;
   const int frames = rc.frames > 0 ? std::min(rc.frames, ds.frames) : ds.frames;
 
   std::vector<Camera> cams;
@@ -315,5 +336,7 @@ PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyMo
   if (!joint_err.empty()) log.info(fmt::format("mean joint error {:.1f} mm", mean_sd(joint_err).first));
   return result;
 }
+
+}  // namespace
 
 }  // namespace mocap::tools
