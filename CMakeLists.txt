@@ -26,6 +26,13 @@ include(GNUInstallDirs)
 include(Versions)
 include(Dependencies)
 include(Warnings)
+# MPI for mocap-eval across machines (docs/cluster.md): on when an MPI is found. OpenMPI ships
+# no CMake package, so this one dependency comes through CMake's FindMPI module.
+find_package(MPI COMPONENTS CXX QUIET)
+option(MOCAP_MPI "mocap-eval runs suites across MPI ranks (needs MPI)" ${MPI_CXX_FOUND})
+if(MOCAP_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "MOCAP_MPI is on but no MPI was found (Debian: libopenmpi-dev openmpi-bin)")
+endif()
 include(MocapPlugin)
 
 # Layout of the build tree mirrors the install tree: bin/, lib/, lib/mocap/plugins/.

@@ -51,6 +51,9 @@ target_link_libraries(test_disk_full PRIVATE ${CMAKE_DL_LIBS})
 
 mocap_test(tools SOURCES tools/test_run.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp LIBRARIES mocap_tool_common opencv_imgcodecs fmt::fmt)
 target_compile_definitions(test_tools PRIVATE MOCAP_TEST_DISK_FULL="${CMAKE_CURRENT_BINARY_DIR}/disk_full.so")
+if(MOCAP_MPI AND MPIEXEC_EXECUTABLE)
+  target_compile_definitions(test_tools PRIVATE MOCAP_TEST_MPIRUN="${MPIEXEC_EXECUTABLE}")
+endif()
 add_dependencies(test_tools test_disk_full test_plugins_bad mocap-run mocap-synth mocap-eval mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
 
 add_subdirectory(fuzz)

@@ -14,6 +14,11 @@ target_link_libraries(mocap-synth PRIVATE mocap_tool_common mocap_warnings mocap
 
 add_executable(mocap-eval mocap_eval.cpp)
 target_link_libraries(mocap-eval PRIVATE mocap_tool_common mocap_warnings mocap_codegen)
+if(MOCAP_MPI)
+  target_sources(mocap-eval PRIVATE common/eval_mpi.cpp)
+  target_link_libraries(mocap-eval PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(mocap-eval PRIVATE MOCAP_WITH_MPI)
+endif()
 
 add_executable(mocap-bench mocap_bench.cpp bench/likelihood_bench.cpp bench/carve_bench.cpp)
 target_link_libraries(mocap-bench PRIVATE mocap_tool_common mocap_carve TBB::tbb mocap_warnings mocap_codegen)

@@ -3,6 +3,9 @@
 //
 //   mocap-eval SUITE.toml --out DIR [--resume]
 #include "common/eval.h"
+#ifdef MOCAP_WITH_MPI
+#include "common/eval_mpi.h"
+#endif
 #include "common/tool_main.h"
 #include "mocap/error.h"
 
@@ -33,7 +36,13 @@ int main(int argc, char** argv) {
     o.mocap_run = mocap_run.empty() ? std::filesystem::canonical("/proc/self/exe").parent_path() / "mocap-run"
                                     : std::filesystem::path(mocap_run);
     if (!std::filesystem::exists(o.mocap_run)) throw mocap::Error(fmt::format("{}: mocap-run not found", o.mocap_run.string()));
+    bool root = true;
+#ifdef MOCAP_WITH_MPI
+    const int failed = tools::launched_by_mpi() ? tools::run_suite_mpi(suite, o, argc, argv, root) : tools::run_suite(suite, o);
+#else
     const int failed = tools::run_suite(suite, o);
+#endif
+    if (!root) return failed ? tools::kBadInput : tools::kOk;
     fmt::print("mocap-eval: {} written (results.json, results.md, plots){}\n", out,
                failed ? fmt::format("; {} runs failed (listed in results.md)", failed) : "");
     return failed ? tools::kBadInput : tools::kOk;

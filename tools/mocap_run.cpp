@@ -151,6 +151,8 @@ int main(int argc, char** argv) {
     app.add_option("--threads,-j", threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
     app.add_option("--seed", seed, "random seed (overrides [run] seed)");
     std::optional<int> frames;
+    std::vector<std::string> sets;
+    app.add_option("--set", sets, "override a config key, section.key=value (TOML value; repeatable; with --config)");
     app.add_option("--frames", frames, "frames to track (overrides [run] frames; 0: all)")->check(CLI::Range(0, 10'000'000));
     try {
       app.parse(argc, argv);
@@ -164,7 +166,7 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "mocap-run: error: --config with --dataset takes the filter from the config, not --filter or --demo\n");
         return tools::kUsage;
       }
-      tools::RunConfig rc = tools::read_run_config(config);
+      tools::RunConfig rc = tools::read_run_config(config, sets);
       rc.dataset = dataset;
       if (frames) rc.frames = *frames;
       return run(rc, config, threads, seed, out);
@@ -183,7 +185,7 @@ int main(int argc, char** argv) {
       fmt::print(stderr, "mocap-run: error: give --config FILE, --dataset DIR or --demo (see --help)\n");
       return tools::kUsage;
     }
-    tools::RunConfig rc = tools::read_run_config(config);
+    tools::RunConfig rc = tools::read_run_config(config, sets);
     if (frames) rc.frames = *frames;
     return run(rc, config, threads, seed, out);
   });

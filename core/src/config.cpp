@@ -25,6 +25,8 @@ const toml::table* as_table(const void* p) { return static_cast<const toml::tabl
 
 std::string position(const std::string& source, const toml::node& n) {
   const auto& b = n.source().begin;
+  // A value set from the command line (Config::set) names its own origin.
+  if (n.source().path && *n.source().path != source) return *n.source().path;
   if (b.line == 0) return source;
   return fmt::format("{}:{}:{}", source, b.line, b.column);
 }
@@ -130,6 +132,34 @@ Config Config::load(const std::filesystem::path& file) {
   ss << in.rdbuf();
   if (in.bad()) throw Error(fmt::format("{}: read error", file.string()));
   return parse(ss.str(), file.string());
+}
+
+void Config::set(std::string_view dotted_key, std::string_view toml_value, const std::string& origin) {
+  if (table_ != static_cast<const void*>(&state_->root)) throw Error(fmt::format("{}: only a whole config can be changed", origin));
+  std::vector<std::string> parts;
+  std::string key(dotted_key);
+  for (std::size_t at = 0;;) {
+    const auto dot = key.find('.', at);
+    parts.push_back(key.substr(at, dot - at));
+    if (dot == std::string::npos) break;
+    at = dot + 1;
+  }
+  for (const auto& p : parts)
+    if (p.empty()) throw Error(fmt::format("{}: '{}' is not a key (section.name)", origin, key));
+  toml::table parsed;
+  try {
+    parsed = toml::parse(fmt::format("value = {}\n", toml_value), origin);
+  } catch (const toml::parse_error& e) {
+    throw Error(fmt::format("{}: '{}' is not a TOML value: {}", origin, toml_value, e.description()));
+  }
+  toml::table* t = &state_->root;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    toml::node* n = t->get(parts[i]);
+    if (!n) n = &t->insert_or_assign(parts[i], toml::table{}).first->second;
+    if (!n->is_table()) throw Error(fmt::format("{}: '{}' is not a table", origin, parts[i]));
+    t = n->as_table();
+  }
+  t->insert_or_assign(parts.back(), std::move(*parsed.get("value")));
 }
 
 Config Config::parse(std::string_view text, std::string source) {

@@ -89,3 +89,50 @@ TEST_CASE("--resume runs only the runs without a valid result, and the results a
   CHECK(slurp(d / "out" / "runs" / "walk" / "hs-apf" / "seed-4" / "poses.csv") == first);
   CHECK(tools::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json").ok);
 }
+
+#ifdef MOCAP_TEST_MPIRUN
+namespace {
+int mpirun(int ranks, const std::string& args, const std::filesystem::path& log) {
+  // (OpenMPI keeps memory to the end; the sanitizer build must not count it as leaks.)
+  const std::string cmd = fmt::format("{} --allow-run-as-root --oversubscribe -x ASAN_OPTIONS=detect_leaks=0 -np {} {} {} > {} 2>&1", MOCAP_TEST_MPIRUN, ranks,
+                                      (test::bin_dir() / "mocap-eval").string(), args, log.string());
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+}  // namespace
+
+TEST_CASE("MPI: mpirun -np 3 writes the local run's results.json byte for byte") {
+  const auto d = test::scratch_dir("eval-mpi");
+  const auto file = suite(d, false);
+  REQUIRE(eval(fmt::format("{} --out {}", file.string(), (d / "local").string()), d / "log-local") == 0);
+  REQUIRE(mpirun(3, fmt::format("{} --out {}", file.string(), (d / "mpi").string()), d / "log-mpi") == 0);
+  const std::string log = slurp(d / "log-mpi");
+  CHECK(log.find("over 3 MPI ranks") != std::string::npos);
+  CHECK(log.find("[rank ") != std::string::npos);  // the other ranks ran runs too
+  CHECK(slurp(d / "mpi" / "results.json") == slurp(d / "local" / "results.json"));
+  CHECK(slurp(d / "mpi" / "runs" / "walk" / "apf" / "seed-4" / "poses.csv") ==
+        slurp(d / "local" / "runs" / "walk" / "apf" / "seed-4" / "poses.csv"));
+}
+
+TEST_CASE("MPI: a run killed part-way fails alone; --resume completes the suite with the same results") {
+  const auto d = test::scratch_dir("eval-mpi-kill");
+  const auto file = suite(d, false);
+  // Slow runs, so that one can be killed while it works.
+  std::ofstream(d / "hsapf.toml", std::ios::app) << "[run]\niterations = 300\n";
+  REQUIRE(eval(fmt::format("{} --out {}", file.string(), (d / "local").string()), d / "log-local") == 0);
+  const auto victim = d / "killed" / "runs" / "walk" / "hs-apf" / "seed-4";
+  const std::string cmd = fmt::format(
+      "bash -c '{} --allow-run-as-root --oversubscribe -x ASAN_OPTIONS=detect_leaks=0 -np 2 {} {} --out {} > {} 2>&1 & m=$!; "
+      "for i in $(seq 600); do [ -f {}/run.log ] && break; sleep 0.05; done; sleep 0.3; "
+      "for p in $(pgrep -f {}); do [ \"$(cat /proc/$p/comm)\" = mocap-run ] && kill -9 $p; done; wait $m'",
+      MOCAP_TEST_MPIRUN, (test::bin_dir() / "mocap-eval").string(), file.string(), (d / "killed").string(),
+      (d / "log-killed").string(), victim.string(), victim.string());
+  const int rc = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 1);  // the suite went on and said a run failed
+  CHECK(slurp(d / "killed" / "results.md").find("signal 9") != std::string::npos);
+  REQUIRE(mpirun(2, fmt::format("{} --out {} --resume", file.string(), (d / "killed").string()), d / "log-resume") == 0);
+  CHECK(slurp(d / "log-resume").find("1 to do") != std::string::npos);
+  CHECK(slurp(d / "killed" / "results.json") == slurp(d / "local" / "results.json"));
+}
+#endif

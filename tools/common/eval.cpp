@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -84,26 +85,6 @@ MeanSd mean_sd(const std::vector<double>& v) {
   for (const double x : v) r.sd += (x - r.mean) * (x - r.mean) / double(v.size());
   r.sd = std::sqrt(r.sd);
   return r;
-}
-
-// Runs mocap-run with its output into `log`; the exit status, or -signal.
-int spawn(const std::vector<std::string>& args, const std::filesystem::path& log) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw Error(fmt::format("cannot start {}: {}", args[0], std::strerror(rc)));
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  return WIFSIGNALED(status) ? -WTERMSIG(status) : -1;
 }
 
 std::string last_error_line(const std::filesystem::path& log) {
@@ -189,6 +170,23 @@ Suite Suite::load(const std::filesystem::path& file) {
     if (t.has("paper_mu_theta")) st.paper_mu_theta = t.get_in_range("paper_mu_theta", 0.0, 0.0, 1e6);
     for (const auto& o : s.trackers)
       if (slug(o.name) == slug(st.name)) t.fail("name", fmt::format("tracker '{}' is named twice", st.name));
+    if (t.has("sweep")) {
+      // A parameter sweep: one tracker per value, named "<name> <key>=<value>".
+      const Config sw = t.table("sweep");
+      const std::string key = sw.require<std::string>("key");
+      if (key.find('.') == std::string::npos) sw.fail("key", "give the key with its section, e.g. \"filter.alpha\"");
+      const auto values = sw.require<std::vector<double>>("values");
+      if (values.size() < 2) sw.fail("values", "a sweep needs at least two values");
+      for (const double v : values) {
+        SuiteTracker p = st;
+        p.name = fmt::format("{} {}={}", st.name, key.substr(key.rfind('.') + 1), v);
+        p.sweep_group = st.name;
+        p.sweep_key = key;
+        p.sweep_value = v;
+        s.trackers.push_back(p);
+      }
+      continue;
+    }
     s.trackers.push_back(st);
   }
   if (s.datasets.empty()) c.fail("dataset", "a suite needs at least one [[dataset]]");
@@ -239,64 +237,100 @@ std::vector<SuiteRun> expand(const Suite& s, const std::filesystem::path& out) {
   return runs;
 }
 
-int run_suite(const Suite& s, const EvalOptions& o) {
-  const auto runs = expand(s, o.out);
-  std::vector<RunMetrics> results(runs.size());
-  std::vector<std::size_t> todo;
-  for (std::size_t i = 0; i < runs.size(); ++i) {
+SuitePlan plan_suite(const Suite& s, const EvalOptions& o) {
+  SuitePlan p;
+  p.runs = expand(s, o.out);
+  p.results.resize(p.runs.size());
+  for (std::size_t i = 0; i < p.runs.size(); ++i) {
     if (o.resume) {
-      results[i] = read_run_metrics(runs[i].dir / "metrics.json");
-      if (results[i].ok) continue;
+      p.results[i] = read_run_metrics(p.runs[i].dir / "metrics.json");
+      if (p.results[i].ok) continue;
     }
-    todo.push_back(i);
+    p.todo.push_back(i);
   }
+  return p;
+}
+
+int start_run(const Suite& s, const SuiteRun& r, const EvalOptions& o) {
+  std::filesystem::create_directories(r.dir);
+  std::filesystem::remove(r.dir / "metrics.json");
+  std::vector<std::string> args = {o.mocap_run.string(),
+                                   "--config", s.trackers[std::size_t(r.tracker)].config.string(),
+                                   "--dataset", s.datasets[std::size_t(r.dataset)].path.string(),
+                                   "--out", r.dir.string(),
+                                   "--seed", std::to_string(r.seed),
+                                   "--threads", std::to_string(s.threads)};
+  if (s.frames > 0) args.insert(args.end(), {"--frames", std::to_string(s.frames)});
+  const SuiteTracker& t = s.trackers[std::size_t(r.tracker)];
+  if (!t.sweep_key.empty()) args.insert(args.end(), {"--set", fmt::format("{}={}", t.sweep_key, t.sweep_value)});
+  const auto log = r.dir / "run.log";
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw Error(fmt::format("cannot start {}: {}", args[0], std::strerror(rc)));
+  return int(pid);
+}
+
+bool finish_run(int pid, const SuiteRun& r, bool block, RunMetrics& result) {
+  int status = 0;
+  pid_t got;
+  while ((got = waitpid(pid_t(pid), &status, block ? 0 : WNOHANG)) < 0 && errno == EINTR) {
+  }
+  if (got == 0) return false;
+  const int rc = got < 0 ? -1 : WIFEXITED(status) ? WEXITSTATUS(status) : WIFSIGNALED(status) ? -WTERMSIG(status) : -1;
+  result = read_run_metrics(r.dir / "metrics.json");
+  if (rc != 0) {
+    result.ok = false;
+    result.error = fmt::format("mocap-run exited with {}{}: {}", rc < 0 ? "signal " : "status ", std::abs(rc),
+                               last_error_line(r.dir / "run.log"));
+  }
+  return true;
+}
+
+void print_run(const Suite& s, const SuiteRun& r, const RunMetrics& m, int done, int total) {
+  const std::string at = total > 0 ? fmt::format("{}/{}", done, total) : fmt::format("rank {}", done);
+  fmt::print("  [{}] {} / {} / seed {}: {}\n", at, s.datasets[std::size_t(r.dataset)].name,
+             s.trackers[std::size_t(r.tracker)].name, r.seed,
+             m.ok ? fmt::format("mu {:.1f} mm, mu_theta {:.2f} deg, {:.0f} frames/s", m.mu, m.mu_theta, m.fps)
+                  : "FAILED: " + m.error);
+  std::fflush(stdout);
+}
+
+int run_suite(const Suite& s, const EvalOptions& o) {
+  SuitePlan plan = plan_suite(s, o);
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
   const int parallel = s.parallel > 0 ? s.parallel : std::max(1, cores / s.threads);
   if (!o.quiet)
     fmt::print("mocap-eval: {} runs ({} datasets x {} trackers x {} seeds), {} to do, {} at a time, {} thread{} each\n",
-               runs.size(), s.datasets.size(), s.trackers.size(), s.seeds.size(), todo.size(), parallel, s.threads,
+               plan.runs.size(), s.datasets.size(), s.trackers.size(), s.seeds.size(), plan.todo.size(), parallel, s.threads,
                s.threads == 1 ? "" : "s");
   std::atomic<std::size_t> next{0};
   std::atomic<int> done{0};
   std::mutex print;
   auto worker = [&] {
-    for (std::size_t k; (k = next++) < todo.size();) {
-      const std::size_t i = todo[k];
-      const SuiteRun& r = runs[i];
-      std::filesystem::create_directories(r.dir);
-      std::filesystem::remove(r.dir / "metrics.json");
-      std::vector<std::string> args = {o.mocap_run.string(),
-                                       "--config", s.trackers[std::size_t(r.tracker)].config.string(),
-                                       "--dataset", s.datasets[std::size_t(r.dataset)].path.string(),
-                                       "--out", r.dir.string(),
-                                       "--seed", std::to_string(r.seed),
-                                       "--threads", std::to_string(s.threads)};
-      if (s.frames > 0) args.insert(args.end(), {"--frames", std::to_string(s.frames)});
-      const int rc = spawn(args, r.dir / "run.log");
-      results[i] = read_run_metrics(r.dir / "metrics.json");
-      if (rc != 0) {
-        results[i].ok = false;
-        results[i].error = fmt::format("mocap-run exited with {}{}: {}", rc < 0 ? "signal " : "status ", std::abs(rc),
-                                       last_error_line(r.dir / "run.log"));
-      }
+    for (std::size_t k; (k = next++) < plan.todo.size();) {
+      const std::size_t i = plan.todo[k];
+      finish_run(start_run(s, plan.runs[i], o), plan.runs[i], true, plan.results[i]);
       const int n = ++done;
       if (!o.quiet) {
         std::lock_guard lock(print);
-        const auto& m = results[i];
-        fmt::print("  [{}/{}] {} / {} / seed {}: {}\n", n, todo.size(), s.datasets[std::size_t(r.dataset)].name,
-                   s.trackers[std::size_t(r.tracker)].name, r.seed,
-                   m.ok ? fmt::format("mu {:.1f} mm, mu_theta {:.2f} deg, {:.0f} frames/s", m.mu, m.mu_theta, m.fps)
-                        : "FAILED: " + m.error);
-        std::fflush(stdout);
+        print_run(s, plan.runs[i], plan.results[i], n, int(plan.todo.size()));
       }
     }
   };
   std::vector<std::thread> pool;
   for (int w = 0; w < parallel; ++w) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
-  write_report(s, runs, results, o.out);
+  write_report(s, plan.runs, plan.results, o.out);
   int failed = 0;
-  for (const auto& r : results) failed += !r.ok;
+  for (const auto& r : plan.results) failed += !r.ok;
   return failed;
 }
 
@@ -391,6 +425,27 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         first = false;
       }
     json += "]}";
+    // Sweeps: the error against the swept value.
+    std::vector<std::string> groups;
+    for (const auto& t : s.trackers)
+      if (!t.sweep_group.empty() && std::find(groups.begin(), groups.end(), t.sweep_group) == groups.end())
+        groups.push_back(t.sweep_group);
+    for (const auto& g : groups) {
+      std::vector<double> xs, mu, mt;
+      std::string key;
+      for (std::size_t t = 0; t < s.trackers.size(); ++t)
+        if (s.trackers[t].sweep_group == g) {
+          xs.push_back(s.trackers[t].sweep_value);
+          mu.push_back(mus[t].mean);
+          mt.push_back(mts[t].mean);
+          key = s.trackers[t].sweep_key;
+        }
+      const std::string plot = fmt::format("sweep_{}_{}.png", slug(ds), slug(g));
+      plot_lines(out / plot, fmt::format("{}: {} swept, mean joint error (mean over seeds)", ds, g), "mm", {g}, {mu}, xs, key);
+      md += fmt::format("\n{} with `{}` swept:\n\n| {} | μ (mm) | μθ (deg) |\n|---|---|---|\n", g, key, key);
+      for (std::size_t k = 0; k < xs.size(); ++k) md += fmt::format("| {} | {:.1f} | {:.2f} |\n", xs[k], mu[k], mt[k]);
+      md += fmt::format("\n![sweep]({})\n", plot);
+    }
     // Error over time (seed mean) and each tracker's Fig. 5 (its first seed's run).
     std::vector<double> xs;
     std::size_t longest = 0;

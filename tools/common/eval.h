@@ -19,6 +19,9 @@ struct SuiteTracker {
   std::string name;
   std::filesystem::path config;                 // a run config ([filter], [likelihood], ...)
   std::optional<double> paper_mu, paper_mu_theta;  // the paper's figures, shown beside ours
+  // A point of a parameter sweep: mocap-run --set "<sweep_key>=<value>" on top of `config`.
+  std::string sweep_group, sweep_key;
+  double sweep_value = 0;
 };
 
 struct Suite {
@@ -61,6 +64,22 @@ struct EvalOptions {
 
 /// Expands the suite into its runs (datasets x trackers x seeds, in that order).
 std::vector<SuiteRun> expand(const Suite& suite, const std::filesystem::path& out);
+
+/// What a suite has to do: its runs, the results already there (with resume), the runs to do.
+struct SuitePlan {
+  std::vector<SuiteRun> runs;
+  std::vector<RunMetrics> results;
+  std::vector<std::size_t> todo;
+};
+SuitePlan plan_suite(const Suite& suite, const EvalOptions& options);
+
+/// One run as a process of its own: started (its output in run.log), then waited for.
+int start_run(const Suite& suite, const SuiteRun& run, const EvalOptions& options);  // the pid
+/// Waits for a started run (or, with block false, returns false if it is still going) and
+/// reads its result; a non-zero exit becomes the result's error.
+bool finish_run(int pid, const SuiteRun& run, bool block, RunMetrics& result);
+/// The progress line of a finished run: [done/total], or [rank done] when total is 0.
+void print_run(const Suite& suite, const SuiteRun& run, const RunMetrics& m, int done, int total);
 
 /// Runs what is needed (all, or with resume the runs without a valid metrics.json), in
 /// parallel, then writes results.json, results.md and the plots into options.out.

@@ -20,9 +20,14 @@ std::filesystem::path find_shipped(const Config& c, std::string_view key, const 
 
 }  // namespace
 
-RunConfig read_run_config(const std::filesystem::path& path) {
+RunConfig read_run_config(const std::filesystem::path& path, const std::vector<std::string>& sets) {
   RunConfig r;
   r.file = Config::load(path);
+  for (const auto& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos) throw Error(fmt::format("--set {}: expected section.key=value", s));
+    r.file.set(s.substr(0, eq), s.substr(eq + 1), "--set " + s);
+  }
   const Config& c = r.file;
 
   const Config run = c.table("run");

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace mocap::tools {
 
@@ -34,7 +35,8 @@ struct RunConfig {
 
 /// Reads the run config; relative paths are taken from the config file's folder, and a body
 /// file path without a folder is looked up in the shipped configs/body/ too.
-RunConfig read_run_config(const std::filesystem::path& file);
+/// `sets` are "section.key=value" overrides (mocap-run --set), applied before anything is read.
+RunConfig read_run_config(const std::filesystem::path& file, const std::vector<std::string>& sets = {});
 /// The shortcut `--dataset DIR --filter NAME`: defaults for everything else.
 RunConfig shortcut_run_config(const std::filesystem::path& dataset, const std::string& filter);
 

@@ -24,6 +24,9 @@ class Config {
   static Config parse(std::string_view text, std::string source);
   /// An empty table (all defaults).
   static Config empty(std::string source = "<defaults>");
+  /// Sets `dotted_key` (e.g. "filter.alpha") to `toml_value` (TOML: 0.3, "eq8", [1, 2]) in a
+  /// root config, creating tables on the way; errors name `origin` (e.g. "--set filter.alpha=x").
+  void set(std::string_view dotted_key, std::string_view toml_value, const std::string& origin);
 
   /// Supported T: bool, int, std::int64_t, double, std::string, std::vector<double>,
   /// std::vector<std::string>, Eigen::Vector3d. Integers are accepted where doubles are asked.
