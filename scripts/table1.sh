@@ -25,6 +25,7 @@ start=$(date +%s)
   | tee "$out/synth-49_04.txt"
 "$bin/mocap-eval" "$root/configs/eval/table1.toml" --out "$out/table1"
 "$bin/mocap-eval" "$root/configs/eval/velocity.toml" --out "$out/velocity"
+"$bin/mocap-eval" "$root/configs/eval/alpha-sweep.toml" --out "$out/alpha-sweep"
 
 # The real frame: automatic initialisation and a 40-step fit with each tracker.
 for f in spf apf hsapf; do
@@ -35,6 +36,19 @@ seconds=$(( $(date +%s) - start ))
 echo "table1.sh: $seconds s in all"
 [ "${1:-}" = "--publish" ] || exit 0
 
+# The same suite over MPI with 1 and 2 ranks: the wall times, and the results equal the local run's.
+mpi=()
+if command -v mpirun > /dev/null; then
+  mpi=(mpirun --oversubscribe)
+  [ "$(id -u)" -eq 0 ] && mpi+=(--allow-run-as-root)
+  for np in 1 2; do
+    t0=$(date +%s.%N)
+    "${mpi[@]}" -np $np "$bin/mocap-eval" "$root/configs/eval/table1.toml" --out "$out/table1-np$np" --quiet > /dev/null
+    echo "$np $(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {print b - a}')" >> "$out/mpi-times.txt.tmp"
+  done
+  mv "$out/mpi-times.txt.tmp" "$out/mpi-times.txt"
+fi
+
 # docs/RESULTS.md: written from the outputs above, never by hand (the discussion excepted,
 # which is docs/results-discussion.md).
 docs="$root/docs"
@@ -43,6 +57,7 @@ rm -rf "$pics" && mkdir -p "$pics"
 for suite in table1 velocity; do
   for p in "$out/$suite"/*.png; do cp "$p" "$pics/${suite}_$(basename "$p")"; done
 done
+for p in "$out/alpha-sweep"/sweep_*.png; do cp "$p" "$pics/$(basename "$p")"; done
 for c in 1 2 3 4; do cp "$out/bodytrack/hsapf/overlays/00000_CAM$c.png" "$pics/bodytrack_hsapf_CAM$c.png"; done
 iou() { grep -o "\"$2\": [0-9.]*" "$out/bodytrack/$1/metrics.json" | head -1 | awk '{print $2}'; }
 cpu=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
@@ -61,6 +76,8 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-synth --bvh ../shared/data/mocap/cmu/49_04.bvh --bvh-fps 120 --fps 60 --seed 2 --out eval-data/run-49_04"
   echo "build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1"
   echo "build/bin/mocap-eval configs/eval/velocity.toml --out eval-out/velocity"
+  echo "build/bin/mocap-eval configs/eval/alpha-sweep.toml --out eval-out/alpha-sweep"
+  echo "mpirun -np 2 build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1-np2"
   echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
   echo '```'
   echo
@@ -78,6 +95,23 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   sed -e '1d' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/velocity_\1)/' "$out/velocity/results.md"
   echo
+  echo "## HS-APF's alpha swept (eq. 6)"
+  echo
+  sed -n '/with `filter.alpha` swept/,$p' "$out/alpha-sweep/results.md" | sed 's/](\(sweep_[^)]*\.png\))/](results\/\1)/'
+  echo
+  if [ -f "$out/mpi-times.txt" ]; then
+    echo "## The suite over MPI"
+    echo
+    t1=$(awk '$1 == 1 {print $2}' "$out/mpi-times.txt"); t2=$(awk '$1 == 2 {print $2}' "$out/mpi-times.txt")
+    echo "\`mpirun -np N build/bin/mocap-eval configs/eval/table1.toml\` on this machine: $(printf '%.0f' "$t1") s with 1 rank,"
+    echo "$(printf '%.0f' "$t2") s with 2 ranks ($(awk -v a="$t1" -v b="$t2" 'BEGIN {printf "%.2f", a / b}') times faster). Both wrote a \`results.json\`"
+    if cmp -s "$out/table1-np1/results.json" "$out/table1/results.json" && cmp -s "$out/table1-np2/results.json" "$out/table1/results.json"; then
+      echo "identical, byte for byte, to the local run's."
+    else
+      echo "that DIFFERS from the local run's (a bug: see eval-out/)."
+    fi
+    echo
+  fi
   echo "## The real frame: PARSEC bodytrack sequenceB_1"
   echo
   echo "Automatic initialisation, then 40 filter steps on the one frame (bidirectional likelihood),"

@@ -103,6 +103,17 @@ cv::Mat read_mat(const cv::FileStorage& fs, const std::string& key, const std::f
       n >> v;
       m = cv::Mat(v, true).reshape(1, 1);
     } else {
+      // Check the matrix node before OpenCV reads it: a malformed one (rows or cols not small
+      // whole numbers, data of another length) made it allocate tens of gigabytes (found by
+      // fuzzing, tests/fuzz/regressions/opencv_yml/).
+      const cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"], dt = n["dt"];
+      const bool ok = n.isMap() && rows.isInt() && cols.isInt() && int(rows) >= 1 && int(rows) <= 16 && int(cols) >= 1 &&
+                      int(cols) <= 16 && data.isSeq() && data.size() == std::size_t(int(rows) * int(cols)) && dt.isString() &&
+                      (std::string(dt) == "d" || std::string(dt) == "f" || std::string(dt) == "i");
+      if (!ok)
+        throw Error(fmt::format("{}: key '{}' is not a matrix (an opencv-matrix with rows and cols from 1 to 16, dt d, f or i, "
+                                "and rows x cols numbers of data)",
+                                file.string(), key));
       n >> m;
     }
   } catch (const cv::Exception& e) {
