@@ -4,9 +4,11 @@
 //   mocap-run --dataset DIR --filter NAME [--out DIR]
 //   mocap-run --demo
 //   mocap-run --list-plugins
+#include "common/eval.h"
 #include "common/pipeline.h"
 #include "common/run_config.h"
 #include "common/scene.h"
+#include "common/synth.h"
 #include "common/tool_main.h"
 #include "mocap/body_model.h"
 #include "mocap/dataset.h"
@@ -45,6 +47,25 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
         const std::string& out_dir) {
   if (threads) rc.threads = *threads;
   if (seed) rc.seed = *seed;
+  // Without a dataset: the built-in demo, a walk rendered by mocap-synth's renderer into a
+  // dataset beside the outputs, then the whole pipeline on it.
+  const std::filesystem::path demo_out = out_dir.empty() ? std::filesystem::path("mocap-out") / "demo" : std::filesystem::path(out_dir);
+  if (!rc.dataset) {
+    tools::SynthOptions so;
+    so.demo = true;
+    so.frames = rc.frames > 0 ? rc.frames : 40;
+    so.seed = rc.seed;
+    so.voxel_size = rc.voxel_size;
+    so.out = demo_out.string() + "-dataset";
+    so.force = true;
+    so.render.threads = rc.threads;
+    so.background_frames = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    const tools::SynthSummary sum = tools::make_dataset(so);
+    fmt::print("demo      rendered {} frames of a walk for 4 cameras into {} ({:.1f} s)\n", sum.frames, so.out.string(),
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    rc.dataset = so.out;
+  }
   // A dataset may carry the subject's proportions (body.toml of mocap-synth); a run config's
   // [body] file wins over it.
   std::optional<Dataset> dataset;
@@ -54,7 +75,7 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
   BodyModel loaded = BodyModel::load(rc.body_file);
   if (dataset && dataset->body_shape && !rc.body_given)  // bodytrack's body shape file: the subject's proportions
     loaded = bodytrack_body(*dataset->body_shape, loaded);
-  const BodyModel body = dataset ? loaded.at_frame_rate(dataset->fps) : loaded;
+  const BodyModel body = loaded.at_frame_rate(dataset->fps);
   const Shbm shbm = rc.shbm_file ? Shbm::load(*rc.shbm_file, body) : body.shbm();
 
   StderrLogger log;
@@ -76,59 +97,23 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
                lv.new_dofs.size());
   fmt::print("  filter    {} from {}: {}\n", filter->name(), filter->origin(), filter->description());
   fmt::print("  seed      {}, threads {}\n", rc.seed, rc.threads == 0 ? std::string("all") : std::to_string(rc.threads));
-  if (dataset) {
-    const Dataset& ds = *dataset;
-    const std::filesystem::path out = out_dir.empty() ? std::filesystem::path("mocap-out") / ds.name : std::filesystem::path(out_dir);
-    fmt::print("  dataset   {} ({}): {} cameras, {} frames at {} fps\n", ds.name, rc.dataset->string(), ds.cameras.size(),
-               ds.frames, ds.fps);
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
-    const tools::PipelineResult r = tools::run_pipeline(rc, ds, body, shbm, *filter, out, log, g_stop);
-    fmt::print("outputs   {}: poses.csv, joints.csv, motion.bvh, angles.png, metrics.json, overlays/ ({} frames{})\n",
-               r.out.string(), r.frames_done,
-               r.interrupted ? ", interrupted" : "");
-    return r.interrupted ? tools::kInterrupted : tools::kOk;
-  }
-  // The built-in scene: another subject (the body varied by 10%) walking through the volume,
-  // voxelized frame by frame with holes and spurious foreground; the filter starts from the
-  // true first pose and is scored against the subject's own joints.
-  const BodyModel subject = body.varied(rc.seed, 0.10);
-  const int frames = rc.frames > 0 ? rc.frames : 40;
-  likelihood::OverlapLikelihood lik(body, shbm, rc.likelihood);
-  ParticleEvaluator evaluator(rc.threads);
-  fmt::print("  scene     built-in: a person walking through a 3 x 3 x 2 m volume, {:.0f} mm voxels, {} frames\n",
-             rc.voxel_size * 1000, frames);
-  filter->reset(tools::walking_motion(body, 0));
-  double make_s = 0, track_s = 0, error_sum = 0, error_sq = 0;
-  std::int64_t evaluations = 0;
-  int degenerate = 0;
-  for (int f = 0; f < frames; ++f) {
-    const Eigen::VectorXd truth = tools::walking_motion(body, f);
-    auto t0 = std::chrono::steady_clock::now();
-    const VoxelGrid grid = tools::person_grid(subject, truth, rc.voxel_size, rc.seed, rc.seed + std::uint64_t(f) + 1);
-    auto t1 = std::chrono::steady_clock::now();
-    lik.set_grid(&grid);
-    evaluator.set_likelihood(&lik);
-    const Estimate e = filter->step(FrameContext{f, &evaluator});
-    auto t2 = std::chrono::steady_clock::now();
-    make_s += std::chrono::duration<double>(t1 - t0).count();
-    track_s += std::chrono::duration<double>(t2 - t1).count();
-    evaluations += e.evaluations;
-    degenerate += e.degenerate;
-    // HumanEva's error: the mean distance of the 15 joints (mm), here to the subject's joints.
-    const auto est = body.joint_positions(e.pose), ref = subject.joint_positions(truth);
-    double mean = 0;
-    for (std::size_t j = 0; j < est.size(); ++j) mean += (est[j] - ref[j]).norm() * 1000 / double(est.size());
-    error_sum += mean;
-    error_sq += mean * mean;
-  }
-  const double mu = error_sum / frames, sd = std::sqrt(std::max(0.0, error_sq / frames - mu * mu));
-  fmt::print("tracked {} frames with '{}': mean joint error {:.1f} mm (sd {:.1f} mm), {} likelihood evaluations a frame\n",
-             frames, filter->name(), mu, sd, evaluations / frames);
-  fmt::print("  time      scene {:.3f} s, tracking {:.3f} s ({:.1f} frames/s){}\n", make_s, track_s,
-             frames / std::max(track_s, 1e-9),
-             degenerate ? fmt::format(", {} frames without overlap", degenerate) : std::string());
-  return tools::kOk;
+  const Dataset& ds = *dataset;
+  const std::filesystem::path out =
+      !out_dir.empty() ? std::filesystem::path(out_dir) : rc.dataset == demo_out.string() + "-dataset" ? demo_out
+                                                                                                       : std::filesystem::path("mocap-out") / ds.name;
+  fmt::print("  dataset   {} ({}): {} cameras, {} frames at {} fps\n", ds.name, rc.dataset->string(), ds.cameras.size(),
+             ds.frames, ds.fps);
+  std::fflush(stdout);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const tools::PipelineResult r = tools::run_pipeline(rc, ds, body, shbm, *filter, out, log, g_stop);
+  fmt::print("outputs   {}: poses.csv, joints.csv, motion.bvh, angles.png, metrics.json, overlays/ ({} frames{})\n",
+             r.out.string(), r.frames_done, r.interrupted ? ", interrupted" : "");
+  if (const tools::RunMetrics m = tools::read_run_metrics(out / "metrics.json"); m.ok)
+    fmt::print("metrics   mean joint error {:.1f} mm (sd {:.1f}), mean joint-angle error {:.2f} deg (sd {:.2f}), {:.0f} frames/s "
+               "tracking, {:.0f} frames/s whole run, {:.0f} evaluations a frame\n",
+               m.mu, m.sigma, m.mu_theta, m.sigma_theta, m.fps, m.fps_whole, m.evaluations);
+  return r.interrupted ? tools::kInterrupted : tools::kOk;
 }
 
 }  // namespace
