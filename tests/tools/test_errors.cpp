@@ -14,7 +14,9 @@
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <thread>
 #include <unistd.h>
+#include <atomic>
 
 using namespace mocap;
 namespace fs = std::filesystem;
@@ -418,14 +420,32 @@ std::vector<Case> cases() {
 TEST_CASE("the bad-input matrix: every case gives its exit code, its message and no half-written output") {
   const auto cs = cases();
   std::string table = "| # | input | case | exit | message |\n|---|---|---|---|---|\n";
+  // Every case prepared here, its command run two at a time (each in its own folder), then checked.
+  std::vector<fs::path> dirs;
+  std::vector<std::string> cmds;
+  for (std::size_t i = 0; i < cs.size(); ++i) {
+    const auto d = test::scratch_dir(fmt::format("errors-{}", i + 1));
+    fs::copy(base_dataset(), d / "ds", fs::copy_options::recursive);
+    cmds.push_back(cs[i].setup(d));
+    dirs.push_back(d);
+  }
+  std::vector<int> codes(cs.size(), -1);
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    for (std::size_t i; (i = next++) < cs.size();) {
+      const int raw = std::system((cmds[i] + " > " + (dirs[i] / "log").string() + " 2>&1").c_str());
+      codes[i] = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    }
+  };
+  std::thread a(worker), b(worker);
+  a.join();
+  b.join();
   int n = 0, passed = 0;
   for (const Case& k : cs) {
     ++n;
-    const auto d = test::scratch_dir(fmt::format("errors-{}", n));
-    fs::copy(base_dataset(), d / "ds", fs::copy_options::recursive);
-    const std::string cmd = k.setup(d);
-    const int raw = std::system((cmd + " > " + (d / "log").string() + " 2>&1").c_str());
-    const int rc = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    const fs::path& d = dirs[std::size_t(n - 1)];
+    const std::string& cmd = cmds[std::size_t(n - 1)];
+    const int rc = codes[std::size_t(n - 1)];
     const std::string log = slurp(d / "log");
     INFO(n << ". " << k.kind << ": " << k.what << "\n$ " << cmd << "\n" << log);
     bool ok = rc == k.exit;
