@@ -118,6 +118,10 @@ cv::Mat read_mat(const cv::FileStorage& fs, const std::string& key, const std::f
     }
   } catch (const cv::Exception& e) {
     throw Error(fmt::format("{}: key '{}' is not a matrix ({})", file.string(), key, e.msg));
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: key '{}' is not a matrix ({})", file.string(), key, e.what()));
   }
   if (!m.empty()) m.convertTo(m, CV_64F);
   return m;
@@ -134,6 +138,10 @@ Camera read_opencv_camera(const std::filesystem::path& file) {
       throw Error(fmt::format("{}: cannot open the calibration file (unreadable)", file.string()));
   } catch (const cv::Exception& e) {
     throw Error(fmt::format("{}: not a valid OpenCV calibration file: {}", file.string(), e.msg));
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {  // OpenCV's parser lets some errors out as std::length_error (found by fuzzing)
+    throw Error(fmt::format("{}: not a valid OpenCV calibration file ({})", file.string(), e.what()));
   }
   Camera c;
   c.name = file.stem().string();
