@@ -35,7 +35,7 @@ seed body "$root"/configs/body/default.toml "$root"/configs/shbm/*.toml
 
 run_one() {
   local t="$1"
-  mkdir -p "$work/artifacts/$t"
+  rm -rf "$work/artifacts/$t" && mkdir -p "$work/artifacts/$t"   # a fresh start: only this run's findings count
   "$bin/fuzz_$t" -max_total_time="$secs" -timeout=20 -rss_limit_mb=4096 -max_len=131072 -print_final_stats=1 \
     -artifact_prefix="$work/artifacts/$t/" "$work/corpus/$t" > "$work/$t.log" 2>&1 || true
   local runs
