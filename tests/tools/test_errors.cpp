@@ -471,6 +471,7 @@ TEST_CASE("the bad-input matrix: every case gives its exit code, its message and
         for (std::string::size_type at; (at = line.find(from)) != std::string::npos;) line.replace(at, from.size(), to);
       for (char& ch : line)
         if (ch == '|') ch = '/';
+        else if (static_cast<unsigned char>(ch) < 0x20 || static_cast<unsigned char>(ch) >= 0x7f) ch = '?';  // garbage inputs, echoed
       return line;
     };
     std::string clean, first;
