@@ -285,13 +285,19 @@ bool finish_run(int pid, const SuiteRun& r, bool block, RunMetrics& result) {
   }
   if (got == 0) return false;
   const int rc = got < 0 ? -1 : WIFEXITED(status) ? WEXITSTATUS(status) : WIFSIGNALED(status) ? -WTERMSIG(status) : -1;
-  result = read_run_metrics(r.dir / "metrics.json");
+  result = run_result(r, rc);
+  return true;
+}
+
+RunMetrics run_result(const SuiteRun& r, int rc) {
+  RunMetrics result = read_run_metrics(r.dir / "metrics.json");
+  result.exit_code = rc;
   if (rc != 0) {
     result.ok = false;
     result.error = fmt::format("mocap-run exited with {}{}: {}", rc < 0 ? "signal " : "status ", std::abs(rc),
                                last_error_line(r.dir / "run.log"));
   }
-  return true;
+  return result;
 }
 
 void print_run(const Suite& s, const SuiteRun& r, const RunMetrics& m, int done, int total) {

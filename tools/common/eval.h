@@ -48,6 +48,7 @@ struct SuiteRun {
 struct RunMetrics {
   bool ok = false;
   std::string error;
+  int exit_code = 0;  // of mocap-run (negative: the signal that ended it)
   int frames = 0;
   double mu = 0, sigma = 0, mu_theta = 0, sigma_theta = 0, fps = 0, fps_whole = 0, evaluations = 0;
   std::vector<double> per_joint, frame_error, frame_angle_error;
@@ -78,6 +79,8 @@ int start_run(const Suite& suite, const SuiteRun& run, const EvalOptions& option
 /// Waits for a started run (or, with block false, returns false if it is still going) and
 /// reads its result; a non-zero exit becomes the result's error.
 bool finish_run(int pid, const SuiteRun& run, bool block, RunMetrics& result);
+/// The result of a run that ended with `exit_code`, from what it wrote.
+RunMetrics run_result(const SuiteRun& run, int exit_code);
 /// The progress line of a finished run: [done/total], or [rank done] when total is 0.
 void print_run(const Suite& suite, const SuiteRun& run, const RunMetrics& m, int done, int total);
 

@@ -12,7 +12,7 @@
 namespace mocap::tools {
 
 namespace {
-constexpr int kRequest = 1;  // worker -> rank 0: the index of the run it finished (-1: none yet)
+constexpr int kRequest = 1;  // worker -> rank 0: {the run it finished (-1: none yet), its exit code}
 constexpr int kAssign = 2;   // rank 0 -> worker: the next run's index (-1: no more)
 }  // namespace
 
@@ -35,16 +35,17 @@ int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv,
   if (rank != 0) {
     // A worker: ask, run, report, until told there is no more.
     const auto runs = expand(s, o.out);
-    int finished = -1;
+    int finished[2] = {-1, 0};
     for (;;) {
-      MPI_Send(&finished, 1, MPI_INT, 0, kRequest, MPI_COMM_WORLD);
+      MPI_Send(finished, 2, MPI_INT, 0, kRequest, MPI_COMM_WORLD);
       int index = -1;
       MPI_Recv(&index, 1, MPI_INT, 0, kAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
       if (index < 0 || index >= int(runs.size())) break;
       RunMetrics m;
       finish_run(start_run(s, runs[std::size_t(index)], o), runs[std::size_t(index)], true, m);
       if (!o.quiet) print_run(s, runs[std::size_t(index)], m, rank, 0);
-      finished = index;
+      finished[0] = index;
+      finished[1] = m.exit_code;
     }
   } else {
     // Rank 0: hands out runs as ranks ask, and runs its own share in between.
@@ -76,9 +77,12 @@ int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv,
       MPI_Status st;
       MPI_Iprobe(MPI_ANY_SOURCE, kRequest, MPI_COMM_WORLD, &flag, &st);
       if (flag) {
-        int finished = -1;
-        MPI_Recv(&finished, 1, MPI_INT, st.MPI_SOURCE, kRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-        if (finished >= 0) ++done;
+        int finished[2] = {-1, 0};
+        MPI_Recv(finished, 2, MPI_INT, st.MPI_SOURCE, kRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        if (finished[0] >= 0 && finished[0] < int(plan.runs.size())) {
+          ++done;
+          plan.results[std::size_t(finished[0])] = run_result(plan.runs[std::size_t(finished[0])], finished[1]);
+        }
         int index = -1;
         if (next < plan.todo.size()) index = int(plan.todo[next++]);
         else --workers;
@@ -87,12 +91,7 @@ int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv,
       }
       if (!busy) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    // Every result from what the runs wrote (the same as a run on one machine reads).
-    for (const std::size_t i : plan.todo) {
-      RunMetrics m = read_run_metrics(plan.runs[i].dir / "metrics.json");
-      if (!m.ok && plan.results[i].error.empty()) plan.results[i] = m;
-      else if (m.ok && plan.results[i].error.find("exited") == std::string::npos) plan.results[i] = m;
-    }
+    // Every result is what its run wrote, with its exit code (as on one machine).
     write_report(s, plan.runs, plan.results, o.out);
     for (const auto& r : plan.results) failed += !r.ok;
   }
