@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <limits>
 
 namespace mocap::likelihood {
 
@@ -17,6 +18,28 @@ struct RowBatch {
   alignas(64) double dx[kSize], dy[kSize];
   alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize];
   std::size_t row[kSize];
+  // Super-ellipsoids: each row's q at k = gz, its inner range, and the centres to screen.
+  static constexpr int kCandidates = 16384;  // at least a grid's nz (checked by the rasterizer)
+  alignas(64) double q0x[kSize], q0y[kSize], q0z[kSize];
+  alignas(64) std::int32_t i0[kSize], i1[kSize];
+  alignas(64) double cx[kCandidates], cy[kCandidates], cz[kCandidates];
+  alignas(64) std::int32_t ck[kCandidates], crow[kCandidates], cflag[kCandidates];
+};
+
+// A super-ellipsoid's profile functions at kTable + 1 points (see screen()): they depend on
+// the exponents only, so one set serves every link that shares them.
+struct SuperTables {
+  static constexpr int kTable = 2048;
+  double e1, e2;
+  std::vector<double> W, H;  // W(a) = (1 - a^s)^(1/s), H(u) = (1 + u^p)^(1/p) at i / kTable
+  SuperTables(double e1_, double e2_) : e1(e1_), e2(e2_), W(kTable + 1), H(kTable + 1) {
+    const double s = 2.0 / e1, p = 2.0 / e2;
+    for (int i = 0; i <= kTable; ++i) {
+      const double a = double(i) / kTable;
+      W[std::size_t(i)] = i == kTable ? 0.0 : std::pow(1.0 - std::pow(a, s), 1.0 / s);
+      H[std::size_t(i)] = std::pow(1.0 + std::pow(a, p), 1.0 / p);
+    }
+  }
 };
 
 namespace {
@@ -36,6 +59,14 @@ struct Target {
   std::size_t wpr;
   OverlapCounts counts;
   std::int64_t spans;
+  std::vector<std::unique_ptr<SuperTables>>* tables;  // made on first use, kept across calls
+
+  const SuperTables& tables_for(const SuperEllipsoid& e) const {
+    for (const auto& tb : *tables)
+      if (tb->e1 == e.e1 && tb->e2 == e.e2) return *tb;
+    tables->push_back(std::make_unique<SuperTables>(e.e1, e.e2));
+    return *tables->back();
+  }
 };
 
 // Counters kept in registers while one shape is rasterized (locals whose address never
@@ -211,74 +242,318 @@ struct Quadric {
   commit(t, c);
 }
 
-// Any exponents in (0, 2]: the row's candidates from the shape's local box, then an inside
-// point and the interval's two ends by search with the inside-outside function.
-[[gnu::always_inline]] inline void rasterize_general(Target& t, const PosedShape& s) {
+// Super-ellipsoids (any exponents in (0, 2], not both 1). With q = diag(1/a) Rt (p - c) the
+// shape's normalised local coordinates, F(q) = rho_p(|qx|, |qy|)^s + |qz|^s, p = 2/e2, s = 2/e1,
+// where rho_p is the p-norm: F^(1/s) is a norm of (rho_p, |qz|), so the solid is convex and
+// meets every row in one interval. Each row's interval is bracketed in closed form:
+//   outside  = the row's chord of the outer ellipsoid |q| <= c_out, cut by the box |q_m| <= 1;
+//   inside   = the hull of its chords of the inner ellipsoid |q| <= c_in and the inner box
+//              |q_m| <= b_in (both lie in the solid, so by convexity does their hull);
+// and only the voxel centres between the two are screened, many rows at a time, with F from
+// fast_log2 / fast_exp2. Screened values within kScreenBand of 1 are decided by the
+// inside-outside function itself, so counts equal the reference's exactly.
+struct SuperBounds {
+  double c_in, c_out, b_in;
+};
+
+// Norm comparisons in n = 2 dimensions: ||v||_p <= k_hi ||v||_2 and ||v||_p >= k_lo ||v||_2.
+inline double norm_hi(double p) { return p >= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); }
+inline double norm_lo(double p) { return p <= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); }
+
+inline SuperBounds super_bounds(const SuperEllipsoid& e) {
+  const double p = 2.0 / e.e2, s = 2.0 / e.e1, r = e.e2 / e.e1;
+  // F^(1/s) = ||(rho_p(x, y), z)||_s: bound rho_p by ||(x, y)||_2, then the outer s-norm.
+  const double hi = std::max(norm_hi(p), 1.0) * norm_hi(s), lo = std::min(norm_lo(p), 1.0) * norm_lo(s);
+  // The box corner (b, b, b) is on the surface when (2^r + 1) b^s = 1.
+  const double b = std::pow(std::pow(2.0, r) + 1.0, -1.0 / s);
+  return {(1.0 / hi) * (1 - 1e-6), (1.0 / lo) * (1 + 1e-6), b * (1 - 1e-6)};
+}
+
+
+// Per-shape constants of the super-ellipsoid pass 1: along a row, q = q0 + t n (t = k - gz).
+struct SuperRows {
+  double N00, N01, N10, N11, N20, N21;  // q0 = N (dx, dy, 0)
+  double n0, n1, n2, inv_n0, inv_n1, inv_n2, inv_nn;
+  bool flat0, flat1, flat2;  // n_m == 0: the row's q_m never changes
+  double c_in2, c_out2, b_in, gz, top;
+  // Round cross-sections (e2 = 1): the cylinders rho <= 1 (outer) and rho <= rho_in, |z| <= rho_in
+  // (inner, its rim on the surface) replace the boxes.
+  double inv_nxy, rho_in2, rho_in;
+  bool axial;
+};
+
+// One row's chord of the ball |q| <= c in t: |q0 + t n|^2 = c^2.
+[[gnu::always_inline]] inline void ball_chord(const SuperRows& k, double x, double y, double z, double c2, double& lo,
+                                              double& hi, bool& hit) {
+  const double B = (x * k.n0 + y * k.n1 + z * k.n2) * k.inv_nn;
+  const double C = (x * x + y * y + z * z - c2) * k.inv_nn;
+  const double disc = B * B - C;
+  const double h = std::sqrt(disc > 0.0 ? disc : 0.0);
+  lo = -B - h;
+  hi = -B + h;
+  hit = disc >= 0.0;
+}
+
+// One slab |q0_m + t n_m| <= b narrowing [lo, hi].
+[[gnu::always_inline]] inline void slab(double q, double n, double inv_n, bool flat, double b, double& lo, double& hi,
+                                        bool& ok) {
+  const double a = (-b - q) * inv_n, c = (b - q) * inv_n;
+  lo = flat ? lo : std::max(lo, n > 0.0 ? a : c);
+  hi = flat ? hi : std::min(hi, n > 0.0 ? c : a);
+  ok = ok & (!flat | (std::abs(q) <= b));
+}
+
+// The row's chord of the box |q_m| <= b.
+[[gnu::always_inline]] inline void box_chord(const SuperRows& k, double x, double y, double z, double b, double& lo,
+                                             double& hi, bool& hit) {
+  lo = -1e300;
+  hi = 1e300;
+  bool ok = true;
+  slab(x, k.n0, k.inv_n0, k.flat0, b, lo, hi, ok);
+  slab(y, k.n1, k.inv_n1, k.flat1, b, lo, hi, ok);
+  slab(z, k.n2, k.inv_n2, k.flat2, b, lo, hi, ok);
+  hit = ok & (lo <= hi);
+}
+
+// The row's chord of the round cylinder x^2 + y^2 <= R^2 (|z| unbounded); rows along its axis
+// (n_x = n_y = 0) keep the whole row or nothing.
+[[gnu::always_inline]] inline void cylinder_chord(const SuperRows& k, double x, double y, double R2, double& lo,
+                                                  double& hi, bool& hit) {
+  const double B = (x * k.n0 + y * k.n1) * k.inv_nxy, C = (x * x + y * y - R2) * k.inv_nxy;
+  const double disc = B * B - C;
+  const double h = std::sqrt(disc > 0.0 ? disc : 0.0);
+  lo = k.axial ? -1e300 : -B - h;
+  hi = k.axial ? 1e300 : -B + h;
+  hit = k.axial ? x * x + y * y <= R2 : disc >= 0.0;
+}
+
+// Pass 1 of a super-ellipsoid, branch-free so that it vectorises: each row's q0, its outer
+// range [k0, k1] of centres (empty: k0 > k1) and its inner range [i0, i1] (empty: i0 > i1).
+template <bool Round>
+[[gnu::always_inline]] inline void super_rows(const SuperRows k, const int n, const double* __restrict dx_in,
+                                              const double* __restrict dy_in, double* __restrict qx,
+                                              double* __restrict qy, double* __restrict qz,
+                                              std::int32_t* __restrict k0_out, std::int32_t* __restrict k1_out,
+                                              std::int32_t* __restrict i0_out, std::int32_t* __restrict i1_out) {
+  constexpr double kG = 1e-6;  // voxel units: slack on the closed-form ends
+  for (int r = 0; r < n; ++r) {
+    const double dx = dx_in[r], dy = dy_in[r];
+    const double x = k.N00 * dx + k.N01 * dy, y = k.N10 * dx + k.N11 * dy, z = k.N20 * dx + k.N21 * dy;
+    qx[r] = x;
+    qy[r] = y;
+    qz[r] = z;
+    double olo, ohi, blo, bhi, ilo, ihi, jlo, jhi;
+    bool ohit, bhit, ihit, jhit;
+    ball_chord(k, x, y, z, k.c_out2, olo, ohi, ohit);
+    if constexpr (Round) {
+      double clo, chi, zlo = -1e300, zhi = 1e300;
+      bool chit, zok = true;
+      cylinder_chord(k, x, y, 1.0 + 2e-6, clo, chi, chit);
+      slab(z, k.n2, k.inv_n2, k.flat2, 1.0 + 1e-6, zlo, zhi, zok);
+      blo = std::max(clo, zlo);
+      bhi = std::min(chi, zhi);
+      bhit = chit & zok & (blo <= bhi);
+    } else {
+      box_chord(k, x, y, z, 1.0 + 1e-6, blo, bhi, bhit);
+    }
+    ball_chord(k, x, y, z, k.c_in2, ilo, ihi, ihit);
+    if constexpr (Round) {
+      double clo, chi, zlo = -1e300, zhi = 1e300;
+      bool chit, zok = true;
+      cylinder_chord(k, x, y, k.rho_in2, clo, chi, chit);
+      slab(z, k.n2, k.inv_n2, k.flat2, k.rho_in, zlo, zhi, zok);
+      jlo = std::max(clo, zlo);
+      jhi = std::min(chi, zhi);
+      jhit = chit & zok & (jlo <= jhi);
+    } else {
+      box_chord(k, x, y, z, k.b_in, jlo, jhi, jhit);
+    }
+    // Outer: the intersection, as centre indices k = t + gz.
+    const double k0o = std::max(std::ceil(std::max(olo, blo) + k.gz - kG), 0.0);
+    const double k1o = std::min(std::floor(std::min(ohi, bhi) + k.gz + kG), k.top);
+    const bool out_hit = ohit & bhit & (k0o <= k1o);
+    // Inner: the hull of the chords that exist.
+    const double lo_i = (ihit & jhit ? std::min(ilo, jlo) : (ihit ? ilo : jlo)) + k.gz;
+    const double hi_i = (ihit & jhit ? std::max(ihi, jhi) : (ihit ? ihi : jhi)) + k.gz;
+    const double k0i = std::max(std::ceil(lo_i + kG), k0o), k1i = std::min(std::floor(hi_i - kG), k1o);
+    const bool in_hit = out_hit & (ihit | jhit) & (k0i <= k1i);
+    k0_out[r] = out_hit ? std::int32_t(k0o) : 0;
+    k1_out[r] = out_hit ? std::int32_t(k1o) : -1;
+    i0_out[r] = in_hit ? std::int32_t(k0i) : 1;
+    i1_out[r] = in_hit ? std::int32_t(k1i) : 0;
+  }
+}
+
+// Screens n centres given by their normalised local coordinates: flag 1 inside, 0 outside, 2
+// too close to the boundary to tell (decided by the inside-outside function). With
+// rho = ||(x, y)||_p and w = |z|, F = rho^s + w^s <= 1  <=>  max(rho, w) <= W(min(rho, w)),
+// W(a) = (1 - a^s)^(1/s), decreasing; rho = M h(m / M) with M, m the larger and smaller of
+// |x|, |y| and h(u) = (1 + u^p)^(1/p), increasing. Both are tabulated at kTable + 1 points, so
+// each cell of a table bounds the function above and below (monotonicity), and a centre is
+// decided only when both bounds agree, with a relative margin far above rounding.
+template <bool P2>
+[[gnu::always_inline]] inline void screen(int n, const double* __restrict cx, const double* __restrict cy,
+                                          const double* __restrict cz, const double* __restrict W,
+                                          const double* __restrict H, std::int32_t* __restrict flag) {
+  constexpr double T = double(SuperTables::kTable);
+  for (int i = 0; i < n; ++i) {
+    const double x = std::abs(cx[i]), y = std::abs(cy[i]), w = std::abs(cz[i]);
+    double rl, rh;
+    if constexpr (P2) {
+      rl = std::sqrt(x * x + y * y) * (1 - 1e-13);
+      rh = std::sqrt(x * x + y * y) * (1 + 1e-13);
+    } else {
+      const double M = std::max(x, y), m = std::min(x, y);
+      const double u = M > 0.0 ? m / M : 0.0;
+      const int iu = std::min(int(u * T), SuperTables::kTable - 1);
+      rl = M * H[iu] * (1 - 1e-13);
+      rh = M * H[iu + 1] * (1 + 1e-13);
+    }
+    // Inside for sure if even rho_hi is inside: b < W(a) with W(a) >= W[ia + 1].
+    const double ah = std::min(rh, w), bh = std::max(rh, w);
+    const int ih = std::min(int(ah * T), SuperTables::kTable - 1);
+    const bool in = (ah < 1.0) & (bh < W[ih + 1] * (1 - 1e-12));
+    // Outside for sure if even rho_lo is outside: b > W(a) with W(a) <= W[ia].
+    const double al = std::min(rl, w), bl = std::max(rl, w);
+    const int il = std::min(int(std::min(al, 1.0) * T), SuperTables::kTable);
+    const bool out = (al >= 1.0) | (bl > W[il] * (1 + 1e-12));
+    flag[i] = in ? 1 : (out ? 0 : 2);
+  }
+}
+
+[[gnu::always_inline]] inline void rasterize_super(Target& t, const PosedShape& s) {
   const VoxelGrid& g = t.Z;
+  const SuperEllipsoid& e = *s.shape;
+  const SuperBounds sb = super_bounds(e);
   const double vs = g.voxel_size();
-  const Eigen::Vector3d a = s.shape->semi_axes;
+  // q = N (idx - gc), N = diag(vs / a) Rt; along a row, q = q0(i, j) + (k - gz) N.col(2), where
+  // q0 is q at k = gz.
+  const Eigen::Matrix3d N = (vs * e.semi_axes.cwiseInverse()).asDiagonal() * s.Rt;
   const Eigen::Vector3d gc = (s.c - g.origin()) / vs - Eigen::Vector3d::Constant(0.5);
-  const Eigen::Vector3d ext = s.half_extent() / vs;
+  const Eigen::Vector3d ext = s.half_extent() / vs;  // the local box's world AABB, index units
   const int nx = g.nx(), ny = g.ny(), nz = g.nz();
-  const int i0 = std::max(0, int(std::floor(gc.x() - ext.x()))), i1 = std::min(nx - 1, int(std::ceil(gc.x() + ext.x())));
-  const int j0 = std::max(0, int(std::floor(gc.y() - ext.y()))), j1 = std::min(ny - 1, int(std::ceil(gc.y() + ext.y())));
-  const Eigen::Vector3d dl = s.Rt.col(2) * vs;  // local step per voxel along z
-  auto F = [&](int i, int j, int k) { return s.shape->inside_outside(s.to_local(g.centre(i, j, k))); };
+  const int ib0 = std::max(0, int(std::floor(gc.x() - ext.x())) - 1);
+  const int ib1 = std::min(nx - 1, int(std::ceil(gc.x() + ext.x())) + 1);
+  const int j0 = std::max(0, int(std::floor(gc.y() - ext.y())) - 1);
+  const int j1 = std::min(ny - 1, int(std::ceil(gc.y() + ext.y())) + 1);
+  if (ib0 > ib1 || j0 > j1) return;
+  const double n2[3] = {N(0, 2), N(1, 2), N(2, 2)};
+  const double gz = gc.z();
+  const bool p_is_2 = e.e2 == 1.0;
+  const SuperTables& tab = t.tables_for(e);
+  // The inner cylinder's rim (rho, |z|) = (r, r) lies on the surface where 2 r^s = 1.
+  const double rho_in = std::pow(0.5, e.e1 / 2.0) * (1 - 1e-6);
+  const SuperRows rows{N(0, 0), N(0, 1), N(1, 0), N(1, 1), N(2, 0), N(2, 1),
+                       n2[0], n2[1], n2[2],
+                       n2[0] != 0.0 ? 1.0 / n2[0] : 0.0, n2[1] != 0.0 ? 1.0 / n2[1] : 0.0, n2[2] != 0.0 ? 1.0 / n2[2] : 0.0,
+                       1.0 / (n2[0] * n2[0] + n2[1] * n2[1] + n2[2] * n2[2]),
+                       n2[0] == 0.0, n2[1] == 0.0, n2[2] == 0.0,
+                       sb.c_in * sb.c_in, sb.c_out * sb.c_out, sb.b_in, gz, double(nz - 1),
+                       n2[0] * n2[0] + n2[1] * n2[1] > 0.0 ? 1.0 / (n2[0] * n2[0] + n2[1] * n2[1]) : 0.0,
+                       rho_in * rho_in, rho_in, !(n2[0] * n2[0] + n2[1] * n2[1] > 0.0)};
   Tally c;
-  for (int j = j0; j <= j1; ++j) {
-    for (int i = i0; i <= i1; ++i) {
-      const Eigen::Vector3d l0 = s.to_local(g.centre(i, j, 0));
-      double lo = -0.5, hi = nz - 0.5;
-      bool empty = false;
-      for (int ax = 0; ax < 3 && !empty; ++ax) {
-        if (std::abs(dl[ax]) < 1e-12) {
-          empty = std::abs(l0[ax]) > a[ax] * (1 + 1e-9);
-          continue;
+  RowBatch& b = *t.batch;
+  auto flush = [&]() __attribute__((always_inline)) {
+    const int n = b.n;
+    if (p_is_2) super_rows<true>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.k0, b.k1, b.i0, b.i1);
+    else super_rows<false>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.k0, b.k1, b.i0, b.i1);
+    // Pass 2: the centres between the brackets, gathered; pass 3 screens them (vectorised);
+    // pass 4 turns each row's screened centres and inner range into its span.
+    int first_row = 0;
+    int nc = 0;
+    auto resolve = [&](int row_end) __attribute__((always_inline)) {
+      {
+        if (p_is_2) screen<true>(nc, b.cx, b.cy, b.cz, tab.W.data(), tab.H.data(), b.cflag);
+        else screen<false>(nc, b.cx, b.cy, b.cz, tab.W.data(), tab.H.data(), b.cflag);
+      }
+      int ci = 0;
+      for (int rr = first_row; rr < row_end; ++rr) {
+        int lo = b.i0[rr], hi = b.i1[rr];
+        if (lo > hi) {
+          lo = std::numeric_limits<int>::max();
+          hi = std::numeric_limits<int>::min();
         }
-        double ta = (-a[ax] - l0[ax]) / dl[ax], tb = (a[ax] - l0[ax]) / dl[ax];
-        if (ta > tb) std::swap(ta, tb);
-        lo = std::max(lo, ta);
-        hi = std::min(hi, tb);
-        empty = lo > hi;
-      }
-      if (empty) continue;
-      int kmin = std::max(0, int(std::floor(lo)) - 1), kmax = std::min(nz - 1, int(std::ceil(hi)) + 1);
-      if (kmin > kmax) continue;
-      // Start from the ellipsoidal closest point; fall back to a ternary search on the convex gauge.
-      const Eigen::Vector3d w = a.cwiseInverse().cwiseAbs2();
-      const double kstar = -(l0.cwiseProduct(dl).dot(w)) / dl.cwiseAbs2().dot(w);
-      int k = std::clamp(int(std::lround(std::clamp(kstar, -1e9, 1e9))), kmin, kmax);
-      if (F(i, j, k) > 1.0) {
-        int l = kmin, h = kmax;
-        while (h - l > 2) {
-          const int m1 = l + (h - l) / 3, m2 = h - (h - l) / 3;
-          const double f1 = F(i, j, m1), f2 = F(i, j, m2);
-          if (f1 < f2) h = m2 - 1;
-          else if (f1 > f2) l = m1 + 1;
-          else { l = m1; h = m2; }
+        const std::size_t row_index = b.row[rr];
+        for (; ci < nc && b.crow[ci] == rr; ++ci) {
+          const int k = b.ck[ci];
+          bool in = b.cflag[ci] == 1;
+          if (b.cflag[ci] == 2) {
+            const int i = int(row_index % std::size_t(nx)), j = int(row_index / std::size_t(nx));
+            in = inside(t, s, i, j, k);
+          }
+          if (in) {
+            lo = std::min(lo, k);
+            hi = std::max(hi, k);
+          }
         }
-        int best = l;
-        double fb = F(i, j, l);
-        for (int kk = l + 1; kk <= h; ++kk)
-          if (const double fk = F(i, j, kk); fk < fb) { fb = fk; best = kk; }
-        if (fb > 1.0) continue;
-        k = best;
+        if (lo <= hi) add_span(t, c, row_index, lo, hi);
       }
-      int l = kmin, h = k;  // first inside in [kmin, k]
-      while (l < h) {
-        const int m = l + (h - l) / 2;
-        if (F(i, j, m) <= 1.0) h = m; else l = m + 1;
+      first_row = row_end;
+      nc = 0;
+    };
+    for (int rr = 0; rr < n; ++rr) {
+      const int k0 = b.k0[rr], k1 = b.k1[rr];
+      if (k0 > k1) continue;
+      const int i0 = b.i0[rr], i1 = b.i1[rr];
+      const int need = i0 <= i1 ? (i0 - k0) + (k1 - i1) : (k1 - k0 + 1);
+      if (nc + need > RowBatch::kCandidates) resolve(rr);
+      const double q0x = b.q0x[rr], q0y = b.q0y[rr], q0z = b.q0z[rr];
+      auto push = [&](int k) {
+        const double tt = double(k) - gz;
+        b.cx[nc] = q0x + tt * n2[0];
+        b.cy[nc] = q0y + tt * n2[1];
+        b.cz[nc] = q0z + tt * n2[2];
+        b.ck[nc] = k;
+        b.crow[nc] = rr;
+        ++nc;
+      };
+      if (i0 <= i1) {
+        for (int k = k0; k < i0; ++k) push(k);
+        for (int k = i1 + 1; k <= k1; ++k) push(k);
+      } else {
+        for (int k = k0; k <= k1; ++k) push(k);
       }
-      const int first = l;
-      l = k;
-      h = kmax;  // last inside in [k, kmax]
-      while (l < h) {
-        const int m = l + (h - l + 1) / 2;
-        if (F(i, j, m) <= 1.0) l = m; else h = m - 1;
-      }
-      add_span(t, c, std::size_t(j) * std::size_t(nx) + std::size_t(i), first, l);
+    }
+    resolve(n);
+    b.n = 0;
+  };
+  // Rows of the footprint of the outer ball (closed form per line, as for an ellipsoid: the
+  // ball is the ellipsoid u^T M u <= 1 with M = N^T N / c_out^2 in index units), cut to the
+  // box's AABB, gathered into batches.
+  const Eigen::Matrix3d M = N.transpose() * N / (sb.c_out * sb.c_out);
+  const double A2 = M(2, 2) * M(0, 0) - M(0, 2) * M(0, 2), A1 = M(2, 2) * M(0, 1) - M(0, 2) * M(1, 2);
+  const double Ayy = M(2, 2) * M(1, 1) - M(1, 2) * M(1, 2), inv_A2 = 1.0 / A2, m22 = M(2, 2);
+  {
+    std::int32_t* __restrict a_out = t.line_i0;
+    std::int32_t* __restrict b_out = t.line_i1;
+    const int lines = j1 - j0 + 1;
+    for (int l = 0; l < lines; ++l) {
+      const double dy = (j0 + l) - gc.y();
+      const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
+      const double hw = std::sqrt(E > 0.0 ? E : 0.0) * inv_A2;
+      const double xc = gc.x() - A1 * dy * inv_A2;
+      a_out[l] = std::int32_t(std::max(std::ceil(xc - hw - 1e-6), double(ib0)));
+      b_out[l] = std::int32_t(std::min(std::floor(xc + hw + 1e-6), double(ib1)));
     }
   }
+  b.n = 0;
+  for (int j = j0; j <= j1; ++j) {
+    const int i0 = t.line_i0[j - j0], w = t.line_i1[j - j0] - i0 + 1;
+    if (w <= 0) continue;
+    if (b.n + w > RowBatch::kSize) flush();
+    const double dy = j - gc.y();
+    const std::size_t row0 = std::size_t(j) * std::size_t(nx) + std::size_t(i0);
+    double* __restrict dx_out = b.dx + b.n;
+    double* __restrict dy_out = b.dy + b.n;
+    std::size_t* __restrict row_out = b.row + b.n;
+    for (int rr = 0; rr < w; ++rr) {
+      dx_out[rr] = (i0 + rr) - gc.x();
+      dy_out[rr] = dy;
+      row_out[rr] = row0 + std::size_t(rr);
+    }
+    b.n += w;
+  }
+  flush();
   commit(t, c);
 }
 
@@ -288,7 +563,7 @@ __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 void rasterize_all(Target& t, std::span<const PosedShape> shapes) {
   for (const PosedShape& s : shapes) {
     if (s.shape->is_ellipsoid()) rasterize_ellipsoid(t, s);
-    else rasterize_general(t, s);
+    else rasterize_super(t, s);
   }
 }
 
@@ -306,6 +581,8 @@ SpanRasterizer::SpanRasterizer(SpanRasterizer&&) noexcept = default;
 OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedShape> shapes) {
   if (Z.nx() > RowBatch::kSize)
     throw Error(fmt::format("span rasterizer: grids wider than {} voxels are not supported", RowBatch::kSize));
+  if (Z.nz() > RowBatch::kCandidates)
+    throw Error(fmt::format("span rasterizer: grids taller than {} voxels are not supported", RowBatch::kCandidates));
   if (Z.words().size() != d_.size())
     throw Error(fmt::format("span rasterizer: grid of {} words, scratch made for {}", Z.words().size(), d_.size()));
 
@@ -318,7 +595,7 @@ OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedSha
     epoch_ = 1;
   }
   Target t{Z, line_i0_.data(), line_i1_.data(), batch_.get(), Z.words().data(), d_.data(), row_epoch_.data(), epoch_,
-           std::size_t(Z.words_per_row()), {}, 0};
+           std::size_t(Z.words_per_row()), {}, 0, &tables_};
   rasterize_all(t, shapes);
   spans_ = t.spans;
   return t.counts;

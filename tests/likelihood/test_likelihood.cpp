@@ -111,6 +111,65 @@ TEST_CASE("exponents from 0.1 to 2: counts equal the reference for 1500 random p
   for (std::uint64_t seed = 1; seed <= 3; ++seed) check_against_reference(body_with_random_exponents(seed), Z, 500, seed + 10);
 }
 
+TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], degenerate cases included") {
+  // Shapes straight into the rasterizer and the plain reference: random orientation, size and
+  // place; every fourth shape axis-aligned on the voxel lattice (surfaces through centres,
+  // parts tangent to rows); very thin parts; parts partly or wholly outside the grid; pairs that
+  // overlap; exponents at the ends of the range.
+  const VoxelGrid Z = noise_grid({-0.6, -0.5, -0.4}, {0.6, 0.7, 0.8}, 0.02, 21);
+  SpanRasterizer raster(Z);
+  Rng rng(99, 0, 0, 0);
+  const double special[] = {0.1, 0.1, 0.25, 0.5, 1.0, 1.0, 1.5, 2.0};
+  auto exponent = [&]() { return rng.uniform() < 0.4 ? special[int(rng.uniform() * 8) % 8] : 0.1 + 1.9 * rng.uniform(); };
+  std::vector<SuperEllipsoid> shapes(2);
+  int mismatches = 0, nonempty = 0, cases = 0;
+  for (int n = 0; n < 5000; ++n) {
+    std::vector<PosedShape> posed;
+    const int parts = n % 5 == 0 ? 2 : 1;
+    for (int k = 0; k < parts; ++k) {
+      SuperEllipsoid& e = shapes[std::size_t(k)];
+      e.e1 = exponent();
+      e.e2 = exponent();
+      for (int a = 0; a < 3; ++a) {
+        const double u = rng.uniform();
+        e.semi_axes[a] = n % 7 == 3 && a == 0 ? 0.001 + 0.01 * u : 0.005 + 0.3 * u * u;  // thin ones too
+      }
+      PosedShape ps;
+      ps.shape = &e;
+      const bool lattice = n % 4 == 1;
+      if (lattice) {
+        // Axis-aligned (possibly a quarter turn), centre on a voxel centre or face, semi-axes
+        // whole or half voxels: many centres lie exactly on the surface.
+        for (int a = 0; a < 3; ++a) e.semi_axes[a] = 0.01 * double(1 + int(rng.uniform() * 12));
+        const int turn = int(rng.uniform() * 3);
+        ps.Rt = turn == 0 ? Eigen::Matrix3d::Identity()
+                          : Eigen::Matrix3d(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::Unit(turn)));
+        for (int a = 0; a < 3; ++a)
+          ps.c[a] = Z.origin()[a] + 0.01 * double(int(rng.uniform() * double(Z.dims()[a]) * 2));
+      } else {
+        const Eigen::Quaterniond qr(Eigen::Vector4d(rng.normal(), rng.normal(), rng.normal(), rng.normal()).normalized());
+        ps.Rt = qr.toRotationMatrix();
+        for (int a = 0; a < 3; ++a)  // up to 0.3 m beyond the grid on each side
+          ps.c[a] = Z.origin()[a] - 0.3 + (Z.max_corner()[a] - Z.origin()[a] + 0.6) * rng.uniform();
+      }
+      posed.push_back(ps);
+    }
+    const OverlapCounts fast = raster.count(Z, posed);
+    const OverlapCounts ref = reference_counts(Z, posed);
+    ++cases;
+    nonempty += ref.body > 0;
+    if (!(fast == ref)) {
+      ++mismatches;
+      if (mismatches < 5)
+        MESSAGE("case " << n << ": e = [" << shapes[0].e1 << ", " << shapes[0].e2 << "] a = " << shapes[0].semi_axes.transpose()
+                        << " fast " << fast.body << "/" << fast.overlap << " reference " << ref.body << "/" << ref.overlap);
+    }
+  }
+  CHECK(cases == 5000);
+  CHECK(mismatches == 0);
+  CHECK(nonempty > 2500);
+}
+
 TEST_CASE("odd voxel sizes and grid offsets, 1 cm and 3.3 cm") {
   check_against_reference(default_body(), noise_grid({-0.71, -0.93, -0.05}, {0.8, 0.77, 1.9}, 0.01, 13), 200, 4);
   check_against_reference(default_body(), noise_grid({-1.3, -1.1, 0.1}, {1.2, 1.3, 2.2}, 0.033, 14), 1000, 5);

@@ -1,9 +1,13 @@
 // The fast rasterizer: D_x as spans of the grid's z-rows, counted with word-wide popcount.
 //
 // For each shape, every z-row (ix, iy) that crosses it gets the interval of voxel centres
-// inside, found in closed form for ellipsoids (exponents 1, 1: a quadratic per row, the
-// footprint of rows from the projected ellipse) and by a search with the inside-outside
-// function for other exponents (convex shapes meet a line in one interval). Intervals are
+// inside (convex shapes meet a line in one interval). For ellipsoids (exponents 1, 1) it is
+// found in closed form: a quadratic per row, the footprint of rows from the projected ellipse.
+// For other super-ellipsoids each row's interval is bracketed in closed form between chords of
+// shapes known to lie inside it (an inscribed ball, box or cylinder) and outside it (a
+// circumscribed ball cut by the bounding box or cylinder); only the voxel centres between the
+// brackets are screened, with exact monotone bounds from tabulated profile functions, and the
+// rare centres the bounds cannot settle go to the inside-outside function (docs/likelihood.md). Intervals are
 // OR-ed into a per-thread bit grid shaped like Z, so a voxel inside two shapes counts once,
 // and only the bits new to D are counted against Z (a row's first span in a call simply
 // overwrites its words, so the bit grid is never cleared). Voxel centres within 1e-6 voxel of an
@@ -22,6 +26,7 @@
 namespace mocap::likelihood {
 
 struct RowBatch;
+struct SuperTables;
 
 class SpanRasterizer {
  public:
@@ -40,6 +45,7 @@ class SpanRasterizer {
   std::uint32_t epoch_ = 0;
   std::vector<std::int32_t> line_i0_, line_i1_;  // each line's first and last row
   std::unique_ptr<RowBatch> batch_;
+  std::vector<std::unique_ptr<SuperTables>> tables_;  // super-ellipsoid profiles, per exponent pair
   std::int64_t spans_ = 0;
 };
 
