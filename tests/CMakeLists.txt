@@ -54,6 +54,6 @@ target_compile_definitions(test_tools PRIVATE MOCAP_TEST_DISK_FULL="${CMAKE_CURR
 if(MOCAP_MPI AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(test_tools PRIVATE MOCAP_TEST_MPIRUN="${MPIEXEC_EXECUTABLE}")
 endif()
-add_dependencies(test_tools test_disk_full test_plugins_bad mocap-run mocap-synth mocap-eval mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
+add_dependencies(test_tools test_disk_full test_plugins_bad mocap-run mocap-synth mocap-eval mocap-bench mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
 
 add_subdirectory(fuzz)

@@ -92,6 +92,14 @@ TEST_CASE("swapping trackers is one argument; each writes poses, joints and metr
                            << " deg, " << json_number(m, "fps") << " frames/s");
     CHECK(mu < 150);
     CHECK(json_number(m, "frames") == kFrames);
+    // Per-step timing: one step a frame here; the tracker's rate is its evaluations over its time.
+    CHECK(json_number(m, "filter_steps") == kFrames);
+    const double per_step = json_number(m, "seconds_per_step"), evals = json_number(m, "evaluations_per_step");
+    CHECK(per_step > 0);
+    CHECK(evals == doctest::Approx(json_number(m, "evaluations_per_frame")));
+    CHECK(json_number(m, "tracker_evaluations_per_s") == doctest::Approx(evals / per_step).epsilon(0.02));
+    CHECK(json_number(m, "likelihood_share_of_steps") > 0.0);
+    CHECK(json_number(m, "likelihood_share_of_steps") <= 1.0);
     CHECK(read_poses_csv(out / "poses.csv", body(), kFrames).size() == kFrames);
     CHECK(read_joints_csv(out / "joints.csv", kFrames).size() == kFrames);
     BvhReadOptions keep;
@@ -193,4 +201,29 @@ TEST_CASE("the real bodytrack frame: automatic initialisation and a fit; the mod
   MESSAGE("bodytrack sequenceB_1, HS-APF fit: mean silhouette IoU " << iou);
   CHECK(iou >= 0.6);
   CHECK(!cv::imread((out / "overlays" / "00000_CAM3.png").string()).empty());
+}
+
+TEST_CASE("mocap-bench likelihood measures each body against the reference, super-ellipsoids included") {
+  const auto dir = test::scratch_dir("bench");
+  const auto bodies = test::config_dir() / "body";
+  // The bodytrack body comes from the real sequence's BodyShapeParameters.txt, when it is there.
+  const bool bodytrack = test::have_data("bodytrack-sequenceB/sequenceB_1/BodyShapeParameters.txt");
+  const std::string cmd = fmt::format(
+      "{} likelihood --json --poses 64 --reference-poses 8 --seconds 0.05 --body {} --body {} {} > {} 2> {}",
+      (test::bin_dir() / "mocap-bench").string(), (bodies / "default.toml").string(),
+      (bodies / "superellipsoid.toml").string(),
+      bodytrack ? "--bodytrack " + (test::data_dir() / "bodytrack-sequenceB" / "sequenceB_1").string() : std::string(),
+      (dir / "bench.json").string(), (dir / "bench.log").string());
+  const int rc = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 0);  // 3 would mean counts differ from the reference
+  const std::string j = slurp(dir / "bench.json");
+  std::size_t results = 0;
+  for (std::size_t at = j.find("\"body\": "); at != std::string::npos; at = j.find("\"body\": ", at + 1)) ++results;
+  CHECK(results == (bodytrack ? 12u : 8u));  // bodies x 2 voxel sizes x 1 and 2 threads
+  if (bodytrack) CHECK(j.find("\"body\": \"bodytrack\"") != std::string::npos);
+  CHECK(j.find("\"body\": \"superellipsoid\"") != std::string::npos);
+  CHECK(j.find("\"counts_match\": false") == std::string::npos);
+  for (const char* key : {"voxel_size_m", "threads", "evals_per_s", "reference_evals_per_s", "speedup_vs_reference"})
+    CHECK(j.find(fmt::format("\"{}\": ", key)) != std::string::npos);
 }

@@ -1,8 +1,12 @@
 // mocap-bench likelihood: evaluations per second of the span rasterizer and of the plain
-// reference in the same run, for voxel sizes 2 and 1 cm on 1 and 2 threads.
+// reference in the same run, for voxel sizes 2 and 1 cm on 1 and 2 threads, for each body:
+// the default ellipsoids, the shipped super-ellipsoid body and the bodytrack body, so that the
+// paper's model is measured beside the easy case.
 #include "bench/likelihood_bench.h"
 
 #include "common/scene.h"
+#include "common/tool_main.h"
+#include "mocap/dataset.h"
 #include "mocap/evaluator.h"
 #include "mocap/likelihood/overlap_likelihood.h"
 
@@ -53,6 +57,8 @@ Rate measure(ParticleEvaluator& ev, const Eigen::MatrixXd& poses, double min_sec
 }
 
 struct Result {
+  std::string body;
+  int parts;
   double voxel_size;
   int threads;
   double evals_per_s, reference_evals_per_s, ns_per_voxel, mean_body_voxels;
@@ -62,14 +68,13 @@ struct Result {
 
 }  // namespace
 
-int run_likelihood_bench(const LikelihoodBenchOptions& o) {
-  const BodyModel body = BodyModel::load(o.body_file);
+void bench_body(const std::string& name, const BodyModel& body, const LikelihoodBenchOptions& o,
+                std::vector<Result>& results) {
   const Eigen::VectorXd truth = tools::walking_pose(body);
   const Eigen::MatrixXd poses = tools::perturbed_poses(body, truth, o.poses, 7);
   const Eigen::MatrixXd ref_poses = poses.leftCols(std::min<Eigen::Index>(o.reference_poses, poses.cols()));
   int parts = 0;
   for (const auto& l : body.links()) parts += l.shape.has_value();
-  std::vector<Result> results;
   const int max_threads = std::min(2, tbb::info::default_concurrency());
   for (const double vs : {0.02, 0.01}) {
     const VoxelGrid Z = tools::person_grid(body, truth, vs, 2024);
@@ -85,38 +90,60 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
     for (Eigen::Index j = 0; j < poses.cols(); ++j) body_voxels += double(fast.counts(poses.col(j).data(), -1, *scratch).body);
     body_voxels /= double(poses.cols());
     for (int threads = 1; threads <= max_threads; ++threads) {
-      if (!o.json) std::fprintf(stderr, "likelihood: %.0f cm voxels, %d thread%s ...\n", vs * 100, threads, threads > 1 ? "s" : "");
+      if (!o.json)
+        std::fprintf(stderr, "likelihood: %s body, %.0f cm voxels, %d thread%s ...\n", name.c_str(), vs * 100, threads,
+                     threads > 1 ? "s" : "");
       ParticleEvaluator ev(threads);
       ev.set_likelihood(&fast);
       const Rate f = measure(ev, poses, o.seconds);
       ParticleEvaluator rev(threads);
       rev.set_likelihood(&ref);
       const Rate r = measure(rev, ref_poses, o.seconds);
-      results.push_back({vs, threads, f.evals_per_s, r.evals_per_s, 1e9 / f.evals_per_s / body_voxels * threads,
+      results.push_back({name, parts, vs, threads, f.evals_per_s, r.evals_per_s, 1e9 / f.evals_per_s / body_voxels * threads,
                          body_voxels, match, ref_poses.cols()});
     }
   }
+}
+
+int run_likelihood_bench(const LikelihoodBenchOptions& o) {
+  std::vector<Result> results;
+  for (const auto& file : o.body_files)
+    bench_body(std::filesystem::path(file).stem().string(), BodyModel::load(file), o, results);
+  if (!o.bodytrack_dir.empty()) {
+    const auto shape = std::filesystem::path(o.bodytrack_dir) / "BodyShapeParameters.txt";
+    const BodyModel base = BodyModel::load(tools::config_dir() / "body" / "default.toml");
+    bench_body("bodytrack", bodytrack_body(shape, base), o, results);
+  }
+  // Each body's rate beside the first body's at the same voxel size and threads.
+  auto first_rate = [&](const Result& r) {
+    for (const auto& f : results)
+      if (f.body == results.front().body && f.voxel_size == r.voxel_size && f.threads == r.threads) return f.evals_per_s;
+    return r.evals_per_s;
+  };
   if (o.json) {
     std::string items;
     for (const auto& r : results)
       items += fmt::format(
-          "{}{{\"voxel_size_m\": {}, \"threads\": {}, \"evals_per_s\": {:.1f}, \"reference_evals_per_s\": {:.2f}, "
-          "\"speedup_vs_reference\": {:.1f}, \"ns_per_covered_voxel\": {:.3f}, \"mean_covered_voxels\": {:.1f}, "
-          "\"counts_match\": {}, \"poses_checked\": {}}}",
-          items.empty() ? "" : ", ", r.voxel_size, r.threads, r.evals_per_s, r.reference_evals_per_s,
-          r.evals_per_s / r.reference_evals_per_s, r.ns_per_voxel, r.mean_body_voxels, r.counts_match, r.checked);
-    fmt::print("{{\"benchmark\": \"likelihood\", \"parts\": {}, \"poses\": {}, \"reference_poses\": {}, "
+          "{}{{\"body\": \"{}\", \"parts\": {}, \"voxel_size_m\": {}, \"threads\": {}, \"evals_per_s\": {:.1f}, "
+          "\"reference_evals_per_s\": {:.2f}, \"speedup_vs_reference\": {:.1f}, \"vs_{}_body\": {:.3f}, "
+          "\"ns_per_covered_voxel\": {:.3f}, \"mean_covered_voxels\": {:.1f}, \"counts_match\": {}, "
+          "\"poses_checked\": {}}}",
+          items.empty() ? "" : ", ", r.body, r.parts, r.voxel_size, r.threads, r.evals_per_s, r.reference_evals_per_s,
+          r.evals_per_s / r.reference_evals_per_s, results.front().body, r.evals_per_s / first_rate(r), r.ns_per_voxel,
+          r.mean_body_voxels, r.counts_match, r.checked);
+    fmt::print("{{\"benchmark\": \"likelihood\", \"poses\": {}, \"reference_poses\": {}, "
                "\"volume_m\": [3, 3, 2], \"results\": [{}]}}\n",
-               parts, poses.cols(), ref_poses.cols(), items);
+               o.poses, o.reference_poses, items);
   } else {
-    fmt::print("likelihood benchmark: {} parts, {} poses ({} for the reference), volume 3 x 3 x 2 m\n", parts,
-               poses.cols(), ref_poses.cols());
-    fmt::print("{:>7} {:>7} {:>14} {:>14} {:>9} {:>12} {:>10} {:>7}\n", "voxel", "threads", "evals/s", "reference/s",
-               "speedup", "ns/voxel", "|D| mean", "counts");
+    fmt::print("likelihood benchmark: {} poses ({} for the reference), volume 3 x 3 x 2 m; 'vs first': rate over the {} "
+               "body's\n", o.poses, o.reference_poses, results.front().body);
+    fmt::print("{:>15} {:>7} {:>7} {:>12} {:>12} {:>9} {:>9} {:>9} {:>10} {:>7}\n", "body", "voxel", "threads", "evals/s",
+               "reference/s", "speedup", "vs first", "ns/voxel", "|D| mean",
+               "counts");
     for (const auto& r : results)
-      fmt::print("{:>5.0f}cm {:>7} {:>14.0f} {:>14.1f} {:>8.0f}x {:>12.3f} {:>10.0f} {:>7}\n", r.voxel_size * 100,
-                 r.threads, r.evals_per_s, r.reference_evals_per_s, r.evals_per_s / r.reference_evals_per_s,
-                 r.ns_per_voxel, r.mean_body_voxels, r.counts_match ? "same" : "DIFFER");
+      fmt::print("{:>15} {:>5.0f}cm {:>7} {:>12.0f} {:>12.1f} {:>8.0f}x {:>8.2f}x {:>9.3f} {:>10.0f} {:>7}\n", r.body,
+                 r.voxel_size * 100, r.threads, r.evals_per_s, r.reference_evals_per_s, r.evals_per_s / r.reference_evals_per_s,
+                 r.evals_per_s / first_rate(r), r.ns_per_voxel, r.mean_body_voxels, r.counts_match ? "same" : "DIFFER");
   }
   for (const auto& r : results)
     if (!r.counts_match) return 3;

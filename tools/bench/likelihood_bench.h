@@ -1,11 +1,16 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace mocap::bench {
 
 struct LikelihoodBenchOptions {
-  std::string body_file;
+  /// Bodies scored one after the other, each reported under its file's stem ("default", ...);
+  /// the bodytrack body (mocap's default with a PARSEC sequence's proportions and flat-ended
+  /// parts, as mocap-run builds it) is added when `bodytrack_dir` names a sequence folder.
+  std::vector<std::string> body_files;
+  std::string bodytrack_dir;
   int poses = 4096;          // distinct particle poses scored by the fast implementation
   int reference_poses = 48;  // of which the reference scores the first ones
   double seconds = 1.5;      // minimum timing per measurement
