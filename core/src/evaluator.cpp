@@ -9,6 +9,7 @@
 #include <tbb/task_arena.h>
 
 #include <atomic>
+#include <chrono>
 
 namespace mocap {
 
@@ -19,6 +20,7 @@ struct ParticleEvaluator::Impl {
   const Likelihood* likelihood = nullptr;
   tbb::enumerable_thread_specific<std::unique_ptr<LikelihoodScratch>> scratch;
   std::atomic<std::int64_t> evaluations{0};
+  std::atomic<std::int64_t> nanoseconds{0};  // summed over calls
 };
 
 ParticleEvaluator::ParticleEvaluator(int threads) : impl_(std::make_unique<Impl>(threads)) {}
@@ -35,6 +37,7 @@ void ParticleEvaluator::evaluate_into(const Eigen::MatrixXd& poses, int level, d
   const Likelihood* lik = impl_->likelihood;
   if (!lik) throw Error("particle evaluator: no likelihood set for this frame");
   const Eigen::Index n = poses.cols();
+  const auto t0 = std::chrono::steady_clock::now();
   auto body = [&](const tbb::blocked_range<Eigen::Index>& r) {
     auto& s = impl_->scratch.local();
     if (!s) s = lik->make_scratch();
@@ -46,10 +49,15 @@ void ParticleEvaluator::evaluate_into(const Eigen::MatrixXd& poses, int level, d
     impl_->arena.execute([&] { tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 16), body); });
   }
   impl_->evaluations += n;
+  impl_->nanoseconds += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
 }
 
 int ParticleEvaluator::threads() const { return impl_->threads; }
 std::int64_t ParticleEvaluator::evaluations() const { return impl_->evaluations.load(); }
-void ParticleEvaluator::reset_count() { impl_->evaluations = 0; }
+double ParticleEvaluator::seconds() const { return double(impl_->nanoseconds.load()) * 1e-9; }
+void ParticleEvaluator::reset_count() {
+  impl_->evaluations = 0;
+  impl_->nanoseconds = 0;
+}
 
 }  // namespace mocap

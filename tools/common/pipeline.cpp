@@ -170,6 +170,8 @@ PipelineResult run_pipeline_in(const RunConfig& rc, const Dataset& ds, const Bod
   if (ds.angles) truth_angles = read_poses_csv(*ds.angles, body, ds.frames);
 
   double t_decode = 0, t_segment = 0, t_carve = 0, t_track = 0, t_write = 0;
+  double t_steps = 0, t_step_likelihood = 0;  // the filter steps alone, and the likelihood within them
+  std::int64_t steps = 0, step_evals = 0;
   std::vector<Eigen::VectorXd> poses;
   std::vector<JointPositions> joints;
   std::vector<double> joint_err, angle_err;
@@ -216,7 +218,14 @@ PipelineResult run_pipeline_in(const RunConfig& rc, const Dataset& ds, const Bod
     }
     // Several steps on one frame (a fit): each its own random streams, frame f * iterations + k.
     Estimate e;
+    const std::int64_t evals0 = evaluator.evaluations();
+    const double lik0 = evaluator.seconds();
+    const auto ts = Clock::now();
     for (int k = 0; k < rc.iterations; ++k) e = filter.step({f * rc.iterations + k, &evaluator});
+    t_steps += since(ts);
+    steps += rc.iterations;
+    step_evals += evaluator.evaluations() - evals0;
+    t_step_likelihood += evaluator.seconds() - lik0;
     t_track += since(t2);
     if (e.degenerate || !e.note.empty()) log.warn(fmt::format("frame {}: {}", f, e.note));
     poses.push_back(e.pose);
@@ -325,6 +334,12 @@ PipelineResult run_pipeline_in(const RunConfig& rc, const Dataset& ds, const Bod
     if (n_cams > 0)
       metrics += fmt::format(",\n  \"silhouette_iou\": {{{}}},\n  \"mean_silhouette_iou\": {:.4f}", per, sum / n_cams);
   }
+  // The filter steps alone (initialisation aside): what a step costs, and how much of it the
+  // likelihood (posing and scoring) takes; the rest is the tracker's own work.
+  metrics += fmt::format(",\n  \"filter_steps\": {},\n  \"seconds_per_step\": {:.6f},\n  \"evaluations_per_step\": {},\n"
+                         "  \"tracker_evaluations_per_s\": {:.1f},\n  \"likelihood_share_of_steps\": {:.4f}",
+                         steps, t_steps / double(std::max<std::int64_t>(steps, 1)), steps ? step_evals / steps : 0,
+                         double(step_evals) / std::max(t_steps, 1e-9), t_step_likelihood / std::max(t_steps, 1e-9));
   metrics += fmt::format(",\n  \"seconds\": {{\"decode\": {:.3f}, \"segment\": {:.3f}, \"carve\": {:.3f}, \"track\": {:.3f}}}\n}}\n",
                          t_decode, t_segment, t_carve, t_track);
   write_text_atomically(out / "metrics.json", metrics);

@@ -52,6 +52,9 @@ class ParticleEvaluator {
   int threads() const;
   /// Poses scored since construction or the last reset_count().
   std::int64_t evaluations() const;
+  /// Wall-clock seconds spent in evaluate() (posing and scoring, on all threads), summed over
+  /// calls since construction or reset_count().
+  double seconds() const;
   void reset_count();
 
  private:
