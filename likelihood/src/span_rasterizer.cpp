@@ -246,12 +246,14 @@ struct Quadric {
 // shape's normalised local coordinates, F(q) = rho_p(|qx|, |qy|)^s + |qz|^s, p = 2/e2, s = 2/e1,
 // where rho_p is the p-norm: F^(1/s) is a norm of (rho_p, |qz|), so the solid is convex and
 // meets every row in one interval. Each row's interval is bracketed in closed form:
-//   outside  = the row's chord of the outer ellipsoid |q| <= c_out, cut by the box |q_m| <= 1;
-//   inside   = the hull of its chords of the inner ellipsoid |q| <= c_in and the inner box
-//              |q_m| <= b_in (both lie in the solid, so by convexity does their hull);
-// and only the voxel centres between the two are screened, many rows at a time, with F from
-// fast_log2 / fast_exp2. Screened values within kScreenBand of 1 are decided by the
-// inside-outside function itself, so counts equal the reference's exactly.
+//   outside  = the row's chord of the outer ball |q| <= c_out, cut by the box |q_m| <= 1 (for
+//              e2 = 1, by the cylinder rho <= 1 and the slab |qz| <= 1);
+//   inside   = the hull of its chords of the inner ball |q| <= c_in and the inner box
+//              |q_m| <= b_in (for e2 = 1, the inner cylinder): both lie in the solid, so by
+//              convexity does their hull;
+// and only the voxel centres between the two are screened, many rows at a time, by screen()'s
+// exact table bounds. Centres the bounds cannot settle are decided by the inside-outside
+// function itself, so counts equal the reference's exactly.
 struct SuperBounds {
   double c_in, c_out, b_in;
 };
@@ -268,7 +270,6 @@ inline SuperBounds super_bounds(const SuperEllipsoid& e) {
   const double b = std::pow(std::pow(2.0, r) + 1.0, -1.0 / s);
   return {(1.0 / hi) * (1 - 1e-6), (1.0 / lo) * (1 + 1e-6), b * (1 - 1e-6)};
 }
-
 
 // Per-shape constants of the super-ellipsoid pass 1: along a row, q = q0 + t n (t = k - gz).
 struct SuperRows {
