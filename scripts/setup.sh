@@ -4,7 +4,7 @@
 set -euo pipefail
 packages=(cmake ninja-build g++ pkg-config libembree-dev libtbb-dev libeigen3-dev libopencv-dev libfmt-dev
           doctest-dev libtomlplusplus-dev libcli11-dev librandom123-dev
-          libtinyobjloader-dev clang libclang-rt-14-dev libopenmpi-dev openmpi-bin)
+          libtinyobjloader-dev nlohmann-json3-dev clang libclang-rt-14-dev libopenmpi-dev openmpi-bin)
 # (clang and its runtime build the libFuzzer harnesses: scripts/fuzz.sh, the fuzz preset;
 # OpenMPI lets mocap-eval run a suite across machines: docs/cluster.md.)
 missing=()

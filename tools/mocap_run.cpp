@@ -109,7 +109,7 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
   const tools::PipelineResult r = tools::run_pipeline(rc, ds, body, shbm, *filter, out, log, g_stop);
   fmt::print("outputs   {}: poses.csv, joints.csv, motion.bvh, angles.png, metrics.json, overlays/ ({} frames{})\n",
              r.out.string(), r.frames_done, r.interrupted ? ", interrupted" : "");
-  if (const tools::RunMetrics m = tools::read_run_metrics(out / "metrics.json"); m.ok)
+  if (const tools::RunOutcome m = tools::read_run_metrics(out / "metrics.json"); m.ok)
     fmt::print("metrics   mean joint error {:.1f} mm (sd {:.1f}), mean joint-angle error {:.2f} deg (sd {:.2f}), {:.0f} frames/s "
                "tracking, {:.0f} frames/s whole run, {:.0f} evaluations a frame\n",
                m.mu, m.sigma, m.mu_theta, m.sigma_theta, m.fps, m.fps_whole, m.evaluations);

@@ -6,6 +6,7 @@
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
 #include <fmt/format.h>
 
 #include <fstream>
@@ -64,7 +65,10 @@ TEST_CASE("a suite: every run, the table with spreads over seeds, reductions bes
   CHECK(md.find("19.5%") != std::string::npos);  // the paper's APF -> HS-APF reduction, 1 - 115.21 / 143.16
   CHECK(md.find("Failed runs") != std::string::npos);
   CHECK(md.find("needs one count per model") != std::string::npos);
-  CHECK(json.find("\"seed_mean_joint_error_mm\": {\"3\":") != std::string::npos);
+  // results.json read by a JSON library, not by string search.
+  const auto results = nlohmann::json::parse(json);
+  CHECK(results["datasets"][0]["trackers"][0]["seed_mean_joint_error_mm"].contains("3"));
+  CHECK(results["failed"].size() >= 1);
   CHECK(std::filesystem::exists(d / "out" / "error_walk.png"));
   CHECK(std::filesystem::exists(d / "out" / "angles_walk_hs-apf.png"));
   // The seed mean in the table is the mean of the runs' own metrics.

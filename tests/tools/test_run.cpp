@@ -1,5 +1,6 @@
 // mocap-run as a user runs it: on a dataset folder (rendered masks of a walking subject with
 // ground truth), with each tracker, a missing frame of one camera, and bad input.
+#include "common/run_metrics.h"
 #include "common/scene.h"
 #include "mocap/bvh.h"
 #include "mocap/camera.h"
@@ -7,11 +8,13 @@
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include <cstdlib>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 using namespace mocap;
@@ -135,13 +138,15 @@ TEST_CASE("bad input: a clear message, a non-zero exit, no output") {
 }
 
 namespace {
-// metrics.json without its timings (the only lines that may differ between two runs).
+// metrics.json without its timings (the only values that may differ between two runs).
 std::string without_timings(const std::string& json) {
-  std::string out, line;
-  std::istringstream in(json);
-  while (std::getline(in, line))
-    if (line.find("\"fps") == std::string::npos && line.find("\"seconds\"") == std::string::npos) out += line + "\n";
-  return out;
+  auto j = nlohmann::ordered_json::parse(json);
+  for (const char* key : {"fps", "fps_whole_run", "seconds", "seconds_per_step", "tracker_evaluations_per_s",
+                          "likelihood_share_of_steps"}) {
+    CHECK(j.contains(key));
+    j.erase(key);
+  }
+  return j.dump(1);
 }
 }  // namespace
 
@@ -218,12 +223,62 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
   REQUIRE(WIFEXITED(rc));
   CHECK(WEXITSTATUS(rc) == 0);  // 3 would mean counts differ from the reference
   const std::string j = slurp(dir / "bench.json");
-  std::size_t results = 0;
-  for (std::size_t at = j.find("\"body\": "); at != std::string::npos; at = j.find("\"body\": ", at + 1)) ++results;
-  CHECK(results == (bodytrack ? 12u : 8u));  // bodies x 2 voxel sizes x 1 and 2 threads
-  if (bodytrack) CHECK(j.find("\"body\": \"bodytrack\"") != std::string::npos);
-  CHECK(j.find("\"body\": \"superellipsoid\"") != std::string::npos);
-  CHECK(j.find("\"counts_match\": false") == std::string::npos);
-  for (const char* key : {"voxel_size_m", "threads", "evals_per_s", "reference_evals_per_s", "speedup_vs_reference"})
-    CHECK(j.find(fmt::format("\"{}\": ", key)) != std::string::npos);
+  const auto parsed = nlohmann::json::parse(j);
+  const auto& results = parsed.at("results");
+  CHECK(results.size() == (bodytrack ? 12u : 8u));  // bodies x 2 voxel sizes x 1 and 2 threads
+  std::set<std::string> bodies_seen;
+  for (const auto& r : results) {
+    bodies_seen.insert(r.at("body").get<std::string>());
+    CHECK(r.at("counts_match").get<bool>());
+    for (const char* key : {"voxel_size_m", "threads", "evals_per_s", "reference_evals_per_s", "speedup_vs_reference"})
+      CHECK(r.contains(key));
+    CHECK(r.at("evals_per_s").get<double>() > 0);
+  }
+  CHECK(bodies_seen.count("default") == 1);
+  CHECK(bodies_seen.count("superellipsoid") == 1);
+  if (bodytrack) CHECK(bodies_seen.count("bodytrack") == 1);
+}
+
+TEST_CASE("metrics.json with hostile names (quotes, backslashes, UTF-8, control bytes) is valid JSON") {
+  const auto dir = test::scratch_dir("hostile-metrics");
+  tools::RunMetrics m;
+  m.filter = "a\"b\\c";
+  m.frames = 3;
+  m.fps = 12.5;
+  m.mean_joint_error_mm = 41.25;
+  m.std_joint_error_mm = 3.5;
+  m.per_joint_error_mm = {{"pelvis", 10.0}, {"thorax", 20.0}};
+  m.frame_joint_error_mm = {40.0, 41.0, 42.75};
+  m.silhouette_iou = {{"C\"1", 0.8593}, {"back\\slash", 0.5}, {"caméra ü", 0.25}, {"tab\tctl\x01", 0.125}};
+  m.mean_silhouette_iou = 0.4336;
+  m.seconds.track = 1.5;
+  m.write(dir / "metrics.json");
+  // Read back by nlohmann::json directly (another reader than RunMetrics::read) and by RunMetrics.
+  std::ifstream in(dir / "metrics.json");
+  const auto j = nlohmann::json::parse(in);
+  CHECK(j["filter"] == "a\"b\\c");
+  CHECK(j["silhouette_iou"]["C\"1"].get<double>() == doctest::Approx(0.8593));
+  CHECK(j["silhouette_iou"]["caméra ü"].get<double>() == doctest::Approx(0.25));
+  CHECK(j["silhouette_iou"].contains("tab\tctl\x01"));
+  const tools::RunMetrics r = tools::RunMetrics::read(dir / "metrics.json");
+  CHECK(r.filter == m.filter);
+  CHECK(r.silhouette_iou == m.silhouette_iou);
+  CHECK(r.frame_joint_error_mm == m.frame_joint_error_mm);
+  CHECK(*r.mean_joint_error_mm == doctest::Approx(41.25));
+  CHECK_FALSE(r.mean_angle_error_deg.has_value());
+  // Python's json module, when the machine has Python.
+  if (std::system("command -v python3 > /dev/null 2>&1") == 0) {
+    std::ofstream(dir / "check.py") << "import json, sys\n"
+                                       "m = json.load(open(sys.argv[1], encoding='utf-8'))\n"
+                                       "ok = m['silhouette_iou']['C\"1'] == 0.8593 and m['filter'] == 'a\"b\\\\c'\n"
+                                       "ok = ok and m['silhouette_iou']['caméra ü'] == 0.25 and 'tab\\tctl\\x01' in m['silhouette_iou']\n"
+                                       "sys.exit(0 if ok else 1)\n";
+    const std::string py = fmt::format("python3 {} {}", (dir / "check.py").string(), (dir / "metrics.json").string());
+    CHECK(std::system(py.c_str()) == 0);
+  } else {
+    MESSAGE("python3 not found: the Python reader check is skipped");
+  }
+  // A truncated file is refused with a message that names it.
+  std::ofstream(dir / "cut.json") << "{\n  \"filter\": \"apf\",\n";
+  CHECK_THROWS_WITH(tools::RunMetrics::read(dir / "cut.json"), doctest::Contains("cut.json"));
 }

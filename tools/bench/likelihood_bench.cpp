@@ -11,6 +11,7 @@
 #include "mocap/likelihood/overlap_likelihood.h"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <tbb/info.h>
 
 #include <chrono>
@@ -121,19 +122,27 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
     return r.evals_per_s;
   };
   if (o.json) {
-    std::string items;
+    nlohmann::ordered_json items = nlohmann::ordered_json::array();
+    auto fixed = [](double v, int decimals) { return std::stod(fmt::format("{:.{}f}", v, decimals)); };
     for (const auto& r : results)
-      items += fmt::format(
-          "{}{{\"body\": \"{}\", \"parts\": {}, \"voxel_size_m\": {}, \"threads\": {}, \"evals_per_s\": {:.1f}, "
-          "\"reference_evals_per_s\": {:.2f}, \"speedup_vs_reference\": {:.1f}, \"vs_{}_body\": {:.3f}, "
-          "\"ns_per_covered_voxel\": {:.3f}, \"mean_covered_voxels\": {:.1f}, \"counts_match\": {}, "
-          "\"poses_checked\": {}}}",
-          items.empty() ? "" : ", ", r.body, r.parts, r.voxel_size, r.threads, r.evals_per_s, r.reference_evals_per_s,
-          r.evals_per_s / r.reference_evals_per_s, results.front().body, r.evals_per_s / first_rate(r), r.ns_per_voxel,
-          r.mean_body_voxels, r.counts_match, r.checked);
-    fmt::print("{{\"benchmark\": \"likelihood\", \"poses\": {}, \"reference_poses\": {}, "
-               "\"volume_m\": [3, 3, 2], \"results\": [{}]}}\n",
-               o.poses, o.reference_poses, items);
+      items.push_back({{"body", r.body},
+                       {"parts", r.parts},
+                       {"voxel_size_m", r.voxel_size},
+                       {"threads", r.threads},
+                       {"evals_per_s", fixed(r.evals_per_s, 1)},
+                       {"reference_evals_per_s", fixed(r.reference_evals_per_s, 2)},
+                       {"speedup_vs_reference", fixed(r.evals_per_s / r.reference_evals_per_s, 1)},
+                       {fmt::format("vs_{}_body", results.front().body), fixed(r.evals_per_s / first_rate(r), 3)},
+                       {"ns_per_covered_voxel", fixed(r.ns_per_voxel, 3)},
+                       {"mean_covered_voxels", fixed(r.mean_body_voxels, 1)},
+                       {"counts_match", r.counts_match},
+                       {"poses_checked", r.checked}});
+    const nlohmann::ordered_json j = {{"benchmark", "likelihood"},
+                                      {"poses", o.poses},
+                                      {"reference_poses", o.reference_poses},
+                                      {"volume_m", {3, 3, 2}},
+                                      {"results", items}};
+    fmt::print("{}\n", j.dump());
   } else {
     fmt::print("likelihood benchmark: {} poses ({} for the reference), volume 3 x 3 x 2 m; 'vs first': rate over the {} "
                "body's\n", o.poses, o.reference_poses, results.front().body);

@@ -1,12 +1,14 @@
 #include "common/eval.h"
 
 #include "common/outputs.h"
+#include "common/run_metrics.h"
 #include "mocap/atomic_file.h"
 #include "mocap/config.h"
 #include "mocap/dataset.h"
 #include "mocap/error.h"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -32,41 +34,6 @@ std::string slurp(const std::filesystem::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
-}
-
-// The few shapes of JSON that mocap-run's metrics.json holds: a number, an array of numbers,
-// an object of numbers, each found by its key.
-std::optional<double> json_number(const std::string& j, const std::string& key) {
-  const auto at = j.find("\"" + key + "\":");
-  if (at == std::string::npos) return std::nullopt;
-  const char* p = j.c_str() + at + key.size() + 3;
-  char* end = nullptr;
-  const double v = std::strtod(p, &end);
-  if (end == p) return std::nullopt;
-  return v;
-}
-
-std::vector<double> json_numbers(const std::string& j, const std::string& key, char open, char close) {
-  std::vector<double> out;
-  const auto at = j.find("\"" + key + "\":");
-  if (at == std::string::npos) return out;
-  auto b = j.find(open, at), e = j.find(close, at);
-  if (b == std::string::npos || e == std::string::npos || e < b) return out;
-  std::string body = j.substr(b + 1, e - b - 1);
-  for (char& c : body)
-    if (c == ',') c = ' ';
-  std::istringstream in(body);
-  std::string tok;
-  while (in >> tok) {
-    if (tok.back() == ':' || tok.front() == '"') {
-      const auto colon = tok.find("\":");
-      if (colon == std::string::npos) continue;
-      tok = tok.substr(colon + 2);
-      if (tok.empty()) continue;
-    }
-    out.push_back(std::strtod(tok.c_str(), nullptr));
-  }
-  return out;
 }
 
 std::string slug(const std::string& s) {
@@ -195,30 +162,35 @@ Suite Suite::load(const std::filesystem::path& file) {
   return s;
 }
 
-RunMetrics read_run_metrics(const std::filesystem::path& file) {
-  RunMetrics m;
+RunOutcome read_run_metrics(const std::filesystem::path& file) {
+  RunOutcome m;
   if (!std::filesystem::exists(file)) {
     m.error = "no metrics.json";
     return m;
   }
-  const std::string j = slurp(file);
-  const auto frames = json_number(j, "frames"), mu = json_number(j, "mean_joint_error_mm");
-  if (!frames || j.find("\"interrupted\": false") == std::string::npos || j.rfind('}') == std::string::npos) {
+  RunMetrics r;
+  try {
+    r = RunMetrics::read(file);
+  } catch (const Error&) {
+    m.error = "metrics.json is incomplete or not mocap-run's";
+    return m;
+  }
+  if (r.interrupted) {
     m.error = "metrics.json is incomplete or the run was interrupted";
     return m;
   }
-  m.frames = int(*frames);
-  m.mu = mu.value_or(NAN);
-  m.sigma = json_number(j, "std_joint_error_mm").value_or(NAN);
-  m.mu_theta = json_number(j, "mean_angle_error_deg").value_or(NAN);
-  m.sigma_theta = json_number(j, "std_angle_error_deg").value_or(NAN);
-  m.fps = json_number(j, "fps").value_or(NAN);
-  m.fps_whole = json_number(j, "fps_whole_run").value_or(NAN);
-  m.evaluations = json_number(j, "evaluations_per_frame").value_or(NAN);
-  m.per_joint = json_numbers(j, "per_joint_error_mm", '{', '}');
-  m.frame_error = json_numbers(j, "frame_joint_error_mm", '[', ']');
-  m.frame_angle_error = json_numbers(j, "frame_angle_error_deg", '[', ']');
-  if (!mu) {
+  m.frames = r.frames;
+  m.mu = r.mean_joint_error_mm.value_or(NAN);
+  m.sigma = r.std_joint_error_mm.value_or(NAN);
+  m.mu_theta = r.mean_angle_error_deg.value_or(NAN);
+  m.sigma_theta = r.std_angle_error_deg.value_or(NAN);
+  m.fps = r.fps;
+  m.fps_whole = r.fps_whole_run;
+  m.evaluations = double(r.evaluations_per_frame);
+  for (const auto& [name, v] : r.per_joint_error_mm) m.per_joint.push_back(v);
+  m.frame_error = r.frame_joint_error_mm;
+  m.frame_angle_error = r.frame_angle_error_deg;
+  if (!r.mean_joint_error_mm) {
     m.error = "the dataset has no ground truth";
     return m;
   }
@@ -278,7 +250,7 @@ int start_run(const Suite& s, const SuiteRun& r, const EvalOptions& o) {
   return int(pid);
 }
 
-bool finish_run(int pid, const SuiteRun& r, bool block, RunMetrics& result) {
+bool finish_run(int pid, const SuiteRun& r, bool block, RunOutcome& result) {
   int status = 0;
   pid_t got;
   while ((got = waitpid(pid_t(pid), &status, block ? 0 : WNOHANG)) < 0 && errno == EINTR) {
@@ -289,8 +261,8 @@ bool finish_run(int pid, const SuiteRun& r, bool block, RunMetrics& result) {
   return true;
 }
 
-RunMetrics run_result(const SuiteRun& r, int rc) {
-  RunMetrics result = read_run_metrics(r.dir / "metrics.json");
+RunOutcome run_result(const SuiteRun& r, int rc) {
+  RunOutcome result = read_run_metrics(r.dir / "metrics.json");
   result.exit_code = rc;
   if (rc != 0) {
     result.ok = false;
@@ -300,7 +272,7 @@ RunMetrics run_result(const SuiteRun& r, int rc) {
   return result;
 }
 
-void print_run(const Suite& s, const SuiteRun& r, const RunMetrics& m, int done, int total) {
+void print_run(const Suite& s, const SuiteRun& r, const RunOutcome& m, int done, int total) {
   const std::string at = total > 0 ? fmt::format("{}/{}", done, total) : fmt::format("rank {}", done);
   fmt::print("  [{}] {} / {} / seed {}: {}\n", at, s.datasets[std::size_t(r.dataset)].name,
              s.trackers[std::size_t(r.tracker)].name, r.seed,
@@ -340,30 +312,35 @@ int run_suite(const Suite& s, const EvalOptions& o) {
   return failed;
 }
 
-void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::vector<RunMetrics>& results,
+void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::vector<RunOutcome>& results,
                   const std::filesystem::path& out) {
   std::filesystem::create_directories(out);
-  std::string json = fmt::format("{{\n  \"suite\": \"{}\",\n  \"seeds\": [{}],\n  \"datasets\": [", s.name, fmt::join(s.seeds, ", "));
+  // results.json through nlohmann::json: names (suite, datasets, trackers, errors) escaped.
+  using json_t = nlohmann::ordered_json;
+  auto rounded = [](double v, int decimals) {
+    return std::isfinite(v) ? std::stod(fmt::format("{:.{}f}", v, decimals)) : v;
+  };
+  json_t json;
+  json["suite"] = s.name;
+  json["seeds"] = s.seeds;
+  json["datasets"] = json_t::array();
   std::string md = fmt::format("# {}\n\nμ, σ: mean and standard deviation over frames of the mean error of the 15 joints "
                                "(mm); μθ, σθ: the same for the mean absolute joint-angle error (degrees; "
                                "docs/metrics.md). Each cell: mean ± spread (standard deviation) over {} seed{}.\n",
                                s.name, s.seeds.size(), s.seeds.size() == 1 ? "" : "s");
-  std::string failed_json;
+  json_t failed_json = json_t::array();
   for (std::size_t i = 0; i < runs.size(); ++i)
     if (!results[i].ok)
-      failed_json += fmt::format("{}\n    {{\"dataset\": \"{}\", \"tracker\": \"{}\", \"seed\": {}, \"error\": \"{}\"}}",
-                                 failed_json.empty() ? "" : ",", s.datasets[std::size_t(runs[i].dataset)].name,
-                                 s.trackers[std::size_t(runs[i].tracker)].name, runs[i].seed, [&] {
-                                   std::string e;
-                                   for (const char c : results[i].error) e += c == '"' || c == '\\' ? '\'' : c;
-                                   return e;
-                                 }());
+      failed_json.push_back({{"dataset", s.datasets[std::size_t(runs[i].dataset)].name},
+                             {"tracker", s.trackers[std::size_t(runs[i].tracker)].name},
+                             {"seed", runs[i].seed},
+                             {"error", results[i].error}});
   for (std::size_t d = 0; d < s.datasets.size(); ++d) {
     const std::string ds = s.datasets[d].name;
     md += fmt::format("\n## {}\n\n| tracker | μ (mm) | σ (mm) | μθ (deg) | σθ (deg) | frames/s (tracking) | frames/s (whole run) | "
                       "evaluations/frame | runs | paper μ | paper μθ |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
                       ds);
-    json += fmt::format("{}\n    {{\"name\": \"{}\", \"trackers\": [", d ? "," : "", ds);
+    json_t ds_json = {{"name", ds}, {"trackers", json_t::array()}, {"reductions", json_t::array()}};
     std::vector<MeanSd> mus(s.trackers.size()), mts(s.trackers.size());
     std::vector<std::vector<double>> curves(s.trackers.size());
     std::vector<std::string> names;
@@ -372,10 +349,10 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
       std::vector<double> joints(15, 0.0);
       std::vector<double> curve;
       int ok = 0, bad = 0;
-      std::string per_seed;
+      json_t per_seed = json_t::object();
       for (std::size_t i = 0; i < runs.size(); ++i) {
         if (runs[i].dataset != int(d) || runs[i].tracker != int(t)) continue;
-        const RunMetrics& m = results[i];
+        const RunOutcome& m = results[i];
         if (!m.ok) {
           ++bad;
           continue;
@@ -388,7 +365,7 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         fps.push_back(m.fps);
         whole.push_back(m.fps_whole);
         ev.push_back(m.evaluations);
-        per_seed += fmt::format("{}\"{}\": {:.3f}", per_seed.empty() ? "" : ", ", runs[i].seed, m.mu);
+        per_seed[std::to_string(runs[i].seed)] = rounded(m.mu, 3);
         for (std::size_t j = 0; j < 15 && j < m.per_joint.size(); ++j) joints[j] += m.per_joint[j];
         if (curve.empty()) curve.assign(m.frame_error.size(), 0.0);
         for (std::size_t f = 0; f < curve.size() && f < m.frame_error.size(); ++f) curve[f] += m.frame_error[f];
@@ -404,18 +381,21 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
                         f(mean_sd(sg), 1), f(mts[t], 2), f(mean_sd(st), 2), mean_sd(fps).mean, mean_sd(whole).mean,
                         mean_sd(ev).mean, ok, bad ? fmt::format(" ({} failed)", bad) : "", paper(s.trackers[t].paper_mu),
                         paper(s.trackers[t].paper_mu_theta));
-      auto js = [](const MeanSd& x) { return fmt::format("{{\"mean\": {:.3f}, \"sd\": {:.3f}}}", x.mean, x.sd); };
-      std::string pj;
-      for (std::size_t j = 0; j < 15; ++j) pj += fmt::format("{}\"{}\": {:.3f}", j ? ", " : "", kJointNames[j], joints[j]);
-      json += fmt::format("{}\n      {{\"name\": \"{}\", \"runs\": {}, \"failed\": {}, \"mean_joint_error_mm\": {}, "
-                          "\"std_joint_error_mm\": {}, \"mean_angle_error_deg\": {}, \"std_angle_error_deg\": {}, "
-                          "\"evaluations_per_frame\": {:.0f}, \"per_joint_error_mm\": {{{}}}, \"seed_mean_joint_error_mm\": {{{}}}}}",
-                          t ? "," : "", s.trackers[t].name, ok, bad, js(mus[t]), js(mean_sd(sg)), js(mts[t]), js(mean_sd(st)),
-                          mean_sd(ev).mean, pj, per_seed);
+      auto js = [&](const MeanSd& x) { return json_t{{"mean", rounded(x.mean, 3)}, {"sd", rounded(x.sd, 3)}}; };
+      json_t pj = json_t::object();
+      for (std::size_t j = 0; j < kJointNames.size(); ++j) pj[std::string(kJointNames[j])] = rounded(joints[j], 3);
+      ds_json["trackers"].push_back({{"name", s.trackers[t].name},
+                                     {"runs", ok},
+                                     {"failed", bad},
+                                     {"mean_joint_error_mm", js(mus[t])},
+                                     {"std_joint_error_mm", js(mean_sd(sg))},
+                                     {"mean_angle_error_deg", js(mts[t])},
+                                     {"std_angle_error_deg", js(mean_sd(st))},
+                                     {"evaluations_per_frame", rounded(mean_sd(ev).mean, 0)},
+                                     {"per_joint_error_mm", pj},
+                                     {"seed_mean_joint_error_mm", per_seed}});
     }
-    json += "],\n      \"reductions\": [";
     md += "\nRelative reductions (1 - later / earlier), ours and the paper's:\n\n| from → to | μ | μθ | paper μ | paper μθ |\n|---|---|---|---|---|\n";
-    bool first = true;
     for (std::size_t a = 0; a < s.trackers.size(); ++a)
       for (std::size_t b = a + 1; b < s.trackers.size(); ++b) {
         const double rm = 1 - mus[b].mean / mus[a].mean, rt = 1 - mts[b].mean / mts[a].mean;
@@ -426,11 +406,10 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         if (A.paper_mu_theta && B.paper_mu_theta) pt = 1 - *B.paper_mu_theta / *A.paper_mu_theta;
         auto pc = [](const std::optional<double>& v) { return v ? fmt::format("{:.1f}%", 100 * *v) : std::string("-"); };
         md += fmt::format("| {} → {} | {:.1f}% | {:.1f}% | {} | {} |\n", A.name, B.name, 100 * rm, 100 * rt, pc(pm), pc(pt));
-        json += fmt::format("{}\n        {{\"from\": \"{}\", \"to\": \"{}\", \"mu\": {:.4f}, \"mu_theta\": {:.4f}}}", first ? "" : ",",
-                            A.name, B.name, rm, rt);
-        first = false;
+        ds_json["reductions"].push_back(
+            {{"from", A.name}, {"to", B.name}, {"mu", rounded(rm, 4)}, {"mu_theta", rounded(rt, 4)}});
       }
-    json += "]}";
+    json["datasets"].push_back(ds_json);
     // Sweeps: the error against the swept value.
     std::vector<std::string> groups;
     for (const auto& t : s.trackers)
@@ -471,7 +450,7 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
           break;
         }
   }
-  json += fmt::format("\n  ],\n  \"failed\": [{}\n  ]\n}}\n", failed_json);
+  json["failed"] = failed_json;
   if (!failed_json.empty()) {
     md += "\n## Failed runs\n\n";
     for (std::size_t i = 0; i < runs.size(); ++i)
@@ -479,7 +458,7 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         md += fmt::format("- {} / {} / seed {}: {}\n", s.datasets[std::size_t(runs[i].dataset)].name,
                           s.trackers[std::size_t(runs[i].tracker)].name, runs[i].seed, results[i].error);
   }
-  write_text_atomically(out / "results.json", json);
+  write_text_atomically(out / "results.json", json.dump(2, ' ', false, json_t::error_handler_t::replace) + "\n");
   write_text_atomically(out / "results.md", md);
 }
 

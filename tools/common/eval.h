@@ -45,7 +45,9 @@ struct SuiteRun {
 };
 
 /// What a run's metrics.json says (only what the report needs).
-struct RunMetrics {
+/// One run of a suite as mocap-eval sees it: its exit and the figures of its metrics.json
+/// (read through RunMetrics, common/run_metrics.h).
+struct RunOutcome {
   bool ok = false;
   std::string error;
   int exit_code = 0;  // of mocap-run (negative: the signal that ended it)
@@ -54,7 +56,7 @@ struct RunMetrics {
   std::vector<double> per_joint, frame_error, frame_angle_error;
 };
 
-RunMetrics read_run_metrics(const std::filesystem::path& metrics_json);
+RunOutcome read_run_metrics(const std::filesystem::path& metrics_json);
 
 struct EvalOptions {
   std::filesystem::path out;
@@ -69,7 +71,7 @@ std::vector<SuiteRun> expand(const Suite& suite, const std::filesystem::path& ou
 /// What a suite has to do: its runs, the results already there (with resume), the runs to do.
 struct SuitePlan {
   std::vector<SuiteRun> runs;
-  std::vector<RunMetrics> results;
+  std::vector<RunOutcome> results;
   std::vector<std::size_t> todo;
 };
 SuitePlan plan_suite(const Suite& suite, const EvalOptions& options);
@@ -78,11 +80,11 @@ SuitePlan plan_suite(const Suite& suite, const EvalOptions& options);
 int start_run(const Suite& suite, const SuiteRun& run, const EvalOptions& options);  // the pid
 /// Waits for a started run (or, with block false, returns false if it is still going) and
 /// reads its result; a non-zero exit becomes the result's error.
-bool finish_run(int pid, const SuiteRun& run, bool block, RunMetrics& result);
+bool finish_run(int pid, const SuiteRun& run, bool block, RunOutcome& result);
 /// The result of a run that ended with `exit_code`, from what it wrote.
-RunMetrics run_result(const SuiteRun& run, int exit_code);
+RunOutcome run_result(const SuiteRun& run, int exit_code);
 /// The progress line of a finished run: [done/total], or [rank done] when total is 0.
-void print_run(const Suite& suite, const SuiteRun& run, const RunMetrics& m, int done, int total);
+void print_run(const Suite& suite, const SuiteRun& run, const RunOutcome& m, int done, int total);
 
 /// Runs what is needed (all, or with resume the runs without a valid metrics.json), in
 /// parallel, then writes results.json, results.md and the plots into options.out.
@@ -90,7 +92,7 @@ void print_run(const Suite& suite, const SuiteRun& run, const RunMetrics& m, int
 int run_suite(const Suite& suite, const EvalOptions& options);
 
 /// Writes the report from the runs' results (also what rank 0 does after a cluster run).
-void write_report(const Suite& suite, const std::vector<SuiteRun>& runs, const std::vector<RunMetrics>& results,
+void write_report(const Suite& suite, const std::vector<SuiteRun>& runs, const std::vector<RunOutcome>& results,
                   const std::filesystem::path& out);
 
 }  // namespace mocap::tools

@@ -41,7 +41,7 @@ int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv,
       int index = -1;
       MPI_Recv(&index, 1, MPI_INT, 0, kAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
       if (index < 0 || index >= int(runs.size())) break;
-      RunMetrics m;
+      RunOutcome m;
       finish_run(start_run(s, runs[std::size_t(index)], o), runs[std::size_t(index)], true, m);
       if (!o.quiet) print_run(s, runs[std::size_t(index)], m, rank, 0);
       finished[0] = index;

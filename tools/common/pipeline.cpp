@@ -2,6 +2,7 @@
 
 #include "common/outputs.h"
 #include "common/render.h"
+#include "common/run_metrics.h"
 #include "mocap/bvh.h"
 
 #include "mocap/atomic_file.h"
@@ -299,50 +300,47 @@ PipelineResult run_pipeline_in(const RunConfig& rc, const Dataset& ds, const Bod
   const int n = result.frames_done;
   t_segment -= t_decode;
   const double processing = t_segment + t_carve + t_track;  // the whole run but image decoding and writing
-  std::string metrics = fmt::format("{{\n  \"filter\": \"{}\",\n  \"frames\": {},\n  \"interrupted\": {},\n  \"fps\": {:.2f},\n"
-                                    "  \"fps_whole_run\": {:.2f},\n  \"evaluations_per_frame\": {}",
-                                    filter.name(), n, result.interrupted, n / std::max(t_track, 1e-9),
-                                    n / std::max(processing, 1e-9), n ? evaluator.evaluations() / n : 0);
+  RunMetrics metrics;
+  metrics.filter = filter.name();
+  metrics.frames = n;
+  metrics.interrupted = result.interrupted;
+  metrics.fps = n / std::max(t_track, 1e-9);
+  metrics.fps_whole_run = n / std::max(processing, 1e-9);
+  metrics.evaluations_per_frame = n ? evaluator.evaluations() / n : 0;
   if (!joint_err.empty()) {
     const auto [m, s] = mean_sd(joint_err);
-    metrics += fmt::format(",\n  \"mean_joint_error_mm\": {:.3f},\n  \"std_joint_error_mm\": {:.3f},\n  \"per_joint_error_mm\": {{", m, s);
-    for (std::size_t j = 0; j < 15; ++j)
-      metrics += fmt::format("{}\"{}\": {:.3f}", j ? ", " : "", kJointNames[j], per_joint[j] / std::max(n, 1));
-    metrics += "}";
+    metrics.mean_joint_error_mm = m;
+    metrics.std_joint_error_mm = s;
+    for (std::size_t j = 0; j < kJointNames.size(); ++j)
+      metrics.per_joint_error_mm.emplace_back(std::string(kJointNames[j]), per_joint[j] / std::max(n, 1));
+    metrics.frame_joint_error_mm = joint_err;
   }
   if (!angle_err.empty()) {
     const auto [m, s] = mean_sd(angle_err);
-    metrics += fmt::format(",\n  \"mean_angle_error_deg\": {:.3f},\n  \"std_angle_error_deg\": {:.3f}", m, s);
+    metrics.mean_angle_error_deg = m;
+    metrics.std_angle_error_deg = s;
+    metrics.frame_angle_error_deg = angle_err;
   }
-  auto list = [](const std::vector<double>& v) {
-    std::string t;
-    for (std::size_t i = 0; i < v.size(); ++i) t += fmt::format("{}{:.3f}", i ? ", " : "", v[i]);
-    return t;
-  };
-  if (!joint_err.empty()) metrics += fmt::format(",\n  \"frame_joint_error_mm\": [{}]", list(joint_err));
-  if (!angle_err.empty()) metrics += fmt::format(",\n  \"frame_angle_error_deg\": [{}]", list(angle_err));
   {
-    std::string per;
     double sum = 0;
     int n_cams = 0;
     for (std::size_t c = 0; c < cams.size(); ++c)
       if (iou_n[c] > 0) {
-        per += fmt::format("{}\"{}\": {:.4f}", per.empty() ? "" : ", ", cams[c].name, iou_sum[c] / iou_n[c]);
+        metrics.silhouette_iou.emplace_back(cams[c].name, iou_sum[c] / iou_n[c]);
         sum += iou_sum[c] / iou_n[c];
         ++n_cams;
       }
-    if (n_cams > 0)
-      metrics += fmt::format(",\n  \"silhouette_iou\": {{{}}},\n  \"mean_silhouette_iou\": {:.4f}", per, sum / n_cams);
+    if (n_cams > 0) metrics.mean_silhouette_iou = sum / n_cams;
   }
   // The filter steps alone (initialisation aside): what a step costs, and how much of it the
   // likelihood (posing and scoring) takes; the rest is the tracker's own work.
-  metrics += fmt::format(",\n  \"filter_steps\": {},\n  \"seconds_per_step\": {:.6f},\n  \"evaluations_per_step\": {},\n"
-                         "  \"tracker_evaluations_per_s\": {:.1f},\n  \"likelihood_share_of_steps\": {:.4f}",
-                         steps, t_steps / double(std::max<std::int64_t>(steps, 1)), steps ? step_evals / steps : 0,
-                         double(step_evals) / std::max(t_steps, 1e-9), t_step_likelihood / std::max(t_steps, 1e-9));
-  metrics += fmt::format(",\n  \"seconds\": {{\"decode\": {:.3f}, \"segment\": {:.3f}, \"carve\": {:.3f}, \"track\": {:.3f}}}\n}}\n",
-                         t_decode, t_segment, t_carve, t_track);
-  write_text_atomically(out / "metrics.json", metrics);
+  metrics.filter_steps = steps;
+  metrics.seconds_per_step = t_steps / double(std::max<std::int64_t>(steps, 1));
+  metrics.evaluations_per_step = steps ? step_evals / steps : 0;
+  metrics.tracker_evaluations_per_s = double(step_evals) / std::max(t_steps, 1e-9);
+  metrics.likelihood_share_of_steps = t_step_likelihood / std::max(t_steps, 1e-9);
+  metrics.seconds = {t_decode, t_segment, t_carve, t_track};
+  metrics.write(out / "metrics.json");
   t_write = since(tw);
   log.info(fmt::format("{} frames in {}: decode {:.2f} s, segment {:.2f} s, carve {:.2f} s, track {:.2f} s, write {:.2f} s; "
                        "{:.1f} frames/s tracking, {:.1f} frames/s whole run (decoding and writing aside)",
