@@ -5,6 +5,7 @@ add_library(mocap_core SHARED
   src/body_model.cpp
   src/bvh.cpp
   src/bvh_writer.cpp
+  src/trc.cpp
   src/camera.cpp
   src/camera_io.cpp
   src/config.cpp

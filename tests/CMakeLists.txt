@@ -8,7 +8,8 @@ target_compile_definitions(mocap_test_main PUBLIC
   MOCAP_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
   MOCAP_TEST_PLUGIN_DIR="${MOCAP_PLUGIN_OUTPUT_DIR}"
   MOCAP_TEST_BAD_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}/plugins"
-  MOCAP_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
+  MOCAP_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
+  MOCAP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # mocap_test(<module> SOURCES ... LIBRARIES ...)
 function(mocap_test module)
@@ -22,7 +23,7 @@ add_subdirectory(plugins)
 
 mocap_test(core
   SOURCES core/test_camera.cpp core/test_body_model.cpp core/test_config.cpp core/test_plugin_host.cpp
-          core/test_rng.cpp core/test_evaluator.cpp core/test_voxel_grid.cpp core/test_bvh.cpp core/test_particles.cpp core/test_dataset.cpp core/test_retarget.cpp
+          core/test_rng.cpp core/test_evaluator.cpp core/test_voxel_grid.cpp core/test_bvh.cpp core/test_particles.cpp core/test_dataset.cpp core/test_retarget.cpp core/test_trc.cpp
   LIBRARIES opencv_core opencv_calib3d fmt::fmt mocap_plugin_hold_static)
 add_dependencies(test_core mocap_plugin_hold test_plugins_bad)
 

@@ -1,7 +1,7 @@
 # Fuzz harnesses for every parser a user feeds (docs/errors.md). In every build they are
 # compiled into test_fuzz_regressions, which replays tests/fuzz/regressions/; with
 # -DMOCAP_FUZZ=ON (the fuzz preset, clang) each is also a libFuzzer program fuzz_<name>.
-set(MOCAP_FUZZ_TARGETS bvh cal opencv_yml opencv_json dataset run_config body joints_csv poses_csv rig)
+set(MOCAP_FUZZ_TARGETS bvh cal opencv_yml opencv_json dataset run_config body joints_csv poses_csv rig trc metrics_json)
 
 add_library(mocap_fuzz_support STATIC fuzz_support.cpp)
 target_compile_definitions(mocap_fuzz_support PUBLIC MOCAP_FUZZ_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")

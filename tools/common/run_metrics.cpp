@@ -79,7 +79,7 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number too large
     throw Error(fmt::format("{}: not valid JSON ({})", source, e.what()));
   }
   RunMetrics m;
