@@ -7,6 +7,7 @@ find_package(OpenCV ${MOCAP_OPENCV_MIN_VERSION} REQUIRED CONFIG COMPONENTS core 
 find_package(embree ${MOCAP_EMBREE_MIN_VERSION} REQUIRED CONFIG)
 find_package(CLI11 ${MOCAP_CLI11_MIN_VERSION} REQUIRED CONFIG)
 find_package(nlohmann_json ${MOCAP_NLOHMANN_JSON_MIN_VERSION} REQUIRED CONFIG)
+find_package(TinyGLTF ${MOCAP_TINYGLTF_MIN_VERSION} REQUIRED CONFIG)
 # Debian ships tinyobjloader 2.0.0rc10, whose package says version "2rc10" (not comparable): no minimum.
 find_package(tinyobjloader REQUIRED CONFIG)
 find_package(Random123 ${MOCAP_RANDOM123_MIN_VERSION} REQUIRED MODULE)

@@ -107,7 +107,8 @@ int run(tools::RunConfig rc, const std::string& config_name, std::optional<int> 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const tools::PipelineResult r = tools::run_pipeline(rc, ds, body, shbm, *filter, out, log, g_stop);
-  fmt::print("outputs   {}: poses.csv, joints.csv, motion.bvh, angles.png, metrics.json, overlays/ ({} frames{})\n",
+  fmt::print("outputs   {}: poses.csv, joints.csv, joints.trc, motion.bvh, motion.glb, angles.png, metrics.json, overlays/ "
+             "({} frames{})\n",
              r.out.string(), r.frames_done, r.interrupted ? ", interrupted" : "");
   if (const tools::RunOutcome m = tools::read_run_metrics(out / "metrics.json"); m.ok)
     fmt::print("metrics   mean joint error {:.1f} mm (sd {:.1f}), mean joint-angle error {:.2f} deg (sd {:.2f}), {:.0f} frames/s "
@@ -139,12 +140,19 @@ int main(int argc, char** argv) {
     std::vector<std::string> sets;
     app.add_option("--set", sets, "override a config key, section.key=value (TOML value; repeatable; with --config)");
     app.add_option("--frames", frames, "frames to track (overrides [run] frames; 0: all)")->check(CLI::Range(0, 10'000'000));
+    std::string bvh_names;
+    app.add_option("--bvh-names", bvh_names, "motion.bvh's joint names: mocap or cmu (overrides [output] bvh_names)")
+        ->check(CLI::IsMember({"mocap", "cmu"}));
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
       return app.exit(e) == 0 ? tools::kOk : tools::kUsage;
     }
     if (list) return list_plugins();
+    const auto overrides = [&](tools::RunConfig& rc) {
+      if (frames) rc.frames = *frames;
+      if (!bvh_names.empty()) rc.bvh_names = bvh_names == "cmu" ? BvhNames::Cmu : BvhNames::Mocap;
+    };
     if (!dataset.empty() && !config.empty()) {
       // A run config on another dataset (what mocap-eval does): --dataset replaces [dataset] path.
       if (demo || !filter_name.empty()) {
@@ -153,7 +161,7 @@ int main(int argc, char** argv) {
       }
       tools::RunConfig rc = tools::read_run_config(config, sets);
       rc.dataset = dataset;
-      if (frames) rc.frames = *frames;
+      overrides(rc);
       return run(rc, config, threads, seed, out);
     }
     if (!dataset.empty()) {
@@ -162,7 +170,7 @@ int main(int argc, char** argv) {
         return tools::kUsage;
       }
       tools::RunConfig rc = tools::shortcut_run_config(dataset, filter_name.empty() ? "hsapf" : filter_name);
-      if (frames) rc.frames = *frames;
+      overrides(rc);
       return run(rc, "--dataset " + dataset, threads, seed, out);
     }
     if (demo) config = (tools::config_dir() / "demo.toml").string();
@@ -171,7 +179,7 @@ int main(int argc, char** argv) {
       return tools::kUsage;
     }
     tools::RunConfig rc = tools::read_run_config(config, sets);
-    if (frames) rc.frames = *frames;
+    overrides(rc);
     return run(rc, config, threads, seed, out);
   });
 }

@@ -2,6 +2,7 @@
 // hand-computed chain, and malformed files.
 #include "mocap/bvh.h"
 #include "mocap/error.h"
+#include "mocap/retarget.h"
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
@@ -168,5 +169,79 @@ TEST_CASE("a body model's motion written as BVH reads back to the same joint pos
       const Eigen::Vector3d z_up(y_up.x(), -y_up.z(), y_up.y());  // back from (x, z, -y)
       CHECK((z_up - links[std::size_t(l)].p).norm() < 1e-5);
     }
+  }
+}
+
+TEST_CASE("written BVH: three rotation channels everywhere, upright rest pose, no full-turn jumps") {
+  const BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
+  // The root turning through +-180 degrees, as a tracker reports it (wrapped).
+  std::vector<Eigen::VectorXd> poses;
+  for (const double yaw_deg : {170.0, 176.0, -178.0, -172.0, -166.0}) {
+    Eigen::VectorXd q = body.zero_pose();
+    q[body.dof_index("root_tz")] = 0.95;
+    q[body.dof_index("root_yaw")] = yaw_deg * std::numbers::pi / 180;
+    poses.push_back(q);
+  }
+  const auto file = test::scratch_dir("bvh-channels") / "motion.bvh";
+  write_body_bvh(file, body, poses, 25.0);
+  const std::string text = slurp(file);
+  std::istringstream in(text);
+  std::string line;
+  int channel_lines = 0;
+  while (std::getline(in, line)) {
+    const auto at = line.find("CHANNELS ");
+    if (at == std::string::npos) continue;
+    ++channel_lines;
+    std::istringstream ls(line.substr(at + 9));
+    int n = 0;
+    ls >> n;
+    std::vector<std::string> names(static_cast<std::size_t>(n));
+    for (auto& c : names) ls >> c;
+    int rotations = 0;
+    for (const auto& c : names) rotations += c.find("rotation") != std::string::npos;
+    CHECK(rotations == 3);
+    // Three different axes: the order is one of the six Euler orders BVH readers know.
+    CHECK(names[std::size_t(n - 3)][0] != names[std::size_t(n - 2)][0]);
+    CHECK(names[std::size_t(n - 2)][0] != names[std::size_t(n - 1)][0]);
+    CHECK(names[std::size_t(n - 3)][0] != names[std::size_t(n - 1)][0]);
+  }
+  CHECK(channel_lines == body.link_count());
+  BvhReadOptions o;
+  o.skip_tpose = false;
+  const BvhMotion m = read_bvh(file, o);
+  // Rest pose (all channels zero) standing upright in y: the head above the pelvis above the ankles.
+  BvhMotion rest = m;
+  rest.values.setZero();
+  const auto p = rest.positions(0);
+  const double head = p[std::size_t(m.joint_index("head_end"))].y(), pelvis = p[std::size_t(m.joint_index("pelvis"))].y(),
+               ankle = p[std::size_t(m.joint_index("l_shin_end"))].y();
+  CHECK(head > pelvis + 0.4);
+  CHECK(pelvis > ankle + 0.7);
+  // The yaw curve goes on through 180 degrees instead of jumping by 360.
+  for (int f = 1; f < m.frames(); ++f)
+    for (int c = 3; c < m.channel_count; ++c) CHECK(std::abs(m.values(f, c) - m.values(f - 1, c)) < 20.0);
+  CHECK(m.values(4, 3) == doctest::Approx(194.0).epsilon(1e-6));  // -166 unwrapped
+}
+
+TEST_CASE("written BVH with MotionBuilder names: the 15 joints found by name, at the body's joints") {
+  const BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
+  std::vector<Eigen::VectorXd> poses = {body.standing_pose(0.2, -0.1), body.standing_pose(0.5, 0.3)};
+  poses[1][body.dof_index("root_yaw")] = 2.5;
+  poses[1][body.dof_index("lknee_flex")] = 1.1;
+  poses[1][body.dof_index("relbow_flex")] = 0.9;
+  poses[1][body.dof_index("neck_flex")] = 0.3;
+  const auto file = test::scratch_dir("bvh-cmu") / "motion.bvh";
+  write_body_bvh(file, body, poses, 25.0, BvhNames::Cmu);
+  BvhReadOptions o;
+  o.skip_tpose = false;
+  const BvhMotion m = read_bvh(file, o);
+  for (const char* n : {"Hips", "Spine", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "LeftUpLeg", "LeftLeg",
+                        "LeftFoot", "RightArm", "RightForeArm", "RightHand", "RightUpLeg", "RightLeg", "RightFoot"})
+    CHECK_MESSAGE(m.joint_index(n) >= 0, n);
+  const auto map = map_bvh_joints(m);
+  for (int f = 0; f < 2; ++f) {
+    const JointPositions truth = body.joint_positions(poses[std::size_t(f)]);
+    const JointPositions got = bvh_joints(m, map, f);
+    for (std::size_t j = 0; j < 15; ++j) CHECK_MESSAGE((got[j] - truth[j]).norm() < 1e-5, kJointNames[j]);
   }
 }

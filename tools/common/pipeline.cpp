@@ -1,8 +1,10 @@
 #include "common/pipeline.h"
 
+#include "common/gltf_writer.h"
 #include "common/outputs.h"
 #include "common/render.h"
 #include "common/run_metrics.h"
+#include "mocap/trc.h"
 #include "mocap/bvh.h"
 
 #include "mocap/atomic_file.h"
@@ -289,7 +291,9 @@ PipelineResult run_pipeline_in(const RunConfig& rc, const Dataset& ds, const Bod
   const auto tw = Clock::now();
   write_poses_csv(out / "poses.csv", body, poses);
   write_joints_csv(out / "joints.csv", joints);
-  write_body_bvh(out / "motion.bvh", body, poses, ds.fps);
+  write_body_bvh(out / "motion.bvh", body, poses, ds.fps, rc.bvh_names);
+  write_joints_trc(out / "joints.trc", joints, ds.fps);
+  if (!poses.empty()) write_body_gltf(out / "motion.glb", body, poses, ds.fps);
   write_angles_plot(out / "angles.png", body, poses, truth_angles ? &*truth_angles : nullptr, ds.fps);
   auto mean_sd = [](const std::vector<double>& v) {
     double m = 0, s = 0;

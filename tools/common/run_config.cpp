@@ -52,6 +52,7 @@ RunConfig read_run_config(const std::filesystem::path& path, const std::vector<s
   r.segmentation = carve::SegmentationOptions::from_config(c.table("segmentation"));
 
   r.overlay_every = int(c.table("output").get_in_range("overlay_every", std::int64_t(r.overlay_every), 0, 1'000'000));
+  r.bvh_names = c.table("output").get_choice("bvh_names", "mocap", {"mocap", "cmu"}) == "cmu" ? BvhNames::Cmu : BvhNames::Mocap;
 
   const Config demo = c.table("demo");
   r.voxel_size = demo.get_in_range("voxel_size", 0.02, 0.002, 0.2);

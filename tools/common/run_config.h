@@ -1,6 +1,8 @@
 // The run config of mocap-run (TOML), read once, checked whole: docs/run-config.md.
 #pragma once
 
+#include "mocap/bvh.h"
+
 #include "mocap/config.h"
 #include "mocap/carve/carver.h"
 #include "mocap/carve/segmentation.h"
@@ -30,6 +32,7 @@ struct RunConfig {
   carve::CarveOptions carve;                    // [carve]
   carve::SegmentationOptions segmentation;      // [segmentation]
   int overlay_every = 25;                       // [output] overlay_every (0: no overlays)
+  BvhNames bvh_names = BvhNames::Mocap;         // [output] bvh_names: "mocap" or "cmu" (motion.bvh's joint names)
   double voxel_size = 0.02;                     // [demo] voxel_size
 };
 

@@ -53,12 +53,19 @@ struct BvhMotion {
 
 BvhMotion read_bvh(const std::filesystem::path& file, const BvhReadOptions& options = {});
 
-/// Writes a body model's motion as BVH, atomically: one BVH joint per link (OFFSETs in metres,
-/// rotation channels as the body file lists them, "-x" axes written with the sign flipped),
-/// End Sites at the tip joints, the root's position and Z-X-Y orientation in a y-up world as
-/// BVH tools (Blender's importer) expect: (x, y, z) of mocap become (x, z, -y).
+/// Skeleton names in a written BVH: mocap's own link names, or MotionBuilder / CMU-style names
+/// (Hips, Spine, Neck, Head, LeftArm, LeftForeArm, LeftHand, LeftUpLeg, LeftLeg, LeftFoot, ...)
+/// that retargeting tools and mocap-synth map by themselves.
+enum class BvhNames { Mocap, Cmu };
+
+/// Writes a body model's motion as BVH, atomically, for the field's tools: y up (mocap's
+/// (x, y, z) become (x, z, -y)), OFFSETs in metres with the rest pose standing upright, every
+/// joint with three rotation channels (the link's own DoFs in their order, exactly, then zeros
+/// for the axes it does not turn about), Euler curves unwrapped so that no channel jumps by a
+/// full turn between frames, End Sites (or, with BvhNames::Cmu, hand, foot and head joints) at
+/// the tip joints. docs/outputs.md has the details and the tools that open it.
 void write_body_bvh(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& poses,
-                    double fps);
+                    double fps, BvhNames names = BvhNames::Mocap);
 /// The same from text (`source` names it in messages).
 BvhMotion parse_bvh(const std::string& text, const std::string& source, const BvhReadOptions& options = {});
 
