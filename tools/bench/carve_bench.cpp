@@ -7,6 +7,7 @@
 #include "mocap/carve/reference.h"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <tbb/info.h>
 
 #include <chrono>
@@ -68,16 +69,26 @@ int run_carve_bench(const CarveBenchOptions& o) {
     }
   }
   if (o.json) {
-    std::string items;
+    auto fixed = [](double v, int decimals) { return std::stod(fmt::format("{:.{}f}", v, decimals)); };
+    nlohmann::ordered_json items = nlohmann::ordered_json::array();
     for (const auto& r : results)
-      items += fmt::format(
-          "{}{{\"voxel_size_m\": {}, \"threads\": {}, \"fps\": {:.2f}, \"reference_fps\": {:.3f}, "
-          "\"speedup_vs_reference\": {:.1f}, \"agreement\": {:.6f}, \"occupied\": {}, \"reference_occupied\": {}, "
-          "\"columns_cast\": {}, \"columns\": {}, \"setup_s\": {:.3f}}}",
-          items.empty() ? "" : ", ", r.voxel_size, r.threads, r.fps, r.reference_fps, r.fps / r.reference_fps, r.agreement,
-          r.occupied, r.reference_occupied, r.columns_cast, r.columns, r.setup_s);
-    fmt::print("{{\"benchmark\": \"carve\", \"cameras\": {}, \"image\": [640, 480], \"volume_m\": [3, 3, 2], \"results\": [{}]}}\n",
-               cams.size(), items);
+      items.push_back({{"voxel_size_m", r.voxel_size},
+                       {"threads", r.threads},
+                       {"fps", fixed(r.fps, 2)},
+                       {"reference_fps", fixed(r.reference_fps, 3)},
+                       {"speedup_vs_reference", fixed(r.fps / r.reference_fps, 1)},
+                       {"agreement", fixed(r.agreement, 6)},
+                       {"occupied", r.occupied},
+                       {"reference_occupied", r.reference_occupied},
+                       {"columns_cast", r.columns_cast},
+                       {"columns", r.columns},
+                       {"setup_s", fixed(r.setup_s, 3)}});
+    const nlohmann::ordered_json j = {{"benchmark", "carve"},
+                                      {"cameras", cams.size()},
+                                      {"image", {640, 480}},
+                                      {"volume_m", {3, 3, 2}},
+                                      {"results", items}};
+    fmt::print("{}\n", j.dump());
   } else {
     fmt::print("carve benchmark: {} cameras, 640 x 480, volume 3 x 3 x 2 m, a rendered person\n", cams.size());
     fmt::print("{:>7} {:>7} {:>10} {:>12} {:>9} {:>10} {:>10} {:>10} {:>8}\n", "voxel", "threads", "fps", "reference",
