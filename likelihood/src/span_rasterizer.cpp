@@ -121,6 +121,54 @@ struct Tally {
   return s.contains(t.Z.centre(i, j, k));
 }
 
+// Each line's rows whose centre lies in the footprint of the ellipsoid u^T M u <= 1 (index
+// units, centre gc), for all lines j0..j1 at once (vectorised, off the rows' critical path),
+// widened by `widen` so that rows exactly on its edge are not lost to rounding, and clamped to
+// [lo, hi]. disc(dx, dy) >= 0  <=>  A2 dx^2 + 2 A1 dy dx + A0(dy) <= 0.
+[[gnu::always_inline]] inline void line_footprints(Target& t, const Eigen::Matrix3d& M, const Eigen::Vector3d& gc, int j0,
+                                                   int j1, double lo, double hi, double widen) {
+  const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2), m11 = M(1, 1), m12 = M(1, 2), m22 = M(2, 2);
+  const double A2 = m22 * m00 - m02 * m02, A1 = m22 * m01 - m02 * m12, Ayy = m22 * m11 - m12 * m12;
+  const double inv_A2 = 1.0 / A2;
+  std::int32_t* __restrict a_out = t.line_i0;
+  std::int32_t* __restrict b_out = t.line_i1;
+  const int lines = j1 - j0 + 1;
+  for (int l = 0; l < lines; ++l) {
+    const double dy = (j0 + l) - gc.y();
+    const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
+    const double w = std::sqrt(E > 0.0 ? E : 0.0) * inv_A2;
+    const double xc = gc.x() - A1 * dy * inv_A2;
+    a_out[l] = std::int32_t(std::max(std::ceil(xc - w - widen), lo));
+    b_out[l] = std::int32_t(std::min(std::floor(xc + w + widen), hi));
+  }
+}
+
+// Gathers the rows of lines j0..j1 (as line_footprints left them) into the batch, calling
+// flush() whenever it is full, so the passes run over many rows at a time.
+template <class Flush>
+[[gnu::always_inline]] inline void gather_rows(Target& t, const Eigen::Vector3d& gc, int j0, int j1, Flush&& flush) {
+  RowBatch& b = *t.batch;
+  const std::size_t nx = std::size_t(t.Z.nx());
+  b.n = 0;
+  for (int j = j0; j <= j1; ++j) {
+    const int i0 = t.line_i0[j - j0], n = t.line_i1[j - j0] - i0 + 1;
+    if (n <= 0) continue;
+    if (b.n + n > RowBatch::kSize) flush();
+    const double dy = j - gc.y();
+    const std::size_t row0 = std::size_t(j) * nx + std::size_t(i0);
+    double* __restrict dx_out = b.dx + b.n;
+    double* __restrict dy_out = b.dy + b.n;
+    std::size_t* __restrict row_out = b.row + b.n;
+    for (int r = 0; r < n; ++r) {
+      dx_out[r] = (i0 + r) - gc.x();
+      dy_out[r] = dy;
+      row_out[r] = row0 + std::size_t(r);
+    }
+    b.n += n;
+  }
+  flush();
+}
+
 // The coefficients of one ellipsoid in voxel units (see rasterize_ellipsoid).
 struct Quadric {
   double m00, m01, m02, m11, m12, m22, inv_m22, gz;
@@ -172,27 +220,9 @@ struct Quadric {
   const int j1 = std::min(ny - 1, int(std::floor(gc.y() + ext.y())) + 1);
   const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2), m11 = M(1, 1), m12 = M(1, 2), m22 = M(2, 2);
   const double inv_m22 = 1.0 / m22;
-  // Footprint: disc(dx, dy) >= 0  <=>  A2 dx^2 + 2 A1 dy dx + A0(dy) <= 0.
-  const double A2 = m22 * m00 - m02 * m02, A1 = m22 * m01 - m02 * m12, Ayy = m22 * m11 - m12 * m12;
-  const double inv_A2 = 1.0 / A2;
   const double disc_eps = 1e-12 * m22;
   Tally c;
-  // Each line's footprint first, for all lines at once (vectorised, off the rows' critical
-  // path): rows whose centre lies in the footprint, widened by a hair so that rows exactly on
-  // its edge are not lost to rounding (they are then settled by the guard below).
-  {
-    std::int32_t* __restrict a_out = t.line_i0;
-    std::int32_t* __restrict b_out = t.line_i1;
-    const int lines = j1 - j0 + 1;
-    for (int l = 0; l < lines; ++l) {
-      const double dy = (j0 + l) - gc.y();
-      const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
-      const double w = std::sqrt(E > 0.0 ? E : 0.0) * inv_A2;
-      const double xc = gc.x() - A1 * dy * inv_A2;
-      a_out[l] = std::int32_t(std::max(std::ceil(xc - w - 1e-7), 0.0));
-      b_out[l] = std::int32_t(std::min(std::floor(xc + w + 1e-7), double(nx - 1)));
-    }
-  }
+  line_footprints(t, M, gc, j0, j1, 0.0, double(nx - 1), 1e-7);
   const double top = double(nz);
   const Quadric q{m00, m01, m02, m11, m12, m22, inv_m22, gc.z()};
   RowBatch& b = *t.batch;
@@ -220,25 +250,7 @@ struct Quadric {
     }
     b.n = 0;
   };
-  // Gather the footprint's rows into batches, so the passes run over many rows at a time.
-  b.n = 0;
-  for (int j = j0; j <= j1; ++j) {
-    const int i0 = t.line_i0[j - j0], n = t.line_i1[j - j0] - i0 + 1;
-    if (n <= 0) continue;
-    if (b.n + n > RowBatch::kSize) flush();
-    const double dy = j - gc.y();
-    const std::size_t row0 = std::size_t(j) * std::size_t(nx) + std::size_t(i0);
-    double* __restrict dx_out = b.dx + b.n;
-    double* __restrict dy_out = b.dy + b.n;
-    std::size_t* __restrict row_out = b.row + b.n;
-    for (int r = 0; r < n; ++r) {
-      dx_out[r] = (i0 + r) - gc.x();
-      dy_out[r] = dy;
-      row_out[r] = row0 + std::size_t(r);
-    }
-    b.n += n;
-  }
-  flush();
+  gather_rows(t, gc, j0, j1, flush);
   commit(t, c);
 }
 
@@ -520,41 +532,9 @@ template <bool P2>
   };
   // Rows of the footprint of the outer ball (closed form per line, as for an ellipsoid: the
   // ball is the ellipsoid u^T M u <= 1 with M = N^T N / c_out^2 in index units), cut to the
-  // box's AABB, gathered into batches.
-  const Eigen::Matrix3d M = N.transpose() * N / (sb.c_out * sb.c_out);
-  const double A2 = M(2, 2) * M(0, 0) - M(0, 2) * M(0, 2), A1 = M(2, 2) * M(0, 1) - M(0, 2) * M(1, 2);
-  const double Ayy = M(2, 2) * M(1, 1) - M(1, 2) * M(1, 2), inv_A2 = 1.0 / A2, m22 = M(2, 2);
-  {
-    std::int32_t* __restrict a_out = t.line_i0;
-    std::int32_t* __restrict b_out = t.line_i1;
-    const int lines = j1 - j0 + 1;
-    for (int l = 0; l < lines; ++l) {
-      const double dy = (j0 + l) - gc.y();
-      const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
-      const double hw = std::sqrt(E > 0.0 ? E : 0.0) * inv_A2;
-      const double xc = gc.x() - A1 * dy * inv_A2;
-      a_out[l] = std::int32_t(std::max(std::ceil(xc - hw - 1e-6), double(ib0)));
-      b_out[l] = std::int32_t(std::min(std::floor(xc + hw + 1e-6), double(ib1)));
-    }
-  }
-  b.n = 0;
-  for (int j = j0; j <= j1; ++j) {
-    const int i0 = t.line_i0[j - j0], w = t.line_i1[j - j0] - i0 + 1;
-    if (w <= 0) continue;
-    if (b.n + w > RowBatch::kSize) flush();
-    const double dy = j - gc.y();
-    const std::size_t row0 = std::size_t(j) * std::size_t(nx) + std::size_t(i0);
-    double* __restrict dx_out = b.dx + b.n;
-    double* __restrict dy_out = b.dy + b.n;
-    std::size_t* __restrict row_out = b.row + b.n;
-    for (int rr = 0; rr < w; ++rr) {
-      dx_out[rr] = (i0 + rr) - gc.x();
-      dy_out[rr] = dy;
-      row_out[rr] = row0 + std::size_t(rr);
-    }
-    b.n += w;
-  }
-  flush();
+  // box's AABB.
+  line_footprints(t, N.transpose() * N / (sb.c_out * sb.c_out), gc, j0, j1, double(ib0), double(ib1), 1e-6);
+  gather_rows(t, gc, j0, j1, flush);
   commit(t, c);
 }
 
