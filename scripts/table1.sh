@@ -84,7 +84,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "The datasets (mocap-synth's summaries):"
   echo
   echo '```'
-  cat "$out/synth-02_01.txt" "$out/synth-49_04.txt"
+  cat "$out/synth-02_01.txt" "$out/synth-49_04.txt" | sed "s|$root/||g"  # no machine paths in the docs
   echo '```'
   echo
   echo "## Table 1: the paper's protocol"

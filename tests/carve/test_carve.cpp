@@ -202,7 +202,8 @@ TEST_CASE("the real bodytrack frame carves to a person-sized hull") {
   CHECK(double(g.count()) > 0.8 * double(raw.count()));
   CHECK(litres > 30);
   CHECK(litres < 250);
-  // The hull projected back onto the four images, side by side: carve_bodytrack.png.
+  // The hull projected back onto the four images, side by side: carve_bodytrack.png in the
+  // test's scratch folder (never the working tree).
   std::vector<cv::Mat> tiles;
   for (std::size_t c = 0; c < cams.size(); ++c) {
     cv::Mat rgb;
@@ -225,7 +226,9 @@ TEST_CASE("the real bodytrack frame carves to a person-sized hull") {
   cv::hconcat(tiles[0], tiles[1], top);
   cv::hconcat(tiles[2], tiles[3], bottom);
   cv::vconcat(top, bottom, all);
-  CHECK(cv::imwrite("carve_bodytrack.png", all));
+  const auto picture = test::scratch_dir("carve-bodytrack") / "carve_bodytrack.png";
+  CHECK(cv::imwrite(picture.string(), all));
+  MESSAGE("the hull over the four images: " << picture.string());
 }
 
 TEST_CASE("an occluder between a camera and the person: hidden parts are kept only with occluder handling") {
