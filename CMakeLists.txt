@@ -46,6 +46,7 @@ set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 add_subdirectory(core)
 add_subdirectory(likelihood)
 add_subdirectory(carve)
+add_subdirectory(pipeline)
 add_subdirectory(plugins)
 add_subdirectory(tools)
 

@@ -1,6 +1,7 @@
 add_library(mocap_carve SHARED
   src/carver.cpp
   src/components.cpp
+  src/embree.cpp
   src/mesh.cpp
   src/reference.cpp
   src/segmentation.cpp

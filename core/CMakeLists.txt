@@ -3,6 +3,7 @@ configure_file(include/mocap/version.h.in "${CMAKE_CURRENT_BINARY_DIR}/include/m
 add_library(mocap_core SHARED
   src/atomic_file.cpp
   src/body_model.cpp
+  src/bodytrack.cpp
   src/bvh.cpp
   src/bvh_writer.cpp
   src/trc.cpp

@@ -1,5 +1,6 @@
 add_library(mocap_likelihood SHARED
   src/overlap_likelihood.cpp
+  src/initial_pose.cpp
   src/posed_shape.cpp
   src/reference.cpp
   src/span_rasterizer.cpp)

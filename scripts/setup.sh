@@ -4,7 +4,8 @@
 set -euo pipefail
 packages=(cmake ninja-build g++ pkg-config libembree-dev libtbb-dev libeigen3-dev libopencv-dev libfmt-dev
           doctest-dev libtomlplusplus-dev libcli11-dev librandom123-dev
-          libtinyobjloader-dev nlohmann-json3-dev libtinygltf-dev blender python3-numpy clang libclang-rt-14-dev libopenmpi-dev openmpi-bin)
+          libtinyobjloader-dev nlohmann-json3-dev libtinygltf-dev blender python3-numpy clang libclang-rt-14-dev libopenmpi-dev openmpi-bin
+          graphviz clang-format)
 # (blender and python3-numpy, which its glTF importer needs, are the test client for motion.bvh
 # and motion.glb; clang and its runtime build the libFuzzer harnesses: scripts/fuzz.sh, the fuzz preset;
 # OpenMPI lets mocap-eval run a suite across machines: docs/cluster.md.)

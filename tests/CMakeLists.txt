@@ -9,14 +9,24 @@ target_compile_definitions(mocap_test_main PUBLIC
   MOCAP_TEST_PLUGIN_DIR="${MOCAP_PLUGIN_OUTPUT_DIR}"
   MOCAP_TEST_BAD_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}/plugins"
   MOCAP_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
-  MOCAP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  MOCAP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  MOCAP_TEST_SCRATCH_DIR="${CMAKE_CURRENT_BINARY_DIR}/scratch")
 
-# mocap_test(<module> SOURCES ... LIBRARIES ...)
+# mocap_test(<module> SOURCES ... LIBRARIES ... [PARTS name...])
+# One executable per module. With PARTS, one CTest entry per source file test_<name>.cpp
+# (<module>_<name>), each in its own working folder, so that CTest runs them in parallel.
 function(mocap_test module)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES;PARTS" ${ARGN})
   add_executable(test_${module} ${ARG_SOURCES})
   target_link_libraries(test_${module} PRIVATE mocap_test_main ${ARG_LIBRARIES} mocap_warnings mocap_codegen)
-  add_test(NAME ${module} COMMAND test_${module})
+  if(NOT ARG_PARTS)
+    add_test(NAME ${module} COMMAND test_${module})
+  endif()
+  foreach(part IN LISTS ARG_PARTS)
+    set(dir "${CMAKE_CURRENT_BINARY_DIR}/work/${module}_${part}")
+    file(MAKE_DIRECTORY "${dir}")
+    add_test(NAME ${module}_${part} COMMAND test_${module} "--source-file=*test_${part}.cpp" WORKING_DIRECTORY "${dir}")
+  endforeach()
 endfunction()
 
 add_subdirectory(plugins)
@@ -37,10 +47,10 @@ set_tests_properties(install_outoftree PROPERTIES TIMEOUT 300)
 
 mocap_test(likelihood SOURCES likelihood/test_likelihood.cpp LIBRARIES mocap_likelihood)
 
-mocap_test(carve SOURCES carve/test_carve.cpp LIBRARIES mocap_carve mocap_tool_common opencv_imgproc opencv_imgcodecs fmt::fmt)
+mocap_test(carve SOURCES carve/test_carve.cpp LIBRARIES mocap_carve mocap_pipeline opencv_imgproc opencv_imgcodecs fmt::fmt)
 
 mocap_test(plugins SOURCES plugins_module/test_plugins.cpp
-  LIBRARIES mocap_tool_common mocap_likelihood fmt::fmt)
+  LIBRARIES mocap_pipeline mocap_likelihood fmt::fmt)
 target_include_directories(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hsapf)
 target_sources(test_plugins PRIVATE ${PROJECT_SOURCE_DIR}/plugins/hsapf/crossover.cpp)
 add_dependencies(test_plugins mocap_plugin_hold mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
@@ -50,7 +60,8 @@ add_library(test_disk_full MODULE support/disk_full.cpp)
 set_target_properties(test_disk_full PROPERTIES PREFIX "" OUTPUT_NAME disk_full LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(test_disk_full PRIVATE ${CMAKE_DL_LIBS})
 
-mocap_test(tools SOURCES tools/test_run.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp LIBRARIES mocap_tool_common opencv_imgcodecs fmt::fmt)
+mocap_test(tools SOURCES tools/test_run.cpp tools/test_outputs.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp
+  LIBRARIES mocap_pipeline opencv_imgcodecs fmt::fmt PARTS run outputs noise synth eval errors)
 target_compile_definitions(test_tools PRIVATE MOCAP_TEST_DISK_FULL="${CMAKE_CURRENT_BINARY_DIR}/disk_full.so")
 if(MOCAP_MPI AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(test_tools PRIVATE MOCAP_TEST_MPIRUN="${MPIEXEC_EXECUTABLE}")

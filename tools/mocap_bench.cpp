@@ -5,7 +5,7 @@
 //   mocap-bench carve [--json] [--seconds S]
 #include "bench/carve_bench.h"
 #include "bench/likelihood_bench.h"
-#include "common/tool_main.h"
+#include "mocap/pipeline/tool_main.h"
 
 #include <CLI/CLI.hpp>
 
@@ -14,15 +14,15 @@
 #include <vector>
 
 int main(int argc, char** argv) {
-  return mocap::tools::guarded_main("mocap-bench", [&]() -> int {
+  return mocap::pipeline::guarded_main("mocap-bench", [&]() -> int {
     CLI::App app{"mocap-bench: throughput of the likelihood and the carver against their references"};
     app.require_subcommand(1);
     mocap::bench::LikelihoodBenchOptions lo;
-    const auto body_dir = mocap::tools::config_dir() / "body";
+    const auto body_dir = mocap::pipeline::config_dir() / "body";
     const std::vector<std::string> default_bodies = {(body_dir / "default.toml").string(),
                                                      (body_dir / "superellipsoid.toml").string()};
     // The bodytrack sequence beside the project, where the shared data usually is.
-    const auto bodytrack = mocap::tools::config_dir().parent_path().parent_path() / "shared" / "data" /
+    const auto bodytrack = mocap::pipeline::config_dir().parent_path().parent_path() / "shared" / "data" /
                            "bodytrack-sequenceB" / "sequenceB_1";
     if (std::filesystem::exists(bodytrack / "BodyShapeParameters.txt")) lo.bodytrack_dir = bodytrack.string();
     auto* lik = app.add_subcommand("likelihood", "poses scored per second, fast vs reference, 2 and 1 cm, 1 and 2 threads");
@@ -44,11 +44,11 @@ int main(int argc, char** argv) {
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-      return app.exit(e) == 0 ? mocap::tools::kOk : mocap::tools::kUsage;
+      return app.exit(e) == 0 ? mocap::pipeline::kOk : mocap::pipeline::kUsage;
     }
     if (lo.body_files.empty()) lo.body_files = default_bodies;
     if (*lik) return mocap::bench::run_likelihood_bench(lo);
     if (*carve) return mocap::bench::run_carve_bench(co);
-    return mocap::tools::kUsage;
+    return mocap::pipeline::kUsage;
   });
 }

@@ -2,11 +2,9 @@
 // reports μ, σ, μθ, σθ, speed, reductions between trackers and plots (docs/eval.md).
 //
 //   mocap-eval SUITE.toml --out DIR [--resume]
-#include "common/eval.h"
-#ifdef MOCAP_WITH_MPI
-#include "common/eval_mpi.h"
-#endif
-#include "common/tool_main.h"
+#include "mocap/pipeline/eval.h"
+#include "mocap/pipeline/eval_mpi.h"
+#include "mocap/pipeline/tool_main.h"
 #include "mocap/error.h"
 
 #include <CLI/CLI.hpp>
@@ -17,10 +15,10 @@
 using namespace mocap;
 
 int main(int argc, char** argv) {
-  return tools::guarded_main("mocap-eval", [&]() -> int {
+  return pipeline::guarded_main("mocap-eval", [&]() -> int {
     CLI::App app{"mocap-eval: every tracker on every dataset for every seed, and the report"};
     std::string suite_file, out, mocap_run;
-    tools::EvalOptions o;
+    pipeline::EvalOptions o;
     app.add_option("suite", suite_file, "suite file (TOML)")->required()->check(CLI::ExistingFile);
     app.add_option("--out,-o", out, "output folder (results.json, results.md, plots, runs/)")->required();
     app.add_flag("--resume", o.resume, "run only the runs without a valid result");
@@ -29,22 +27,18 @@ int main(int argc, char** argv) {
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-      return app.exit(e) == 0 ? tools::kOk : tools::kUsage;
+      return app.exit(e) == 0 ? pipeline::kOk : pipeline::kUsage;
     }
-    const tools::Suite suite = tools::Suite::load(suite_file);
+    const pipeline::Suite suite = pipeline::Suite::load(suite_file);
     o.out = out;
     o.mocap_run = mocap_run.empty() ? std::filesystem::canonical("/proc/self/exe").parent_path() / "mocap-run"
                                     : std::filesystem::path(mocap_run);
     if (!std::filesystem::exists(o.mocap_run)) throw mocap::Error(fmt::format("{}: mocap-run not found", o.mocap_run.string()));
     bool root = true;
-#ifdef MOCAP_WITH_MPI
-    const int failed = tools::launched_by_mpi() ? tools::run_suite_mpi(suite, o, argc, argv, root) : tools::run_suite(suite, o);
-#else
-    const int failed = tools::run_suite(suite, o);
-#endif
-    if (!root) return failed ? tools::kBadInput : tools::kOk;
+    const int failed = pipeline::launched_by_mpi() ? pipeline::run_suite_mpi(suite, o, argc, argv, root) : pipeline::run_suite(suite, o);
+    if (!root) return failed ? pipeline::kBadInput : pipeline::kOk;
     fmt::print("mocap-eval: {} written (results.json, results.md, plots){}\n", out,
                failed ? fmt::format("; {} runs failed (listed in results.md)", failed) : "");
-    return failed ? tools::kBadInput : tools::kOk;
+    return failed ? pipeline::kBadInput : pipeline::kOk;
   });
 }

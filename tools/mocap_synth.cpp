@@ -4,8 +4,8 @@
 //   mocap-synth --bvh FILE --out DIR [--frames N] [--rig FILE|DIR] [--seed S] [--noise FILE] ...
 //   mocap-synth --config FILE            (the same as TOML: [synth] and [noise])
 //   mocap-synth --demo --out DIR
-#include "common/synth.h"
-#include "common/tool_main.h"
+#include "mocap/pipeline/synth.h"
+#include "mocap/pipeline/tool_main.h"
 #include "mocap/config.h"
 
 #include <CLI/CLI.hpp>
@@ -18,7 +18,7 @@
 using namespace mocap;
 
 int main(int argc, char** argv) {
-  return tools::guarded_main("mocap-synth", [&]() -> int {
+  return pipeline::guarded_main("mocap-synth", [&]() -> int {
     CLI::App app{"mocap-synth: render a multi-camera dataset with ground truth from a BVH file or the built-in walk"};
     std::string config, bvh, out, rig, noise, body;
     std::optional<int> frames, first, threads;
@@ -51,13 +51,13 @@ int main(int argc, char** argv) {
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-      return app.exit(e) == 0 ? tools::kOk : tools::kUsage;
+      return app.exit(e) == 0 ? pipeline::kOk : pipeline::kUsage;
     }
-    tools::SynthOptions o;
+    pipeline::SynthOptions o;
     Config file = Config::empty();
     if (!config.empty()) {
       file = Config::load(config);
-      o = tools::SynthOptions::from_config(file);
+      o = pipeline::SynthOptions::from_config(file);
       file.check_unused();
     }
     if (!bvh.empty()) o.bvh = bvh;
@@ -78,22 +78,13 @@ int main(int argc, char** argv) {
     if (threads) o.render.threads = *threads;
     if (!noise.empty()) {
       const Config n = Config::load(noise);
-      o.noise = tools::MaskNoise::from_config(n.table("noise"));
+      o.noise = pipeline::MaskNoise::from_config(n.table("noise"));
       n.check_unused();
     }
-    const bool bar = !quiet && ::isatty(2);
     const auto t0 = std::chrono::steady_clock::now();
-    auto progress = [&](int done, int total) {
-      if (quiet) return;
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (bar || done == total) {
-        const int w = 30, filled = w * done / total;
-        std::fprintf(stderr, "\rmocap-synth: [%s%s] %d/%d frames, %.1f frames/s", std::string(std::size_t(filled), '#').c_str(),
-                     std::string(std::size_t(w - filled), '.').c_str(), done, total, done / std::max(s, 1e-9));
-        if (done == total) std::fprintf(stderr, "\n");
-      }
-    };
-    const tools::SynthSummary s = tools::make_dataset(o, progress);
+    // The library's progress bar (pipeline::Progress), or nothing with --quiet.
+    const std::function<void(int, int)> progress = quiet ? [](int, int) {} : std::function<void(int, int)>{};
+    const pipeline::SynthSummary s = pipeline::make_dataset(o, progress);
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     fmt::print("mocap-synth: wrote {} ({} from {})\n", o.out.string(), o.demo ? "demo" : "dataset", s.source);
     fmt::print("  frames    {} at {:.4g} fps, {} cameras of {} x {}{}\n", s.frames, s.fps, s.cameras, s.width, s.height,
@@ -105,6 +96,6 @@ int main(int argc, char** argv) {
     }
     fmt::print("  time      {:.1f} s: retarget {:.1f} s, render {:.1f} s ({:.1f} ms a frame), write {:.1f} s\n", total,
                s.retarget_s, s.render_s, 1000 * s.render_s / std::max(1, s.frames), s.write_s);
-    return tools::kOk;
+    return pipeline::kOk;
   });
 }

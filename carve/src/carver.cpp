@@ -1,5 +1,7 @@
 #include "mocap/carve/carver.h"
 
+#include "mocap/carve/embree.h"
+
 #include "mocap/config.h"
 #include "mocap/error.h"
 #include "occluder_scene.h"
@@ -70,10 +72,7 @@ void collect_hit(const RTCFilterFunctionNArguments* args) {
   args->valid[0] = 0;  // reject, so that traversal goes on to every crossing
 }
 
-void check_device(RTCDevice device, const char* what) {
-  const RTCError e = rtcGetDeviceError(device);
-  if (e != RTC_ERROR_NONE) throw Error(fmt::format("carve: Embree failed while {} (error {})", what, int(e)));
-}
+void check_device(RTCDevice, const char* what) { embree_check("carve", what); }
 
 RTCGeometry triangle_geometry(RTCDevice device, const std::vector<Eigen::Vector3f>& v,
                               const std::vector<std::array<unsigned, 3>>& tris) {
@@ -370,7 +369,6 @@ struct SilhouetteCarver::Impl {
   ~Impl() {
     for (auto& c : cams)
       if (c.scene) rtcReleaseScene(c.scene);
-    if (device) rtcReleaseDevice(device);
   }
 
   // What camera c sees of each column (static): from a start where it sees nothing, the
@@ -460,8 +458,7 @@ SilhouetteCarver::SilhouetteCarver(std::vector<Camera> cameras, const VoxelGrid&
   I.options = options;
   I.volume = VoxelGrid(volume.origin(), volume.voxel_size(), volume.dims());
   while ((1 << I.nplanes) <= int(cameras.size())) ++I.nplanes;
-  I.device = rtcNewDevice(nullptr);
-  if (!I.device) throw Error(fmt::format("carve: cannot create an Embree device (error {})", int(rtcGetDeviceError(nullptr))));
+  I.device = embree_device();
   for (const auto& m : occluders) check_closed(m, "occluder '" + m.name + "'");
   const VoxelGrid& g = I.volume;
   const double pad = 2 * g.voxel_size();

@@ -2,6 +2,7 @@
 // Shared by the carver's visibility pass and the reference carver.
 #pragma once
 
+#include "mocap/carve/embree.h"
 #include "mocap/carve/mesh.h"
 
 #include <embree3/rtcore.h>
@@ -14,7 +15,7 @@ class OccluderScene {
  public:
   explicit OccluderScene(const std::vector<Mesh>& meshes) {
     if (meshes.empty()) return;
-    device_ = rtcNewDevice("threads=1");
+    device_ = embree_device();
     scene_ = rtcNewScene(device_);
     for (const auto& m : meshes) {
       RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -34,7 +35,6 @@ class OccluderScene {
   }
   ~OccluderScene() {
     if (scene_) rtcReleaseScene(scene_);
-    if (device_) rtcReleaseDevice(device_);
   }
   bool blocked(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
     if (!scene_) return false;

@@ -4,7 +4,6 @@
 #include "mocap/error.h"
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace mocap::carve {
@@ -70,25 +69,6 @@ cv::Mat clean_mask(const cv::Mat& mask, const SegmentationOptions& o) {
       if (stats.at<int>(l, cv::CC_STAT_AREA) < o.min_blob_area) m.setTo(0, labels == l);
   }
   return m;
-}
-
-cv::Mat read_image(const std::filesystem::path& file, int width, int height, bool colour) {
-  if (!std::filesystem::exists(file)) throw Error(fmt::format("{}: image not found", file.string()));
-  cv::Mat img;
-  try {
-    img = cv::imread(file.string(), colour ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
-  } catch (const cv::Exception& e) {
-    throw Error(fmt::format("{}: cannot decode the image: {}", file.string(), e.msg));
-  }
-  if (img.empty()) throw Error(fmt::format("{}: cannot decode the image (unreadable, truncated or not an image)", file.string()));
-  if ((width > 0 && img.cols != width) || (height > 0 && img.rows != height))
-    throw Error(fmt::format("{}: image is {}x{} but its camera is {}x{}", file.string(), img.cols, img.rows, width, height));
-  return img;
-}
-
-cv::Mat read_mask(const std::filesystem::path& file, int width, int height) {
-  cv::Mat m = read_image(file, width, height, false);
-  return m != 0;
 }
 
 }  // namespace mocap::carve

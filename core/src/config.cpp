@@ -3,8 +3,10 @@
 #include "mocap/error.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -17,6 +19,7 @@ struct Config::State {
   toml::table root;
   std::string source;
   std::set<const toml::node*> used;
+  std::vector<Config::Setting> reads;  // every get(): the value in effect, in the order read
 };
 
 namespace {
@@ -210,9 +213,33 @@ template <class T> std::optional<T> Config::find(std::string_view key) const {
   return v;
 }
 
+namespace {
+std::string as_text(bool v) { return v ? "true" : "false"; }
+std::string as_text(int v) { return std::to_string(v); }
+std::string as_text(std::int64_t v) { return std::to_string(v); }
+std::string as_text(double v) { return fmt::format("{}", v); }
+std::string as_text(const std::string& v) { return fmt::format("\"{}\"", v); }
+std::string as_text(const std::vector<double>& v) { return fmt::format("[{}]", fmt::join(v, ", ")); }
+std::string as_text(const std::vector<std::string>& v) { return fmt::format("[\"{}\"]", fmt::join(v, "\", \"")); }
+std::string as_text(const Eigen::Vector3d& v) { return fmt::format("[{}, {}, {}]", v.x(), v.y(), v.z()); }
+}  // namespace
+
 template <class T> T Config::get(std::string_view key, const T& fallback) const {
   auto v = find<T>(key);
+  const std::string name = prefix_ + std::string(key);
+  auto& reads = state_->reads;
+  Setting now{name, as_text(v ? *v : fallback), v.has_value()};
+  const auto it = std::find_if(reads.begin(), reads.end(), [&](const Setting& r) { return r.key == name; });
+  if (it != reads.end()) *it = std::move(now);
+  else reads.push_back(std::move(now));
   return v ? *v : fallback;
+}
+
+std::vector<Config::Setting> Config::settings() const {
+  std::vector<Setting> out;
+  for (const auto& r : state_->reads)
+    if (r.key.starts_with(prefix_)) out.push_back({r.key.substr(prefix_.size()), r.value, r.given});
+  return out;
 }
 
 template <class T> T Config::require(std::string_view key) const {

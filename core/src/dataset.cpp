@@ -1,10 +1,12 @@
 #include "mocap/dataset.h"
 
 #include "mocap/atomic_file.h"
+#include "mocap/bodytrack.h"
 #include "mocap/config.h"
 #include "mocap/error.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <cstdio>
@@ -70,156 +72,6 @@ double cell_number(const std::filesystem::path& f, int line, const std::string& 
 
 }  // namespace
 
-namespace {
-
-// Width and height from a BMP's BITMAPINFOHEADER.
-std::pair<int, int> bmp_size(const std::filesystem::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  unsigned char h[26] = {};
-  if (!in.read(reinterpret_cast<char*>(h), 26) || h[0] != 'B' || h[1] != 'M')
-    throw Error(fmt::format("{}: not a BMP image", f.string()));
-  auto i32 = [&](int at) { return std::int32_t(h[at] | (h[at + 1] << 8) | (h[at + 2] << 16) | (std::uint32_t(h[at + 3]) << 24)); };
-  const int w = i32(18), hgt = std::abs(i32(22));
-  if (w <= 0 || hgt <= 0 || w > 100000 || hgt > 100000) throw Error(fmt::format("{}: bad BMP size {} x {}", f.string(), w, hgt));
-  return {w, hgt};
-}
-
-}  // namespace
-
-Dataset Dataset::load_bodytrack(const std::filesystem::path& dir) {
-  Dataset d;
-  d.dir = dir;
-  d.layout = "bodytrack";
-  d.name = dir.filename().string();
-  d.fps = 25;
-  for (int c = 1;; ++c) {
-    const auto cal = dir / "CALIB" / fmt::format("Camera{}.cal", c);
-    if (!std::filesystem::exists(cal)) break;
-    DatasetCamera dc;
-    const auto first = dir / fmt::format("CAM{}", c) / "image0000.bmp";
-    if (!std::filesystem::exists(first))
-      throw Error(fmt::format("{}: camera {} has a calibration but no first image {}", dir.string(), c, first.string()));
-    const auto [w, h] = bmp_size(first);
-    dc.camera = read_bouguet_cal(cal, 0.001, w, h);
-    dc.camera.name = fmt::format("CAM{}", c);
-    dc.images = fmt::format("CAM{}/image%04d.bmp", c);
-    if (std::filesystem::is_directory(dir / fmt::format("FG{}", c))) dc.masks = fmt::format("FG{}/image%04d.bmp", c);
-    d.cameras.push_back(std::move(dc));
-  }
-  if (d.cameras.empty()) throw Error(fmt::format("{}: no CALIB/Camera1.cal (not a bodytrack folder)", dir.string()));
-  while (std::filesystem::exists(dir / "CAM1" / fmt::format("image{:04d}.bmp", d.frames))) ++d.frames;
-  Eigen::Vector3d lo = d.cameras[0].camera.centre(), hi = lo;
-  for (const auto& c : d.cameras) {
-    lo = lo.cwiseMin(c.camera.centre());
-    hi = hi.cwiseMax(c.camera.centre());
-  }
-  d.volume_min = {lo.x() + 0.5, lo.y() + 0.5, 0.0};
-  d.volume_max = {hi.x() - 0.5, hi.y() - 0.5, 2.1};
-  if (!((d.volume_max - d.volume_min).minCoeff() > 0))
-    throw Error(fmt::format("{}: the cameras are too close together to bound a capture volume", dir.string()));
-  if (std::filesystem::exists(dir / "BodyShapeParameters.txt")) d.body_shape = dir / "BodyShapeParameters.txt";
-  return d;
-}
-
-BodyScales bodytrack_body_scales(const std::filesystem::path& f, const BodyModel& body) {
-  std::ifstream in(f);
-  if (!in) throw Error(fmt::format("{}: cannot read the body shape file", f.string()));
-  std::vector<double> v;
-  std::string tok;
-  int line = 0;
-  for (std::string l; std::getline(in, l);) {
-    ++line;
-    std::istringstream ls(l);
-    while (ls >> tok) {
-      char* end = nullptr;
-      const double x = std::strtod(tok.c_str(), &end);
-      if (end != tok.c_str() + tok.size() || !std::isfinite(x))
-        throw Error(fmt::format("{}:{}: '{}' is not a number", f.string(), line, tok));
-      v.push_back(x);
-    }
-  }
-  if (v.size() != 58)
-    throw Error(fmt::format("{}: {} numbers, a bodytrack body shape file has 58 (40 radii and scales, 18 lengths)",
-                            f.string(), v.size()));
-  const double* L = v.data() + 40;  // lengths, mm
-  for (const int i : {0, 1, 2, 3, 5, 6, 7, 9, 10, 11, 13, 14, 15, 17})
-    if (!(L[i] > 0)) throw Error(fmt::format("{}: length {} is {} (must be positive)", f.string(), i, L[i]));
-  BodyScales s = BodyScales::ones(body.link_count());
-  auto link = [&](const char* n) { return body.link_index(n); };
-  auto site = [&](const char* n) {
-    for (std::size_t j = 0; j < kJointNames.size(); ++j)
-      if (kJointNames[j] == n) return int(j);
-    return -1;
-  };
-  auto scale_offset = [&](const char* n, int axis, double target_m) {
-    const int l = link(n);
-    if (l < 0) return;
-    const double now = std::abs(body.links()[std::size_t(l)].offset[axis]);
-    if (now > 1e-9) s.offset[std::size_t(l)][axis] = target_m / now;
-  };
-  auto scale_site = [&](const char* n, double target_m) {
-    const int j = site(n);
-    const double now = body.joints()[std::size_t(j)].at.norm();
-    if (now > 1e-9) s.site[std::size_t(j)] *= target_m / now;
-  };
-  const double mm = 0.001;
-  // The torso from the hips' line to the neck: the hips' drop, the torso's offset and the thorax.
-  const int thigh = link("l_thigh"), torso = link("torso");
-  if (thigh >= 0 && torso >= 0) {
-    const double hips = -body.links()[std::size_t(thigh)].offset.z(), base = body.links()[std::size_t(torso)].offset.z();
-    const double now = hips + base + body.joints()[1].at.z();
-    const double k = L[0] * mm / now;
-    for (const char* n : {"head", "l_upperarm", "r_upperarm"})
-      if (link(n) >= 0) s.offset[std::size_t(link(n))].z() = k;
-    s.offset[std::size_t(torso)].z() = k;
-    s.site[1].z() = k;
-    for (const char* n : {"l_thigh", "r_thigh"})
-      if (link(n) >= 0) s.offset[std::size_t(link(n))].z() = k;
-  }
-  const double hip = (L[1] + L[5]) / 2 * mm, thigh_len = (L[2] + L[6]) / 2 * mm, shin = (L[3] + L[7]) / 2 * mm;
-  const double shoulder = (L[9] + L[13]) / 2 * mm, upper = (L[10] + L[14]) / 2 * mm, fore = (L[11] + L[15]) / 2 * mm;
-  for (const char* n : {"l_thigh", "r_thigh"}) scale_offset(n, 0, hip);
-  for (const char* n : {"l_shin", "r_shin"}) scale_offset(n, 2, thigh_len);
-  for (const char* n : {"lankle", "rankle"}) scale_site(n, shin);
-  for (const char* n : {"l_upperarm", "r_upperarm"}) scale_offset(n, 0, shoulder);
-  for (const char* n : {"l_forearm", "r_forearm"}) scale_offset(n, 2, upper);
-  for (const char* n : {"lwrist", "rwrist"}) scale_site(n, fore);
-  scale_site("head", L[17] * mm);
-  // Girth: each part's mean radius (the mean of its two end radii times its cross-section
-  // scales) over the mean cross semi-axis of the link's shape.
-  const double* R = v.data();
-  auto girth = [&](const char* n, std::initializer_list<int> parts) {
-    const int l = link(n);
-    if (l < 0 || !body.links()[std::size_t(l)].shape) return;
-    double r = 0;
-    for (const int p : parts) r += (R[4 * p] + R[4 * p + 1]) / 2 * (R[4 * p + 2] + R[4 * p + 3]) / 2 * mm / double(parts.size());
-    const auto& a = body.links()[std::size_t(l)].shape->semi_axes;
-    if (r > 0) s.girth[std::size_t(l)] = r / ((a.x() + a.y()) / 2);
-  };
-  girth("pelvis", {0});
-  girth("torso", {0});
-  girth("l_thigh", {1, 3});
-  girth("r_thigh", {1, 3});
-  girth("l_shin", {2, 4});
-  girth("r_shin", {2, 4});
-  girth("l_upperarm", {5, 7});
-  girth("r_upperarm", {5, 7});
-  girth("l_forearm", {6, 8});
-  girth("r_forearm", {6, 8});
-  girth("head", {9});
-  return s;
-}
-
-BodyModel bodytrack_body(const std::filesystem::path& shape_file, const BodyModel& body) {
-  BodyModel b = body.with_scales(bodytrack_body_scales(shape_file, body),
-                                 fmt::format("{} with the proportions of {}", body.name(), shape_file.string()));
-  for (const char* n : {"pelvis", "torso", "head", "l_upperarm", "r_upperarm", "l_forearm", "r_forearm", "l_thigh", "r_thigh",
-                        "l_shin", "r_shin"})
-    if (const int l = b.link_index(n); l >= 0 && b.links()[std::size_t(l)].shape)
-      b = b.with_shape_exponents(l, 0.4, b.links()[std::size_t(l)].shape->e2);
-  return b;
-}
-
 std::string frame_file(const std::string& pattern, int index) {
   const auto pos = pattern.find('%');
   if (pos == std::string::npos) return pattern;
@@ -236,7 +88,7 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
   if (!std::filesystem::is_directory(dir)) throw Error(fmt::format("{}: dataset folder not found", dir.string()));
   if (!std::filesystem::exists(file) && std::filesystem::is_directory(dir / "CALIB") &&
       std::filesystem::is_directory(dir / "CAM1"))
-    return load_bodytrack(dir);
+    return read_bodytrack(dir);
   const Config c = Config::load(file);
   Dataset d;
   d.dir = dir;
@@ -256,11 +108,14 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
     DatasetCamera dc;
     const auto cal = cc.require_path("calibration");
     try {
-      dc.camera = read_camera(cal, cc.get_in_range("cal_unit_scale", 0.001, 1e-6, 1e3));
+      dc.calibration = cal;
+      dc.cal_unit_scale = cc.get_in_range("cal_unit_scale", 0.001, 1e-6, 1e3);
+      dc.camera = read_camera(cal, dc.cal_unit_scale);
     } catch (const Error& e) {
       cc.fail("calibration", e.what());
     }
     dc.camera.name = cc.get<std::string>("name", cal.stem().string());
+    dc.size_given = cc.has("width") || cc.has("height");
     const int w = int(cc.get_in_range("width", std::int64_t(dc.camera.width), 1, 100000));
     const int h = int(cc.get_in_range("height", std::int64_t(dc.camera.height), 1, 100000));
     if ((dc.camera.width && dc.camera.width != w) || (dc.camera.height && dc.camera.height != h))
@@ -304,6 +159,79 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
   d.angles = optional_file(gt, "angles");
   c.check_unused();
   return d;
+}
+
+namespace {
+
+// A TOML basic string: quotes, backslashes and control characters escaped.
+std::string toml_string(std::string_view s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20 || c == 0x7f) {
+      out += fmt::format("\\u{:04X}", unsigned(c));
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+// A number as TOML reads it back exactly: the shortest form that round-trips, always a float.
+std::string toml_float(double v) {
+  std::string s = fmt::format("{}", v);
+  if (s.find_first_of(".eE") == std::string::npos && s.find_first_of("in") == std::string::npos) s += ".0";
+  return s;
+}
+
+std::string toml_vec(const Eigen::Vector3d& v) {
+  return fmt::format("[{}, {}, {}]", toml_float(v.x()), toml_float(v.y()), toml_float(v.z()));
+}
+
+}  // namespace
+
+void Dataset::save(const std::filesystem::path& to, const std::string& comment) const {
+  // A path as dataset.toml holds it: relative to the folder where it lies inside it.
+  const std::filesystem::path base = std::filesystem::absolute(to).lexically_normal();
+  auto rel = [&](const std::filesystem::path& p) {
+    const std::filesystem::path a = std::filesystem::absolute(p).lexically_normal();
+    const std::filesystem::path r = a.lexically_relative(base);
+    return toml_string((r.empty() || *r.begin() == "..") ? a.string() : r.generic_string());
+  };
+  std::string t;
+  std::istringstream lines(comment);
+  for (std::string line; std::getline(lines, line);) t += "# " + line + "\n";
+  t += fmt::format("name = {}\nfps = {}\nframes = {}\n", toml_string(name), toml_float(fps), frames);
+  if (first_frame != 0) t += fmt::format("first_frame = {}\n", first_frame);
+  if (body) t += fmt::format("body = {}\n", rel(*body));
+  if (initial_pose) t += fmt::format("initial_pose = {}\n", rel(*initial_pose));
+  t += fmt::format("\n[volume]\nmin = {}\nmax = {}\nvoxel_size = {}\n", toml_vec(volume_min), toml_vec(volume_max),
+                   toml_float(voxel_size));
+  if (joints || angles) {
+    t += "\n[ground_truth]\n";
+    if (joints) t += fmt::format("joints = {}\n", rel(*joints));
+    if (angles) t += fmt::format("angles = {}\n", rel(*angles));
+  }
+  for (const auto& c : cameras) {
+    if (c.calibration.empty())
+      throw Error(fmt::format("{}: camera '{}' has no calibration file to name", (to / "dataset.toml").string(), c.camera.name));
+    t += fmt::format("\n[[camera]]\nname = {}\ncalibration = {}\n", toml_string(c.camera.name), rel(c.calibration));
+    if (c.cal_unit_scale != 0.001) t += fmt::format("cal_unit_scale = {}\n", toml_float(c.cal_unit_scale));
+    if (c.size_given) t += fmt::format("width = {}\nheight = {}\n", c.camera.width, c.camera.height);
+    if (c.masks) t += fmt::format("masks = {}\n", toml_string(*c.masks));
+    if (c.images) t += fmt::format("images = {}\n", toml_string(*c.images));
+    if (!c.background.empty()) {
+      std::vector<std::string> files;
+      for (const auto& b : c.background) files.push_back(rel(b));
+      t += fmt::format("background = [{}]\n", fmt::join(files, ", "));
+    }
+  }
+  for (const auto& o : occluders)
+    t += fmt::format("\n[[occluder]]\nmesh = {}\nunit_scale = {}\n", rel(o.mesh), toml_float(o.unit_scale));
+  write_text_atomically(to / "dataset.toml", t);
 }
 
 std::filesystem::path Dataset::image_path(int camera, int frame) const {

@@ -219,7 +219,7 @@ Retargeting retarget(const BvhMotion& motion, const BodyModel& body, const Retar
       for (std::size_t k = 0; k < targets.size(); ++k)
         poses[k] = round == 0 ? fit_from_scratch(out.body, targets[k]) : fit_pose(out.body, targets[k], poses[k], 100);
       out.scales = fit_scales(body, poses, targets);
-      out.body = body.with_scales(out.scales, fmt::format("{} fitted to {}", body.name(), motion.source));
+      out.body = body.with_scales(out.scales, fmt::format("{} fitted to {}", body.name(), std::filesystem::path(motion.source).filename().string()));
     }
   }
 

@@ -386,8 +386,8 @@ template <bool Round>
     const double k1o = std::min(std::floor(std::min(ohi, bhi) + k.gz + kG), k.top);
     const bool out_hit = ohit & bhit & (k0o <= k1o);
     // Inner: the hull of the chords that exist.
-    const double lo_i = (ihit & jhit ? std::min(ilo, jlo) : (ihit ? ilo : jlo)) + k.gz;
-    const double hi_i = (ihit & jhit ? std::max(ihi, jhi) : (ihit ? ihi : jhi)) + k.gz;
+    const double lo_i = ((ihit && jhit) ? std::min(ilo, jlo) : (ihit ? ilo : jlo)) + k.gz;
+    const double hi_i = ((ihit && jhit) ? std::max(ihi, jhi) : (ihit ? ihi : jhi)) + k.gz;
     const double k0i = std::max(std::ceil(lo_i + kG), k0o), k1i = std::min(std::floor(hi_i - kG), k1o);
     const bool in_hit = out_hit & (ihit | jhit) & (k0i <= k1i);
     k0_out[r] = out_hit ? std::int32_t(k0o) : 0;

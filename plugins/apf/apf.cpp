@@ -84,4 +84,4 @@ class AnnealedParticleFilter final : public Filter {
 
 }  // namespace
 
-MOCAP_EXPORT_FILTER(AnnealedParticleFilter, "apf", "annealed particle filter (Deutscher & Reid), 250 particles x 4 layers")
+MOCAP_EXPORT_FILTER(AnnealedParticleFilter, "apf", "annealed particle filter (Deutscher & Reid)")

@@ -112,7 +112,7 @@ class HierarchicalAnnealedFilter final : public Filter {
   static std::vector<double> particle_counts(const Config& o, int models) {
     std::vector<double> c = models == 3 ? std::vector<double>{250, 500, 250}
                                         : std::vector<double>(std::size_t(models), std::floor(1000.0 / models));
-    if (o.has("particles")) c = o.require<std::vector<double>>("particles");
+    c = o.get<std::vector<double>>("particles", c);
     if (int(c.size()) != models)
       o.fail("particles", "needs one count per model of the hierarchy (" + std::to_string(models) + " models), got " +
                               std::to_string(c.size()));
@@ -137,4 +137,4 @@ class HierarchicalAnnealedFilter final : public Filter {
 }  // namespace
 
 MOCAP_EXPORT_FILTER(HierarchicalAnnealedFilter, "hsapf",
-                    "hierarchical-structure annealed PF (Canton-Ferrer et al.) over the SHBM, {250, 500, 250} particles")
+                    "hierarchical-structure annealed PF (Canton-Ferrer et al.) over the SHBM")

@@ -73,4 +73,4 @@ class StandardParticleFilter final : public Filter {
 
 }  // namespace
 
-MOCAP_EXPORT_FILTER(StandardParticleFilter, "spf", "standard particle filter (SIR, eq. 3-5), 1000 particles")
+MOCAP_EXPORT_FILTER(StandardParticleFilter, "spf", "standard particle filter (SIR, eq. 3-5)")

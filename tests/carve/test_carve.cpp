@@ -1,6 +1,7 @@
 // The Embree carver against the brute-force reference, analytic visual hulls, the real
 // bodytrack frame, occluders, segmentation and bad input.
-#include "common/scene.h"
+#include "mocap/pipeline/frames.h"
+#include "mocap/pipeline/scene.h"
 #include "mocap/camera.h"
 #include "mocap/carve/carver.h"
 #include "mocap/carve/components.h"
@@ -89,9 +90,9 @@ VoxelGrid room_volume(double vs) { return VoxelGrid::covering({-1.5, -1.5, 0.0},
 }  // namespace
 
 TEST_CASE("rendered person: >= 99.5% agreement with the reference, exact away from silhouette boundaries") {
-  const auto cams = tools::room_rig();
-  const Eigen::VectorXd pose = tools::walking_pose(body(), 0.2, -0.1);
-  const auto masks = tools::render_masks(body(), pose, cams);
+  const auto cams = pipeline::room_rig();
+  const Eigen::VectorXd pose = pipeline::walking_pose(body(), 0.2, -0.1);
+  const auto masks = pipeline::render_masks(body(), pose, cams);
   const VoxelGrid volume = room_volume(0.02);
   SilhouetteCarver carver(cams, volume);
   VoxelGrid fast, ref = volume;
@@ -110,8 +111,8 @@ TEST_CASE("rendered person: >= 99.5% agreement with the reference, exact away fr
 }
 
 TEST_CASE("carving is the same on 1 and 2 threads") {
-  const auto cams = tools::room_rig();
-  const auto masks = tools::render_masks(body(), tools::walking_pose(body()), cams);
+  const auto cams = pipeline::room_rig();
+  const auto masks = pipeline::render_masks(body(), pipeline::walking_pose(body()), cams);
   const VoxelGrid volume = room_volume(0.02);
   CarveOptions one, two;
   one.threads = 1;
@@ -124,7 +125,7 @@ TEST_CASE("carving is the same on 1 and 2 threads") {
 }
 
 TEST_CASE("a sphere and a box carve to within 5% of their exact visual hulls") {
-  const auto cams = tools::room_rig();
+  const auto cams = pipeline::room_rig();
   const VoxelGrid volume = VoxelGrid::covering({-0.6, -0.6, 0.3}, {0.6, 0.6, 1.5}, 0.01);
   const Eigen::Vector3d c(0.05, -0.03, 0.9);
   const double r = 0.3;
@@ -170,8 +171,8 @@ TEST_CASE("the real bodytrack frame carves to a person-sized hull") {
     const auto dir = test::data_dir() / seq;
     cams.push_back(read_bouguet_cal(dir / "CALIB" / fmt::format("Camera{}.cal", c), 0.001, 640, 480));
     cams.back().name = fmt::format("Camera{}", c);
-    masks.push_back(read_mask(dir / fmt::format("FG{}", c) / "image0000.bmp", 640, 480));
-    images.push_back(read_image(dir / fmt::format("CAM{}", c) / "image0000.bmp", 640, 480));
+    masks.push_back(pipeline::read_mask(dir / fmt::format("FG{}", c) / "image0000.bmp", 640, 480));
+    images.push_back(pipeline::read_image(dir / fmt::format("CAM{}", c) / "image0000.bmp", 640, 480));
   }
   // 3 x 3 x 2 m around the sequence's initial pelvis position (134.7, 940.1) mm.
   const VoxelGrid volume = VoxelGrid::covering({-1.365, -0.56, 0.0}, {1.635, 2.44, 2.0}, 0.02);
@@ -232,7 +233,7 @@ TEST_CASE("the real bodytrack frame carves to a person-sized hull") {
 }
 
 TEST_CASE("an occluder between a camera and the person: hidden parts are kept only with occluder handling") {
-  const auto cams = tools::room_rig();
+  const auto cams = pipeline::room_rig();
   const Eigen::Vector3d c(0, 0, 0.9);
   const double r = 0.25;
   // A box on the line from camera 1 to the sphere, hiding its lower half from that camera.
@@ -275,8 +276,8 @@ TEST_CASE("an occluder between a camera and the person: hidden parts are kept on
 }
 
 TEST_CASE("missing camera, empty mask, wrong size, a camera that cannot see the volume") {
-  auto cams = tools::room_rig();
-  const auto masks = tools::render_masks(body(), tools::walking_pose(body()), cams);
+  auto cams = pipeline::room_rig();
+  const auto masks = pipeline::render_masks(body(), pipeline::walking_pose(body()), cams);
   const VoxelGrid volume = room_volume(0.04);
   SilhouetteCarver carver(cams, volume);
   VoxelGrid g4, g3;
@@ -317,10 +318,10 @@ TEST_CASE("missing camera, empty mask, wrong size, a camera that cannot see the 
 TEST_CASE("bad files: unreadable image, corrupt mesh") {
   const auto dir = test::scratch_dir("carve-bad");
   std::ofstream(dir / "broken.png") << "not a png";
-  CHECK_THROWS_WITH_AS(read_mask(dir / "broken.png"), doctest::Contains("broken.png: cannot decode the image"), Error);
-  CHECK_THROWS_WITH_AS(read_mask(dir / "absent.png"), doctest::Contains("absent.png: image not found"), Error);
+  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "broken.png"), doctest::Contains("broken.png: cannot decode the image"), Error);
+  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "absent.png"), doctest::Contains("absent.png: image not found"), Error);
   cv::imwrite((dir / "small.png").string(), cv::Mat::zeros(10, 10, CV_8U));
-  CHECK_THROWS_WITH_AS(read_mask(dir / "small.png", 640, 480), doctest::Contains("small.png: image is 10x10 but its camera is 640x480"),
+  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "small.png", 640, 480), doctest::Contains("small.png: image is 10x10 but its camera is 640x480"),
                        Error);
   std::ofstream(dir / "open.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   CHECK_THROWS_WITH_AS(read_obj(dir / "open.obj"), doctest::Contains("open.obj: the mesh is not a closed"), Error);

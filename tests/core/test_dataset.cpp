@@ -1,10 +1,12 @@
 // The dataset reader and the CSV formats of poses and joints.
 #include "mocap/camera.h"
+#include "mocap/bodytrack.h"
 #include "mocap/dataset.h"
 #include "mocap/error.h"
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
+#include <fmt/format.h>
 
 #include <fstream>
 
@@ -110,7 +112,7 @@ TEST_CASE("PARSEC bodytrack's layout reads as a dataset, with the subject's prop
   const std::filesystem::path rel = "bodytrack-sequenceB/sequenceB_1";
   if (!test::have_data(rel / "CALIB" / "Camera1.cal")) return;
   const Dataset d = Dataset::load(test::data_dir() / rel);
-  CHECK(d.layout == "bodytrack");
+  CHECK(d.body_shape.has_value());
   CHECK(d.frames == 1);
   REQUIRE(d.cameras.size() == 4);
   CHECK(d.cameras[0].camera.width == 640);
@@ -141,4 +143,85 @@ TEST_CASE("a bodytrack body shape file with a wrong count or a bad number is ref
   std::filesystem::create_directories(d / "seq" / "CALIB");
   std::filesystem::create_directories(d / "seq" / "CAM1");
   CHECK_THROWS_WITH_AS(Dataset::load(d / "seq"), doctest::Contains("no CALIB/Camera1.cal"), Error);
+}
+
+TEST_CASE("Dataset::save writes what Dataset::load reads back: hostile names, paths, occluders, sizes") {
+  const auto dir = test::scratch_dir("dataset-save");
+  std::filesystem::create_directories(dir / "calib");
+  std::filesystem::create_directories(dir / "bg");
+  Dataset d;
+  d.name = "a \"quoted\" name with \\ backslash, tab\t and é";
+  d.fps = 59.94;
+  d.frames = 7;
+  d.first_frame = 3;
+  d.volume_min = {-1.25, -0.1, 0};
+  d.volume_max = {1.5, 2.0000000000000004, 2.1};
+  d.voxel_size = 0.015;
+  for (int k = 0; k < 2; ++k) {
+    DatasetCamera c;
+    c.camera = look_at(k == 0 ? "left \"cam\"" : "right", {2.5, 2.2 - 4.4 * k, 2.5}, {0, 0, 0.9}, 584, 640, 480);
+    c.calibration = dir / "calib" / fmt::format("c{}.yml", k);
+    write_opencv_camera(c.camera, c.calibration);
+    c.masks = fmt::format("masks/{}/%04d.png", k);
+    if (k == 1) {
+      c.images = "images/1/%04d.png";
+      c.background = {dir / "bg" / "0.png"};
+      std::ofstream(c.background[0]) << "x";
+      c.size_given = true;
+    }
+    d.cameras.push_back(c);
+  }
+  std::ofstream(dir / "box.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+  d.occluders.push_back({dir / "box.obj", 0.5});
+  std::ofstream(dir / "init.csv") << "x\n";
+  d.initial_pose = dir / "init.csv";
+  d.save(dir, "line one\nline two");
+  const std::string text = [&] {
+    std::ifstream in(dir / "dataset.toml");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  CHECK(text.rfind("# line one\n# line two\n", 0) == 0);
+  CHECK(text.find(dir.string()) == std::string::npos);  // paths inside the folder are relative
+  const Dataset back = Dataset::load(dir);
+  CHECK(back.name == d.name);
+  CHECK(back.fps == d.fps);
+  CHECK(back.frames == 7);
+  CHECK(back.first_frame == 3);
+  CHECK(back.volume_min == d.volume_min);
+  CHECK(back.volume_max == d.volume_max);  // exactly: the shortest round-trip form
+  CHECK(back.voxel_size == 0.015);
+  REQUIRE(back.cameras.size() == 2);
+  CHECK(back.cameras[0].camera.name == "left \"cam\"");
+  CHECK(back.cameras[1].images == d.cameras[1].images);
+  CHECK(!back.cameras[0].images);
+  CHECK(back.cameras[1].background.size() == 1);
+  CHECK(back.cameras[1].size_given);
+  const Eigen::Vector3d p(0.3, -0.2, 1.1);
+  for (int k = 0; k < 2; ++k)
+    CHECK((back.cameras[std::size_t(k)].camera.project(p) - d.cameras[std::size_t(k)].camera.project(p)).norm() < 1e-9);
+  REQUIRE(back.occluders.size() == 1);
+  CHECK(back.occluders[0].unit_scale == 0.5);
+  CHECK(std::filesystem::equivalent(*back.initial_pose, dir / "init.csv"));
+}
+
+TEST_CASE("bodytrack's folder, saved as a dataset.toml, reads back as the same cameras") {
+  const std::filesystem::path rel = "bodytrack-sequenceB/sequenceB_1";
+  if (!test::have_data(rel / "CALIB" / "Camera1.cal")) return;
+  const Dataset bt = Dataset::load(test::data_dir() / rel);
+  const auto dir = test::scratch_dir("dataset-save-bodytrack");
+  Dataset copy = bt;
+  // Its file patterns are relative to its own folder: point them there from the new one.
+  for (auto& c : copy.cameras) {
+    c.images = (bt.dir / *c.images).string();
+    if (c.masks) c.masks = (bt.dir / *c.masks).string();
+  }
+  copy.save(dir);
+  const Dataset back = Dataset::load(dir);
+  REQUIRE(back.cameras.size() == bt.cameras.size());
+  for (std::size_t k = 0; k < bt.cameras.size(); ++k) {
+    CHECK(back.cameras[k].camera.width == 640);
+    const Eigen::Vector3d p(0.1, 0.4, 1.0);
+    CHECK((back.cameras[k].camera.project(p) - bt.cameras[k].camera.project(p)).norm() < 1e-9);
+    CHECK(std::filesystem::equivalent(back.image_path(int(k), 0), bt.image_path(int(k), 0)));
+  }
 }

@@ -6,7 +6,7 @@ set(MOCAP_FUZZ_TARGETS bvh cal opencv_yml opencv_json dataset run_config body jo
 add_library(mocap_fuzz_support STATIC fuzz_support.cpp)
 target_compile_definitions(mocap_fuzz_support PUBLIC MOCAP_FUZZ_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
 target_include_directories(mocap_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mocap_fuzz_support PUBLIC mocap_core mocap_tool_common PRIVATE mocap_warnings mocap_codegen)
+target_link_libraries(mocap_fuzz_support PUBLIC mocap_core mocap_pipeline PRIVATE mocap_warnings mocap_codegen)
 
 set(harnesses)
 foreach(t IN LISTS MOCAP_FUZZ_TARGETS)

@@ -1,11 +1,11 @@
 // mocap-run's run config.
-#include "common/run_config.h"
+#include "mocap/pipeline/run_config.h"
 #include "fuzz_entry.h"
 #include "mocap/error.h"
 
 MOCAP_FUZZ_TARGET(run_config) {
   try {
-    const mocap::tools::RunConfig rc = mocap::tools::read_run_config(mocap::fuzz::write("run.toml", data, size));
+    const mocap::pipeline::RunConfig rc = mocap::pipeline::read_run_config(mocap::fuzz::write("run.toml", data, size));
     rc.file.check_unused();
   } catch (const mocap::Error&) {
   }

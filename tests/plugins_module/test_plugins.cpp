@@ -1,6 +1,6 @@
 // The tracker plugins: each really loads as a shared library; the HS-APF parts against
 // hand-worked cases; determinism across threads; and tracking a walking person.
-#include "common/scene.h"
+#include "mocap/pipeline/scene.h"
 #include "crossover.h"
 #include "mocap/body_model.h"
 #include "mocap/config.h"
@@ -45,11 +45,11 @@ Run track(const std::string& name, int frames, int threads, const std::string& o
   cfg.check_unused();
   likelihood::OverlapLikelihood lik(body(), body().shbm());
   ParticleEvaluator ev(threads);
-  filter->reset(tools::walking_motion(body(), 0));
+  filter->reset(pipeline::walking_motion(body(), 0));
   Run r;
   for (int f = 0; f < frames; ++f) {
-    const Eigen::VectorXd truth = tools::walking_motion(body(), f);
-    const VoxelGrid grid = tools::person_grid(subject, truth, 0.02, 7, 100 + std::uint64_t(f));
+    const Eigen::VectorXd truth = pipeline::walking_motion(body(), f);
+    const VoxelGrid grid = pipeline::person_grid(subject, truth, 0.02, 7, 100 + std::uint64_t(f));
     lik.set_grid(&grid);
     ev.set_likelihood(&lik);
     const Estimate e = filter->step({f, &ev});
@@ -158,12 +158,12 @@ TEST_CASE("a frame with an empty volume: no NaN, the tracker says so and recover
     auto filter = loader.create((test::plugin_dir() / (std::string(name) + ".so")).string(), setup);
     likelihood::OverlapLikelihood lik(body(), body().shbm());
     ParticleEvaluator ev(2);
-    filter->reset(tools::walking_motion(body(), 0));
+    filter->reset(pipeline::walking_motion(body(), 0));
     const VoxelGrid empty = VoxelGrid::covering({-1.5, -1.5, 0}, {1.5, 1.5, 2}, 0.02);
     double last_error = 0;
     for (int f = 0; f < 8; ++f) {
-      const Eigen::VectorXd truth = tools::walking_motion(body(), f);
-      const VoxelGrid full = tools::person_grid(body(), truth, 0.02, 5, 50 + std::uint64_t(f));
+      const Eigen::VectorXd truth = pipeline::walking_motion(body(), f);
+      const VoxelGrid full = pipeline::person_grid(body(), truth, 0.02, 5, 50 + std::uint64_t(f));
       lik.set_grid(f == 2 || f == 3 ? &empty : &full);
       ev.set_likelihood(&lik);
       const Estimate e = filter->step({f, &ev});

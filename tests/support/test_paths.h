@@ -24,7 +24,8 @@ inline bool have_data(const std::filesystem::path& rel) {
 
 /// A fresh scratch folder for one test.
 inline std::filesystem::path scratch_dir(const std::string& name) {
-  auto d = std::filesystem::temp_directory_path() / ("mocap-test-" + name);
+  // In the build tree (tests/scratch), never in the source tree or a shared /tmp.
+  auto d = std::filesystem::path(MOCAP_TEST_SCRATCH_DIR) / name;
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;

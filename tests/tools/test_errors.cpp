@@ -3,7 +3,7 @@
 // file and the problem, and no output folder left behind (or, where the run can go on without
 // the input, a warning and a complete output). The table it checks is written to
 // build/tests/errors.md, from which docs/errors.md is made.
-#include "common/synth.h"
+#include "mocap/pipeline/synth.h"
 #include "mocap/camera.h"
 #include "support/test_paths.h"
 
@@ -45,13 +45,13 @@ void replace_in(const fs::path& p, const std::string& from, const std::string& t
 const fs::path& base_dataset() {
   static const fs::path dir = [] {
     const auto d = test::scratch_dir("errors-base");
-    tools::SynthOptions o;
+    pipeline::SynthOptions o;
     o.demo = true;
     o.frames = 3;
     o.images = true;
     o.background_frames = 5;
     o.out = d / "ds";
-    tools::make_dataset(o);
+    pipeline::make_dataset(o);
     return d / "ds";
   }();
   return dir;

@@ -1,8 +1,8 @@
 // mocap-eval as a user runs it: a small suite, its report, a failed run that does not stop the
 // suite, and --resume running only what is missing, with the same results.
-#include "common/eval.h"
-#include "common/scene.h"
-#include "common/synth.h"
+#include "mocap/pipeline/eval.h"
+#include "mocap/pipeline/scene.h"
+#include "mocap/pipeline/synth.h"
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
@@ -31,13 +31,13 @@ int eval(const std::string& args, const std::filesystem::path& log) {
 
 // A suite of two trackers and two seeds on a 6-frame rendered walk.
 std::filesystem::path suite(const std::filesystem::path& d, bool with_bad) {
-  tools::SynthOptions o;
+  pipeline::SynthOptions o;
   o.demo = true;
   o.frames = 6;
   o.out = d / "walk";
   o.images = false;
   o.background_frames = 0;
-  tools::make_dataset(o);
+  pipeline::make_dataset(o);
   std::ofstream(d / "apf.toml") << "[filter]\ntype = \"apf\"\nparticles = 100\nlayers = 2\n";
   std::ofstream(d / "hsapf.toml") << "[filter]\ntype = \"hsapf\"\nparticles = [60, 100, 60]\n";
   std::ofstream(d / "bad.toml") << "[filter]\ntype = \"hsapf\"\nparticles = [1, 2]\n";
@@ -72,8 +72,8 @@ TEST_CASE("a suite: every run, the table with spreads over seeds, reductions bes
   CHECK(std::filesystem::exists(d / "out" / "error_walk.png"));
   CHECK(std::filesystem::exists(d / "out" / "angles_walk_hs-apf.png"));
   // The seed mean in the table is the mean of the runs' own metrics.
-  const auto a = tools::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json");
-  const auto b = tools::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-4" / "metrics.json");
+  const auto a = pipeline::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json");
+  const auto b = pipeline::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-4" / "metrics.json");
   REQUIRE(a.ok);
   REQUIRE(b.ok);
   CHECK(md.find(fmt::format("| APF | {:.1f} ±", (a.mu + b.mu) / 2)) != std::string::npos);
@@ -91,7 +91,7 @@ TEST_CASE("--resume runs only the runs without a valid result, and the results a
   const std::string log = slurp(d / "log2");
   CHECK(log.find("4 runs (1 datasets x 2 trackers x 2 seeds), 2 to do") != std::string::npos);
   CHECK(slurp(d / "out" / "runs" / "walk" / "hs-apf" / "seed-4" / "poses.csv") == first);
-  CHECK(tools::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json").ok);
+  CHECK(pipeline::read_run_metrics(d / "out" / "runs" / "walk" / "apf" / "seed-3" / "metrics.json").ok);
 }
 
 #ifdef MOCAP_TEST_MPIRUN

@@ -1,5 +1,5 @@
 // The mask noise model: seeded, each kind doing what it says, and nothing when switched off.
-#include "common/mask_noise.h"
+#include "mocap/pipeline/mask_noise.h"
 #include "mocap/config.h"
 #include "mocap/error.h"
 
@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 using namespace mocap;
-using tools::MaskNoise;
+using pipeline::MaskNoise;
 
 namespace {
 cv::Mat person() {

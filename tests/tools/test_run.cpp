@@ -1,11 +1,12 @@
 // mocap-run as a user runs it: on a dataset folder (rendered masks of a walking subject with
 // ground truth), with each tracker, a missing frame of one camera, and bad input.
-#include "common/run_metrics.h"
-#include "common/scene.h"
+#include "mocap/pipeline/run_metrics.h"
+#include "mocap/pipeline/scene.h"
 #include "mocap/bvh.h"
 #include "mocap/camera.h"
 #include "mocap/dataset.h"
 #include "support/test_paths.h"
+#include "tools/run_fixture.h"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -20,72 +21,8 @@
 #include <sstream>
 
 using namespace mocap;
+using namespace mocap::test_run;
 
-namespace {
-
-const BodyModel& body() {
-  static const BodyModel b = BodyModel::load(test::config_dir() / "body" / "default.toml");
-  return b;
-}
-
-constexpr int kFrames = 10;
-
-// A dataset in mocap's format: 4 cameras, rendered masks, ground truth.
-const std::filesystem::path& dataset() {
-  static const std::filesystem::path dir = [] {
-    const auto d = test::scratch_dir("run-dataset");
-    const auto cams = tools::room_rig();
-    const BodyModel subject = body().varied(11, 0.08);
-    std::vector<JointPositions> joints;
-    std::vector<Eigen::VectorXd> truth;
-    for (int f = 0; f < kFrames; ++f) {
-      const Eigen::VectorXd q = tools::walking_motion(body(), f);
-      truth.push_back(q);
-      joints.push_back(subject.joint_positions(q));
-      const auto masks = tools::render_masks(subject, q, cams);
-      for (std::size_t c = 0; c < cams.size(); ++c) {
-        std::filesystem::create_directories(d / "masks" / cams[c].name);
-        cv::imwrite((d / "masks" / cams[c].name / fmt::format("{:04d}.png", f)).string(), masks[c]);
-      }
-    }
-    std::filesystem::create_directories(d / "calib");
-    std::filesystem::create_directories(d / "gt");
-    std::ofstream toml(d / "dataset.toml");
-    toml << "name = \"walk\"\nfps = 25\nframes = " << kFrames << "\n[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\n"
-         << "voxel_size = 0.02\n[ground_truth]\njoints = \"gt/joints.csv\"\nangles = \"gt/angles.csv\"\n";
-    for (const auto& c : cams) {
-      write_opencv_camera(c, d / "calib" / (c.name + ".yml"));
-      toml << "[[camera]]\nname = \"" << c.name << "\"\ncalibration = \"calib/" << c.name << ".yml\"\nmasks = \"masks/"
-           << c.name << "/%04d.png\"\n";
-    }
-    toml.close();
-    write_joints_csv(d / "gt" / "joints.csv", joints);
-    write_poses_csv(d / "gt" / "angles.csv", body(), truth);
-    return d;
-  }();
-  return dir;
-}
-
-int run(const std::string& args) {
-  const std::string cmd = (test::bin_dir() / "mocap-run").string() + " " + args + " > /dev/null 2> run.log";
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-double json_number(const std::string& json, const std::string& key) {
-  const auto at = json.find("\"" + key + "\":");
-  REQUIRE(at != std::string::npos);
-  return std::atof(json.c_str() + at + key.size() + 3);
-}
-
-}  // namespace
 
 TEST_CASE("swapping trackers is one argument; each writes poses, joints and metrics") {
   for (const char* f : {"spf", "apf", "hsapf"}) {
@@ -241,177 +178,103 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
   if (bodytrack) CHECK(bodies_seen.count("bodytrack") == 1);
 }
 
-TEST_CASE("metrics.json with hostile names (quotes, backslashes, UTF-8, control bytes) is valid JSON") {
-  const auto dir = test::scratch_dir("hostile-metrics");
-  tools::RunMetrics m;
-  m.filter = "a\"b\\c";
-  m.frames = 3;
-  m.fps = 12.5;
-  m.mean_joint_error_mm = 41.25;
-  m.std_joint_error_mm = 3.5;
-  m.per_joint_error_mm = {{"pelvis", 10.0}, {"thorax", 20.0}};
-  m.frame_joint_error_mm = {40.0, 41.0, 42.75};
-  m.silhouette_iou = {{"C\"1", 0.8593}, {"back\\slash", 0.5}, {"caméra ü", 0.25}, {"tab\tctl\x01", 0.125}};
-  m.mean_silhouette_iou = 0.4336;
-  m.seconds.track = 1.5;
-  m.write(dir / "metrics.json");
-  // Read back by nlohmann::json directly (another reader than RunMetrics::read) and by RunMetrics.
-  std::ifstream in(dir / "metrics.json");
-  const auto j = nlohmann::json::parse(in);
-  CHECK(j["filter"] == "a\"b\\c");
-  CHECK(j["silhouette_iou"]["C\"1"].get<double>() == doctest::Approx(0.8593));
-  CHECK(j["silhouette_iou"]["caméra ü"].get<double>() == doctest::Approx(0.25));
-  CHECK(j["silhouette_iou"].contains("tab\tctl\x01"));
-  const tools::RunMetrics r = tools::RunMetrics::read(dir / "metrics.json");
-  CHECK(r.filter == m.filter);
-  CHECK(r.silhouette_iou == m.silhouette_iou);
-  CHECK(r.frame_joint_error_mm == m.frame_joint_error_mm);
-  CHECK(*r.mean_joint_error_mm == doctest::Approx(41.25));
-  CHECK_FALSE(r.mean_angle_error_deg.has_value());
-  // Python's json module, when the machine has Python.
-  if (std::system("command -v python3 > /dev/null 2>&1") == 0) {
-    std::ofstream(dir / "check.py") << "import json, sys\n"
-                                       "m = json.load(open(sys.argv[1], encoding='utf-8'))\n"
-                                       "ok = m['silhouette_iou']['C\"1'] == 0.8593 and m['filter'] == 'a\"b\\\\c'\n"
-                                       "ok = ok and m['silhouette_iou']['caméra ü'] == 0.25 and 'tab\\tctl\\x01' in m['silhouette_iou']\n"
-                                       "sys.exit(0 if ok else 1)\n";
-    const std::string py = fmt::format("python3 {} {}", (dir / "check.py").string(), (dir / "metrics.json").string());
-    CHECK(std::system(py.c_str()) == 0);
-  } else {
-    MESSAGE("python3 not found: the Python reader check is skipped");
-  }
-  // A truncated file is refused with a message that names it.
-  std::ofstream(dir / "cut.json") << "{\n  \"filter\": \"apf\",\n";
-  CHECK_THROWS_WITH(tools::RunMetrics::read(dir / "cut.json"), doctest::Contains("cut.json"));
-}
-
-namespace {
-
-bool have_blender() { return std::system("command -v blender > /dev/null 2>&1") == 0; }
-
-// Bone heads and tails per frame, as the Blender script wrote them: frame -> bone -> (head, tail).
-using BlenderBones = std::vector<std::map<std::string, std::pair<Eigen::Vector3d, Eigen::Vector3d>>>;
-
-BlenderBones blender_import(const std::string& kind, const std::filesystem::path& file, const std::filesystem::path& dir,
-                            double& worst_step, std::string& worst_curve, const std::string& extra = "") {
-  const auto script = std::filesystem::path(MOCAP_TEST_SOURCE_DIR) / "tools" / "blender" / "import_motion.py";
-  const std::string cmd = fmt::format("blender -b --factory-startup --python-exit-code 1 --python {} -- {} {} {} {} {} > {} 2>&1",
-                                      script.string(), kind, file.string(), (dir / "bones.csv").string(),
-                                      (dir / "jumps.txt").string(), extra, (dir / "blender.log").string());
-  const int rc = std::system(cmd.c_str());
-  if (rc != 0) MESSAGE("Blender said:\n" << slurp(dir / "blender.log"));
-  REQUIRE(rc == 0);
-  BlenderBones out;
-  std::ifstream in(dir / "bones.csv");
-  std::string line;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::istringstream ls(line);
-    std::string cell;
-    std::vector<std::string> f;
-    while (std::getline(ls, cell, ',')) f.push_back(cell);
-    REQUIRE(f.size() == 8);
-    const auto frame = std::size_t(std::stoi(f[0]));
-    if (out.size() <= frame) out.resize(frame + 1);
-    out[frame][f[1]] = {Eigen::Vector3d(std::stod(f[2]), std::stod(f[3]), std::stod(f[4])),
-                        Eigen::Vector3d(std::stod(f[5]), std::stod(f[6]), std::stod(f[7]))};
-  }
-  std::ifstream j(dir / "jumps.txt");
-  j >> worst_step >> worst_curve;
-  return out;
-}
-
-// Where each HumanEva joint is on mocap's skeleton in Blender: a bone's head, or a leaf bone's
-// tail (the BVH End Site).
-struct JointOnBone {
-  const char* bone;
-  bool tail;
-};
-constexpr JointOnBone kMocapBones[15] = {
-    {"pelvis", false},     {"head", false},      {"head", true},       {"l_upperarm", false}, {"l_forearm", false},
-    {"l_forearm", true},   {"r_upperarm", false}, {"r_forearm", false}, {"r_forearm", true},   {"l_thigh", false},
-    {"l_shin", false},     {"l_shin", true},     {"r_thigh", false},   {"r_shin", false},     {"r_shin", true}};
-
-// The largest frame-to-frame change of any rotational DoF of a motion, in degrees.
-double largest_step_deg(const std::vector<Eigen::VectorXd>& poses) {
-  double worst = 0;
-  for (std::size_t f = 1; f < poses.size(); ++f)
-    for (int d = 0; d < body().dof_count(); ++d)
-      if (body().dofs()[std::size_t(d)].rotational())
-        worst = std::max(worst, std::abs(poses[f][d] - poses[f - 1][d]) * 180 / std::numbers::pi);
-  return worst;
-}
-
-}  // namespace
-
-TEST_CASE("Blender's stock BVH importer reads motion.bvh: every joint in every frame on joints.csv, no rotation jumps") {
-  if (!have_blender()) {
-    MESSAGE("SKIPPED: blender not found (scripts/setup.sh installs Debian's blender)");
+TEST_CASE("progress: plain lines when piped, a bar with ETA on a terminal") {
+  const auto d = test::scratch_dir("run-progress");
+  const std::string cmd =
+      fmt::format("{} --dataset {} --filter spf", (test::bin_dir() / "mocap-run").string(), dataset().string());
+  // Piped (what a log file or CI gets): no carriage return, a line for the last frame.
+  REQUIRE(std::system(fmt::format("{} --out {} 2>&1 | cat > {}", cmd, (d / "out").string(), (d / "piped.log").string()).c_str()) == 0);
+  const std::string piped = slurp(d / "piped.log");
+  CHECK(piped.find('\r') == std::string::npos);
+  CHECK(piped.find(fmt::format("frames   {0}/{0}", kFrames)) != std::string::npos);
+  // In a pseudo-terminal (script(1)): the bar, redrawn in place, with the time left.
+  if (std::system("command -v script > /dev/null 2>&1") != 0) {
+    MESSAGE("script(1) not installed: the terminal half is skipped");
     return;
   }
-  const auto out = test::scratch_dir("blender-bvh");
-  REQUIRE(run(fmt::format("--dataset {} --filter hsapf --out {}", dataset().string(), (out / "run").string())) == 0);
-  double worst = 0;
-  std::string curve;
-  const BlenderBones bones = blender_import("bvh", out / "run" / "motion.bvh", out, worst, curve);
-  const auto joints = read_joints_csv(out / "run" / "joints.csv", kFrames);
-  REQUIRE(bones.size() == std::size_t(kFrames));
-  double largest = 0;
-  for (int f = 0; f < kFrames; ++f)
-    for (std::size_t j = 0; j < 15; ++j) {
-      const auto& b = bones[std::size_t(f)].at(kMocapBones[j].bone);
-      const Eigen::Vector3d p = kMocapBones[j].tail ? b.second : b.first;
-      largest = std::max(largest, (p - joints[std::size_t(f)][j]).norm());
-    }
-  MESSAGE("Blender's joints against joints.csv: largest distance " << largest * 1000 << " mm over " << kFrames
-                                                                   << " frames x 15 joints");
-  CHECK(largest < 0.001);  // 1 mm
-  // Blender's Euler curves step no more than mocap's own angles do (no flips, no wrap-around).
-  const double own = largest_step_deg(read_poses_csv(out / "run" / "poses.csv", body(), kFrames));
-  MESSAGE("largest rotation step: Blender " << worst << " deg (" << curve << "), the motion itself " << own << " deg");
-  CHECK(worst <= own + 0.01);
+  REQUIRE(std::system(fmt::format("script -qec '{} --out {}' /dev/null > {} 2>&1", cmd, (d / "out2").string(),
+                                  (d / "tty.log").string())
+                          .c_str()) == 0);
+  const std::string tty = slurp(d / "tty.log");
+  CHECK(tty.find('\r') != std::string::npos);
+  CHECK(tty.find("[#") != std::string::npos);
+  CHECK(tty.find("ETA") != std::string::npos);
+  // One speed per run, named the same in the bar and the summary.
+  CHECK(tty.find("frames/s") != std::string::npos);
+  CHECK(tty.find("tracking,") == std::string::npos);
 }
 
-TEST_CASE("motion.bvh with MotionBuilder names: mocap-synth retargets it onto the same body") {
-  const auto out = test::scratch_dir("bvh-cmu-synth");
-  std::ofstream(out / "run.toml") << fmt::format("[filter]\ntype = \"hsapf\"\n\n[dataset]\npath = \"{}\"\n\n[output]\n"
-                                                 "bvh_names = \"cmu\"\noverlay_every = 0\n",
-                                                 dataset().string());
-  REQUIRE(run(fmt::format("--config {} --out {}", (out / "run.toml").string(), (out / "run").string())) == 0);
-  const std::string cmd = fmt::format("{} --bvh {} --bvh-fps 25 --unit-scale 1 --frames 3 --out {} > {} 2>&1",
-                                      (test::bin_dir() / "mocap-synth").string(), (out / "run" / "motion.bvh").string(),
-                                      (out / "synth").string(), (out / "synth.log").string());
+TEST_CASE("--set applies with --dataset --filter, and the banner shows what runs") {
+  const auto d = test::scratch_dir("run-set");
+  const std::string bin = (test::bin_dir() / "mocap-run").string();
+  const std::string cmd = fmt::format("{} --dataset {} --filter spf --set filter.particles=37 --out {} > {} 2>&1", bin,
+                                      dataset().string(), (d / "out").string(), (d / "log").string());
   REQUIRE(std::system(cmd.c_str()) == 0);
-  const std::string log = slurp(out / "synth.log");
-  const auto at = log.find("mean joint residual ");
-  REQUIRE(at != std::string::npos);
-  const double residual = std::atof(log.c_str() + at + 20);
-  MESSAGE("mocap-synth: mean joint residual " << residual << " mm");
-  CHECK(residual < 5.0);
+  const std::string log = slurp(d / "log");
+  CHECK(log.find("particles = 37") != std::string::npos);
+  CHECK(log.find("beta = 20 (default)") != std::string::npos);
+  // SPF evaluates each particle once a frame: the override reached the plugin.
+  const auto m = nlohmann::json::parse(slurp(d / "out" / "metrics.json"));
+  CHECK(m["evaluations_per_frame"].get<int>() == 37);
+  // A misspelt key is refused, named, with no output.
+  CHECK(std::system(fmt::format("{} --dataset {} --filter spf --set filter.partcles=37 --out {} > /dev/null 2> {}", bin,
+                                dataset().string(), (d / "bad").string(), (d / "bad.log").string())
+                        .c_str()) != 0);
+  CHECK(slurp(d / "bad.log").find("filter.partcles") != std::string::npos);
+  CHECK(!std::filesystem::exists(d / "bad"));
+  // --filter without --dataset is refused rather than ignored.
+  CHECK(std::system(fmt::format("{} --demo --filter spf > /dev/null 2> {}", bin, (d / "f.log").string()).c_str()) != 0);
+  CHECK(slurp(d / "f.log").find("--filter goes with --dataset") != std::string::npos);
 }
 
-TEST_CASE("Blender's glTF importer reads motion.glb: every joint in every frame on joints.csv") {
-  if (!have_blender()) {
-    MESSAGE("SKIPPED: blender not found (scripts/setup.sh installs Debian's blender)");
-    return;
+TEST_CASE("diagnostics: each camera's mask and the carved hull inside it; kept when the run fails") {
+  const auto d = test::scratch_dir("run-diagnostics");
+  const std::string bin = (test::bin_dir() / "mocap-run").string();
+  REQUIRE(std::system(fmt::format("{} --dataset {} --filter spf --frames 6 --set output.diagnostics_every=5 --out {} "
+                                  "> /dev/null 2>&1",
+                                  bin, dataset().string(), (d / "out").string())
+                          .c_str()) == 0);
+  for (const auto& cam : pipeline::room_rig()) {
+    for (int f : {0, 5}) {
+      const auto stem = d / "out" / "diagnostics" / fmt::format("{:05d}_{}", f, cam.name);
+      const cv::Mat mask = cv::imread(stem.string() + "_mask.png", cv::IMREAD_GRAYSCALE);
+      const cv::Mat hull = cv::imread(stem.string() + "_hull.png", cv::IMREAD_COLOR);
+      REQUIRE(!mask.empty());
+      REQUIRE(hull.size() == mask.size());
+      // The hull's voxels (red) fall inside the silhouette that carved them.
+      int red = 0, inside = 0;
+      for (int v = 40; v < hull.rows; ++v)  // below the caption
+        for (int u = 0; u < hull.cols; ++u)
+          if (hull.at<cv::Vec3b>(v, u) == cv::Vec3b(40, 40, 230)) {
+            ++red;
+            inside += mask.at<unsigned char>(v, u) != 0;
+          }
+      CHECK(red > 200);
+      CHECK(inside >= 0.9 * red);
+    }
   }
-  const auto out = test::scratch_dir("blender-glb");
-  REQUIRE(run(fmt::format("--dataset {} --filter apf --out {}", dataset().string(), (out / "run").string())) == 0);
-  double worst = 0;
-  std::string curve;
-  const int fps = 25;  // the test dataset's
-  const BlenderBones nodes =
-      blender_import("glb", out / "run" / "motion.glb", out, worst, curve, fmt::format("{} {}", fps, kFrames));
-  const auto joints = read_joints_csv(out / "run" / "joints.csv", kFrames);
-  // glTF nodes: the links, and "<link>_end" at the joint sites away from a link's origin.
-  const char* node[15] = {"pelvis",     "torso_end",     "head_end", "l_upperarm", "l_forearm",
-                          "l_forearm_end", "r_upperarm", "r_forearm", "r_forearm_end", "l_thigh",
-                          "l_shin",     "l_shin_end",    "r_thigh",  "r_shin",     "r_shin_end"};
-  REQUIRE(nodes.size() == std::size_t(kFrames));
-  double largest = 0;
-  for (int f = 0; f < kFrames; ++f)
-    for (std::size_t j = 0; j < 15; ++j)
-      largest = std::max(largest, (nodes[std::size_t(f)].at(node[j]).first - joints[std::size_t(f)][j]).norm());
-  MESSAGE("Blender's glTF joints against joints.csv: largest distance " << largest * 1000 << " mm");
-  CHECK(largest < 0.001);
+  CHECK(!std::filesystem::exists(d / "out" / "diagnostics" / "00001_C1_mask.png"));
+  // Nobody in view and no initial pose: initialisation fails, says what to try, and leaves
+  // only the diagnostics.
+  const auto empty = d / "empty";
+  std::filesystem::create_directories(empty / "calib");
+  std::ofstream toml(empty / "dataset.toml");
+  toml << "name = \"empty\"\nfps = 25\nframes = 1\n[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\nvoxel_size = 0.05\n";
+  for (const auto& c : pipeline::room_rig()) {
+    write_opencv_camera(c, empty / "calib" / (c.name + ".yml"));
+    std::filesystem::create_directories(empty / "masks" / c.name);
+    cv::imwrite((empty / "masks" / c.name / "0000.png").string(), cv::Mat(c.height, c.width, CV_8U, cv::Scalar(0)));
+    toml << "[[camera]]\nname = \"" << c.name << "\"\ncalibration = \"calib/" << c.name << ".yml\"\nmasks = \"masks/" << c.name
+         << "/%04d.png\"\n";
+  }
+  toml.close();
+  CHECK(std::system(fmt::format("{} --dataset {} --set output.diagnostics_every=1 --out {} > /dev/null 2> {}", bin,
+                                empty.string(), (d / "failed").string(), (d / "failed.log").string())
+                        .c_str()) == 256);
+  const std::string why = slurp(d / "failed.log");
+  CHECK(why.find("carves to nothing") != std::string::npos);
+  CHECK(why.find("diagnostics_every") != std::string::npos);
+  CHECK(std::filesystem::exists(d / "failed" / "diagnostics" / "00000_C1_hull.png"));
+  CHECK(!std::filesystem::exists(d / "failed" / "poses.csv"));
+  CHECK(!std::filesystem::exists(d / "failed" / "metrics.json"));
 }

@@ -1,8 +1,8 @@
 // mocap-synth: Embree masks against the brute-force ray sampler, same seed same bytes (on 1
 // and 2 threads), the dataset it writes as the reader sees it, rigs, and bad input.
-#include "common/render.h"
-#include "common/scene.h"
-#include "common/synth.h"
+#include "mocap/pipeline/render.h"
+#include "mocap/pipeline/scene.h"
+#include "mocap/pipeline/synth.h"
 #include "mocap/dataset.h"
 #include "mocap/error.h"
 #include "support/test_paths.h"
@@ -47,17 +47,17 @@ int run(const std::string& args, const char* log = "synth.log") {
 }  // namespace
 
 TEST_CASE("Embree masks agree with the brute-force pixel-ray sampler") {
-  const auto cams = tools::room_rig();
-  tools::RenderOptions ro;
+  const auto cams = pipeline::room_rig();
+  pipeline::RenderOptions ro;
   ro.noise_sigma = 0;
-  const tools::SubjectRenderer renderer(cams, ro);
+  const pipeline::SubjectRenderer renderer(cams, ro);
   std::int64_t agree = 0, total = 0, fg_union = 0, fg_both = 0;
   for (int k = 0; k < 3; ++k) {
     // Other exponents than the model's (0.85 to 1.15 here, up to 1.4 for one): the general path.
     BodyModel subject = body().varied(std::uint64_t(40 + k), k == 2 ? 0.4 : 0.15, false);
-    const Eigen::VectorXd q = tools::walking_motion(body(), 7 * k);
+    const Eigen::VectorXd q = pipeline::walking_motion(body(), 7 * k);
     const auto fast = renderer.render(subject, q, 1, k);
-    const auto ref = tools::render_masks(subject, q, cams);
+    const auto ref = pipeline::render_masks(subject, q, cams);
     for (std::size_t c = 0; c < cams.size(); ++c)
       for (int v = 0; v < cams[c].height; ++v)
         for (int u = 0; u < cams[c].width; ++u) {
@@ -76,9 +76,9 @@ TEST_CASE("Embree masks agree with the brute-force pixel-ray sampler") {
 }
 
 TEST_CASE("images: the subject stands out of the background, the noise is seeded") {
-  const auto cams = tools::room_rig();
-  const tools::SubjectRenderer renderer(cams);
-  const Eigen::VectorXd q = tools::walking_motion(body(), 3);
+  const auto cams = pipeline::room_rig();
+  const pipeline::SubjectRenderer renderer(cams);
+  const Eigen::VectorXd q = pipeline::walking_motion(body(), 3);
   const auto a = renderer.render(body(), q, 5, 3), b = renderer.render(body(), q, 5, 3), c = renderer.render(body(), q, 6, 3);
   for (std::size_t i = 0; i < cams.size(); ++i) {
     CHECK(cv::norm(a.images[i], b.images[i], cv::NORM_INF) == 0);
@@ -96,20 +96,20 @@ TEST_CASE("images: the subject stands out of the background, the noise is seeded
 
 TEST_CASE("same seed, same bytes, on 1 and 2 threads; another seed differs") {
   const auto d = test::scratch_dir("synth-bytes");
-  tools::SynthOptions o;
+  pipeline::SynthOptions o;
   o.demo = true;
   o.frames = 4;
   o.seed = 9;
   o.noise.drop = 0.1;
   o.render.threads = 1;
   o.out = d / "one";
-  tools::make_dataset(o);
+  pipeline::make_dataset(o);
   o.render.threads = 2;
   o.out = d / "two";
-  tools::make_dataset(o);
+  pipeline::make_dataset(o);
   o.seed = 10;
   o.out = d / "other";
-  tools::make_dataset(o);
+  pipeline::make_dataset(o);
   const auto one = tree(d / "one"), two = tree(d / "two"), other = tree(d / "other");
   REQUIRE(one.size() > 30);
   CHECK(one.size() == two.size());
@@ -125,11 +125,11 @@ TEST_CASE("same seed, same bytes, on 1 and 2 threads; another seed differs") {
 
 TEST_CASE("the dataset written reads back: cameras, frames, ground truth inside the masks") {
   const auto d = test::scratch_dir("synth-read");
-  tools::SynthOptions o;
+  pipeline::SynthOptions o;
   o.demo = true;
   o.frames = 6;
   o.out = d / "walk";
-  const auto s = tools::make_dataset(o);
+  const auto s = pipeline::make_dataset(o);
   CHECK(s.frames == 6);
   const Dataset ds = Dataset::load(o.out);
   CHECK(ds.frames == 6);
@@ -161,30 +161,30 @@ TEST_CASE("the dataset written reads back: cameras, frames, ground truth inside 
 
 TEST_CASE("rigs: TOML cameras by look-at or calibration file, a dataset's cameras; errors name the key") {
   const auto d = test::scratch_dir("synth-rig");
-  write_opencv_camera(tools::room_rig()[1], d / "c2.yml");
+  write_opencv_camera(pipeline::room_rig()[1], d / "c2.yml");
   std::ofstream(d / "rig.toml") << "[[camera]]\nname = \"top\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nfocal = 500\n"
                                    "size = [320, 240]\ndistortion = [-0.1, 0, 0, 0, 0]\n\n[[camera]]\nname = \"side\"\n"
                                    "calibration = \"c2.yml\"\n";
-  const auto cams = tools::load_rig(d / "rig.toml");
+  const auto cams = pipeline::load_rig(d / "rig.toml");
   REQUIRE(cams.size() == 2);
   CHECK(cams[0].width == 320);
   CHECK(cams[0].kc[0] == -0.1);
   CHECK((cams[0].centre() - Eigen::Vector3d(0, -3, 3)).norm() < 1e-9);
   CHECK(cams[1].name == "side");
-  CHECK((cams[1].centre() - tools::room_rig()[1].centre()).norm() < 1e-9);
+  CHECK((cams[1].centre() - pipeline::room_rig()[1].centre()).norm() < 1e-9);
   std::ofstream(d / "bad.toml") << "[[camera]]\nname = \"x\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nsize = [320, 240]\n";
-  CHECK_THROWS_WITH_AS(tools::load_rig(d / "bad.toml"), doctest::Contains("bad.toml:1:1: key 'camera[0].focal'"), Error);
+  CHECK_THROWS_WITH_AS(pipeline::load_rig(d / "bad.toml"), doctest::Contains("bad.toml:1:1: key 'camera[0].focal'"), Error);
   std::ofstream(d / "bad2.toml") << "[[camera]]\nname = \"x\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nfocal = 5\nsize = [3]\n";
-  CHECK_THROWS_WITH_AS(tools::load_rig(d / "bad2.toml"), doctest::Contains("size"), Error);
+  CHECK_THROWS_WITH_AS(pipeline::load_rig(d / "bad2.toml"), doctest::Contains("size"), Error);
   // The rig of an existing dataset.
-  tools::SynthOptions o;
+  pipeline::SynthOptions o;
   o.demo = true;
   o.frames = 1;
   o.rig = d / "rig.toml";
   o.out = d / "ds";
   o.background_frames = 0;
-  tools::make_dataset(o);
-  const auto again = tools::load_rig(d / "ds");
+  pipeline::make_dataset(o);
+  const auto again = pipeline::load_rig(d / "ds");
   REQUIRE(again.size() == 2);
   CHECK(again[0].width == 320);
 }
@@ -192,7 +192,8 @@ TEST_CASE("rigs: TOML cameras by look-at or calibration file, a dataset's camera
 TEST_CASE("mocap-synth as a user runs it: demo, help, progress, errors leave no output") {
   const auto d = test::scratch_dir("synth-cli");
   REQUIRE(run(fmt::format("--demo --out {} --frames 3 --seed 4", (d / "demo").string())) == 0);
-  CHECK(slurp("synth.log").find("3/3 frames") != std::string::npos);
+  CHECK(slurp("synth.log").find("render   3/3") != std::string::npos);  // piped: plain lines
+  CHECK(slurp("synth.log").find('\r') == std::string::npos);
   CHECK(slurp("synth.log").find("ms a frame") != std::string::npos);
   CHECK(Dataset::load(d / "demo").frames == 3);
   // Refuses to overwrite; --force replaces.

@@ -2,7 +2,7 @@
 // on a rendered frame (4 cameras, 640 x 480, a 3 x 3 x 2 m volume), 2 and 1 cm, 1 and 2 threads.
 #include "bench/carve_bench.h"
 
-#include "common/scene.h"
+#include "mocap/pipeline/scene.h"
 #include "mocap/carve/carver.h"
 #include "mocap/carve/reference.h"
 
@@ -29,9 +29,9 @@ struct Result {
 
 int run_carve_bench(const CarveBenchOptions& o) {
   const BodyModel body = BodyModel::load(o.body_file);
-  const auto cams = tools::room_rig();
+  const auto cams = pipeline::room_rig();
   if (!o.json) std::fprintf(stderr, "carve: rendering the frame ...\n");
-  const std::vector<cv::Mat> masks = tools::render_masks(body.varied(2024, 0.10), tools::walking_pose(body, 0.1, -0.2), cams);
+  const std::vector<cv::Mat> masks = pipeline::render_masks(body.varied(2024, 0.10), pipeline::walking_pose(body, 0.1, -0.2), cams);
   std::vector<Result> results;
   const int max_threads = std::min(2, tbb::info::default_concurrency());
   for (const double vs : {0.02, 0.01}) {

@@ -4,8 +4,9 @@
 // paper's model is measured beside the easy case.
 #include "bench/likelihood_bench.h"
 
-#include "common/scene.h"
-#include "common/tool_main.h"
+#include "mocap/pipeline/scene.h"
+#include "mocap/pipeline/tool_main.h"
+#include "mocap/bodytrack.h"
 #include "mocap/dataset.h"
 #include "mocap/evaluator.h"
 #include "mocap/likelihood/overlap_likelihood.h"
@@ -71,14 +72,14 @@ struct Result {
 
 void bench_body(const std::string& name, const BodyModel& body, const LikelihoodBenchOptions& o,
                 std::vector<Result>& results) {
-  const Eigen::VectorXd truth = tools::walking_pose(body);
-  const Eigen::MatrixXd poses = tools::perturbed_poses(body, truth, o.poses, 7);
+  const Eigen::VectorXd truth = pipeline::walking_pose(body);
+  const Eigen::MatrixXd poses = pipeline::perturbed_poses(body, truth, o.poses, 7);
   const Eigen::MatrixXd ref_poses = poses.leftCols(std::min<Eigen::Index>(o.reference_poses, poses.cols()));
   int parts = 0;
   for (const auto& l : body.links()) parts += l.shape.has_value();
   const int max_threads = std::min(2, tbb::info::default_concurrency());
   for (const double vs : {0.02, 0.01}) {
-    const VoxelGrid Z = tools::person_grid(body, truth, vs, 2024);
+    const VoxelGrid Z = pipeline::person_grid(body, truth, vs, 2024);
     likelihood::OverlapLikelihood fast(body, body.shbm());
     fast.set_grid(&Z);
     ReferenceLikelihood ref(fast);
@@ -112,7 +113,7 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
     bench_body(std::filesystem::path(file).stem().string(), BodyModel::load(file), o, results);
   if (!o.bodytrack_dir.empty()) {
     const auto shape = std::filesystem::path(o.bodytrack_dir) / "BodyShapeParameters.txt";
-    const BodyModel base = BodyModel::load(tools::config_dir() / "body" / "default.toml");
+    const BodyModel base = BodyModel::load(pipeline::config_dir() / "body" / "default.toml");
     bench_body("bodytrack", bodytrack_body(shape, base), o, results);
   }
   // Each body's rate beside the first body's at the same voxel size and threads.

@@ -58,16 +58,18 @@ struct LinkPose {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
 };
 
+/// The number of joints mocap reports (HumanEva's 15).
+inline constexpr std::size_t kJointCount = 15;
 /// The 15 HumanEva joints, in the order mocap reports them.
-inline constexpr std::array<std::string_view, 15> kJointNames = {
+inline constexpr std::array<std::string_view, kJointCount> kJointNames = {
     "pelvis", "thorax", "head",  "lshoulder", "lelbow", "lwrist", "rshoulder", "relbow",
     "rwrist", "lhip",   "lknee", "lankle",    "rhip",   "rknee",  "rankle"};
-using JointPositions = std::array<Eigen::Vector3d, 15>;
+using JointPositions = std::array<Eigen::Vector3d, kJointCount>;
 
 /// Per-axis factors on a body's kinematic vectors (see BodyModel::with_scales).
 struct BodyScales {
   std::vector<Eigen::Vector3d> offset;            // per link, on its offset in the parent's frame
-  std::array<Eigen::Vector3d, 15> site;           // per joint, on its place in its link's frame
+  std::array<Eigen::Vector3d, kJointCount> site;           // per joint, on its place in its link's frame
   std::vector<double> girth;                      // per link, on its shape's two cross semi-axes (x, y)
   static BodyScales ones(int links);
 };

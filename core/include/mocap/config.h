@@ -49,6 +49,16 @@ class Config {
   /// Keys of this table in document order.
   std::vector<std::string> keys() const;
 
+  /// A value read with get() (or get_in_range, get_choice): the key below this table, the value
+  /// in effect as TOML text, and whether the file gave it (else it is the default).
+  struct Setting {
+    std::string key, value;
+    bool given = false;
+  };
+  /// Every setting read so far below this table, in the order first read: what a component
+  /// (a filter plugin, say) actually runs with, defaults included.
+  std::vector<Setting> settings() const;
+
   /// Throws mocap::Error listing every key below this table that was never read.
   void check_unused() const;
 

@@ -18,6 +18,9 @@ namespace mocap {
 
 struct DatasetCamera {
   Camera camera;
+  std::filesystem::path calibration;  // the file the camera was read from
+  double cal_unit_scale = 0.001;      // metres per length unit of a .cal calibration
+  bool size_given = false;            // the image size is stated beside the calibration (not in it)
   std::optional<std::string> images;  // printf-style pattern of image files ("images/C1/%04d.png")
   std::optional<std::string> masks;   // same for foreground masks
   std::vector<std::filesystem::path> background;
@@ -43,31 +46,22 @@ struct Dataset {
   std::optional<std::filesystem::path> joints;        // CSV: frame, then <joint>_x/_y/_z in mm for the 15 joints
   std::optional<std::filesystem::path> angles;        // CSV: frame, then body DoFs (degrees, metres)
 
-  std::string layout = "mocap";     // "mocap" (dataset.toml) or "bodytrack"
-  std::optional<std::filesystem::path> body_shape;  // bodytrack's BodyShapeParameters.txt
+  std::optional<std::filesystem::path> body_shape;  // bodytrack's BodyShapeParameters.txt (mocap/bodytrack.h)
 
   /// Reads and checks dir/dataset.toml (calibrations are read and matched to image sizes). A
-  /// folder without dataset.toml in PARSEC bodytrack's layout is read by load_bodytrack().
+  /// folder without dataset.toml in PARSEC bodytrack's layout is read by read_bodytrack().
   static Dataset load(const std::filesystem::path& dir);
-  /// PARSEC bodytrack's layout (docs/dataset-format.md): CAM<c>/image%04d.bmp images,
-  /// FG<c>/image%04d.bmp masks, CALIB/Camera<c>.cal (Bouguet, millimetres), cameras counted
-  /// from 1 while CALIB/Camera<c>.cal exists; frames = the images of camera 1. The volume is
-  /// the floor between the cameras, 0.5 m in from them, up to 2.1 m.
-  static Dataset load_bodytrack(const std::filesystem::path& dir);
+  /// Writes dir/dataset.toml (atomically) that load() reads back as this dataset: every path
+  /// relative to `dir` where it lies inside it, every string escaped. `comment` (lines without
+  /// '#') heads the file. The calibration, image, mask and ground-truth files themselves are
+  /// the caller's.
+  void save(const std::filesystem::path& dir, const std::string& comment = {}) const;
 
   /// The file of camera c's frame f (0-based) for a pattern; empty if the camera has none.
   std::filesystem::path image_path(int camera, int frame) const;
   std::filesystem::path mask_path(int camera, int frame) const;
 };
 
-/// The proportions that bodytrack's BodyShapeParameters.txt gives (its 18 lengths, mm),
-/// applied to the links and joints of mocap's default body by name: torso, hips' width, thighs,
-/// shins, shoulders' width, upper arms, forearms, head (left and right averaged). Errors name
-/// the file and the line.
-BodyScales bodytrack_body_scales(const std::filesystem::path& shape_file, const BodyModel& body);
-/// `body` with those proportions and, as bodytrack models every part as a frustum,
-/// flat-ended super-ellipsoids (e1 = 0.4) that resemble them.
-BodyModel bodytrack_body(const std::filesystem::path& shape_file, const BodyModel& body);
 
 /// Writes the file name for frame `index` of a printf-style pattern with one integer field.
 std::string frame_file(const std::string& pattern, int index);

@@ -47,10 +47,4 @@ class Segmenter {
 /// The morphological clean-up alone (open, close, drop small blobs) of a 0/255 mask.
 cv::Mat clean_mask(const cv::Mat& mask, const SegmentationOptions& options);
 
-/// Reads an image file as 8-bit grey (or colour if `colour`), checking it decodes and, when
-/// width/height are given, has that size. Errors name the file.
-cv::Mat read_image(const std::filesystem::path& file, int width = 0, int height = 0, bool colour = false);
-/// A mask file: any non-zero pixel is foreground; returned as 0/255.
-cv::Mat read_mask(const std::filesystem::path& file, int width = 0, int height = 0);
-
 }  // namespace mocap::carve

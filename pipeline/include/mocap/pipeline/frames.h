@@ -1,0 +1,75 @@
+// The first two stages of a run: a frame source (what each camera saw at a frame) and the
+// segmentation that turns images into silhouette masks. Image and mask files are read here.
+#pragma once
+
+#include "mocap/carve/segmentation.h"
+#include "mocap/dataset.h"
+#include "mocap/log.h"
+
+#include <opencv2/core.hpp>
+
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+namespace mocap::pipeline {
+
+/// Reads an image file as 8-bit grey (or colour if `colour`), checking it decodes and, when
+/// width/height are given, has that size. Errors name the file.
+cv::Mat read_image(const std::filesystem::path& file, int width = 0, int height = 0, bool colour = false);
+/// A mask file: any non-zero pixel is foreground; returned as 0/255.
+cv::Mat read_mask(const std::filesystem::path& file, int width = 0, int height = 0);
+
+/// What every camera saw at one frame. A camera with neither image nor mask sits the frame out.
+struct FrameInput {
+  int frame = 0;
+  std::vector<cv::Mat> images;  // per camera: CV_8U grey, or empty
+  std::vector<cv::Mat> masks;   // per camera: CV_8U 0/255, or empty (the segmentation fills it)
+};
+
+/// Stage 1: the frames of a rig.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual int cameras() const = 0;
+  virtual int frames() const = 0;
+  /// Fills `in` with frame `f`. A camera whose frame is missing or unreadable is left empty,
+  /// with a warning on `log`; the run goes on with the others.
+  virtual void read(int f, FrameInput& in, Logger& log) = 0;
+  /// Seconds spent decoding so far.
+  virtual double decode_seconds() const = 0;
+};
+
+/// A dataset's image and mask files (docs/dataset-format.md). Masks are read where the
+/// dataset has them, images where it has no masks or `with_images` (for overlays).
+class DatasetFrames final : public FrameSource {
+ public:
+  DatasetFrames(const Dataset& dataset, bool with_images);
+  int cameras() const override { return int(ds_.cameras.size()); }
+  int frames() const override { return ds_.frames; }
+  void read(int f, FrameInput& in, Logger& log) override;
+  double decode_seconds() const override { return decode_; }
+  /// Whether frame f of camera c has an image (for overlays on frames without one read).
+  cv::Mat image(int camera, int frame) const;
+
+ private:
+  const Dataset& ds_;
+  bool with_images_;
+  double decode_ = 0;
+};
+
+/// Stage 2: background subtraction for the cameras that give images and no masks, each with
+/// its own model trained on the dataset's background plates.
+class Segmentation {
+ public:
+  Segmentation(const Dataset& dataset, const carve::SegmentationOptions& options);
+  /// Fills the masks that `in` lacks from its images.
+  void apply(FrameInput& in);
+  double seconds() const { return seconds_; }
+
+ private:
+  std::vector<carve::Segmenter> segmenters_;
+  double seconds_ = 0;
+};
+
+}  // namespace mocap::pipeline

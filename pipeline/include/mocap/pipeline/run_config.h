@@ -1,0 +1,48 @@
+// The run config of mocap-run (TOML), read once, checked whole: docs/run-config.md.
+#pragma once
+
+#include "mocap/bvh.h"
+
+#include "mocap/config.h"
+#include "mocap/carve/carver.h"
+#include "mocap/carve/segmentation.h"
+#include "mocap/likelihood/overlap_likelihood.h"
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace mocap::pipeline {
+
+struct RunConfig {
+  Config file = Config::empty();
+  std::filesystem::path body_file;              // [body] file
+  bool body_given = false;                      // [body] file was set (else a dataset's own body is used)
+  std::optional<std::filesystem::path> shbm_file;  // [body] shbm: another hierarchy
+  std::string filter;                           // [filter] type
+  Config filter_options = Config::empty();      // the [filter] table (the plugin reads it)
+  std::optional<std::filesystem::path> dataset; // [dataset] path
+  int frames = 0;                               // [run] frames (0: all)
+  std::uint64_t seed = 1;                       // [run] seed
+  int threads = 0;                              // [run] threads (0: all cores)
+  int iterations = 1;                           // [run] iterations: filter steps per frame (a fit of a few frames)
+  likelihood::LikelihoodOptions likelihood;     // [likelihood]
+  carve::CarveOptions carve;                    // [carve]
+  carve::SegmentationOptions segmentation;      // [segmentation]
+  int overlay_every = 25;                       // [output] overlay_every (0: no overlays)
+  int diagnostics_every = 0;                    // [output] diagnostics_every: masks and the carved hull (0: none)
+  BvhNames bvh_names = BvhNames::Mocap;         // [output] bvh_names: "mocap" or "cmu" (motion.bvh's joint names)
+  double voxel_size = 0.02;                     // [demo] voxel_size
+};
+
+/// Reads the run config; relative paths are taken from the config file's folder, and a body
+/// file path without a folder is looked up in the shipped configs/body/ too.
+/// `sets` are "section.key=value" overrides (mocap-run --set), applied before anything is read.
+RunConfig read_run_config(const std::filesystem::path& file, const std::vector<std::string>& sets = {});
+/// The shortcut `--dataset DIR --filter NAME`: defaults for everything else, but `sets`.
+RunConfig shortcut_run_config(const std::filesystem::path& dataset, const std::string& filter,
+                              const std::vector<std::string>& sets = {});
+
+}  // namespace mocap::pipeline

@@ -1,0 +1,47 @@
+// metrics.json, the summary of one mocap-run: written and read by this type alone (mocap-run
+// writes it, mocap-eval and mocap-run's own summary read it), through nlohmann::json, so that
+// every name in it (filter, cameras) is escaped and every reader sees the same keys.
+// The keys and their units: docs/metrics.md.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mocap::pipeline {
+
+struct RunMetrics {
+  std::string filter;
+  int frames = 0;
+  bool interrupted = false;
+  double fps = 0, fps_whole_run = 0;  // frames per second: tracking alone; the whole run but decoding and writing
+  std::int64_t evaluations_per_frame = 0;
+  // Against ground truth, when the dataset has it (joint positions; joint angles).
+  std::optional<double> mean_joint_error_mm, std_joint_error_mm, mean_angle_error_deg, std_angle_error_deg;
+  std::vector<std::pair<std::string, double>> per_joint_error_mm;  // in kJointNames order
+  std::vector<double> frame_joint_error_mm, frame_angle_error_deg;
+  // The model's silhouette against each camera's mask, on the frames with overlays.
+  std::vector<std::pair<std::string, double>> silhouette_iou;
+  std::optional<double> mean_silhouette_iou;
+  // The filter steps alone.
+  std::int64_t filter_steps = 0, evaluations_per_step = 0;
+  double seconds_per_step = 0, tracker_evaluations_per_s = 0, likelihood_share_of_steps = 0;
+  struct Seconds {
+    double decode = 0, segment = 0, carve = 0, track = 0;
+  } seconds;
+
+  /// The JSON text (figures rounded as documented: mm, deg and frames/s to 0.001, IoU and
+  /// shares to 0.0001).
+  std::string to_json() const;
+  /// Parses metrics.json text; `source` names it in errors.
+  static RunMetrics from_json(const std::string& text, const std::string& source);
+  /// Written atomically (a reader never sees half a file).
+  void write(const std::filesystem::path& file) const;
+  /// Throws mocap::Error naming the file when it is missing, not JSON, or lacks a key.
+  static RunMetrics read(const std::filesystem::path& file);
+};
+
+}  // namespace mocap::pipeline

@@ -1,0 +1,55 @@
+// One mocap-run, set up from its run config: the dataset (the built-in demo rendered first
+// when the config names none), the body at the dataset's frame rate, the hierarchy, and the
+// filter plugin; then the pipeline into an output folder.
+#pragma once
+
+#include "mocap/body_model.h"
+#include "mocap/dataset.h"
+#include "mocap/log.h"
+#include "mocap/pipeline/pipeline.h"
+#include "mocap/pipeline/run_config.h"
+#include "mocap/plugin_loader.h"
+#include "mocap/shbm.h"
+
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+namespace mocap::pipeline {
+
+class Session {
+ public:
+  /// `config_name` names the config in the banner; `out` is the output folder (empty: under
+  /// mocap-out/, named after the dataset; the demo's dataset goes beside it as <out>-dataset).
+  Session(RunConfig rc, std::string config_name, const std::filesystem::path& out, Logger& log);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  /// What will run, as it will run: the body, the hierarchy, the filter with every option it
+  /// read (given or default), the seed and threads, the dataset and the output folder.
+  std::string banner() const;
+  /// The pipeline with the standard sinks.
+  PipelineResult run(const std::atomic<bool>& stop);
+  /// One paragraph after a run: where the outputs are, the run's speed and where the time went,
+  /// and the errors against ground truth when the dataset has it.
+  std::string summary(const PipelineResult& r) const;
+
+  const Dataset& dataset() const { return *dataset_; }
+  const BodyModel& body() const { return *body_; }
+  const std::filesystem::path& out() const { return out_; }
+
+ private:
+  RunConfig rc_;
+  std::string config_name_;
+  Logger& log_;
+  std::filesystem::path out_;
+  std::unique_ptr<Dataset> dataset_;
+  std::unique_ptr<BodyModel> body_;
+  std::unique_ptr<Shbm> shbm_;
+  PluginLoader loader_;
+  std::unique_ptr<FilterHandle> filter_;
+};
+
+}  // namespace mocap::pipeline

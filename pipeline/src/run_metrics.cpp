@@ -1,0 +1,131 @@
+#include "mocap/pipeline/run_metrics.h"
+
+#include "mocap/atomic_file.h"
+#include "mocap/error.h"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <string>
+#include <fstream>
+#include <sstream>
+
+namespace mocap::pipeline {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+// v to `decimals` places, as the nearest double to that decimal (so that it prints as one).
+double round_to(double v, int decimals) { return std::isfinite(v) ? std::stod(fmt::format("{:.{}f}", v, decimals)) : v; }
+double r3(double v) { return round_to(v, 3); }
+double r4(double v) { return round_to(v, 4); }
+
+json named(const std::vector<std::pair<std::string, double>>& v, double (*round)(double)) {
+  json o = json::object();
+  for (const auto& [k, x] : v) o[k] = round(x);
+  return o;
+}
+
+std::vector<std::pair<std::string, double>> named_from(const json& o) {
+  std::vector<std::pair<std::string, double>> v;
+  for (auto it = o.begin(); it != o.end(); ++it) v.emplace_back(it.key(), it.value().get<double>());
+  return v;
+}
+
+}  // namespace
+
+std::string RunMetrics::to_json() const {
+  json j;
+  j["filter"] = filter;
+  j["frames"] = frames;
+  j["interrupted"] = interrupted;
+  j["fps"] = round_to(fps, 2);
+  j["fps_whole_run"] = round_to(fps_whole_run, 2);
+  j["evaluations_per_frame"] = evaluations_per_frame;
+  if (mean_joint_error_mm) {
+    j["mean_joint_error_mm"] = r3(*mean_joint_error_mm);
+    j["std_joint_error_mm"] = r3(std_joint_error_mm.value_or(NAN));
+    j["per_joint_error_mm"] = named(per_joint_error_mm, r3);
+  }
+  if (mean_angle_error_deg) {
+    j["mean_angle_error_deg"] = r3(*mean_angle_error_deg);
+    j["std_angle_error_deg"] = r3(std_angle_error_deg.value_or(NAN));
+  }
+  auto list = [](const std::vector<double>& v) {
+    json a = json::array();
+    for (const double x : v) a.push_back(r3(x));
+    return a;
+  };
+  if (!frame_joint_error_mm.empty()) j["frame_joint_error_mm"] = list(frame_joint_error_mm);
+  if (!frame_angle_error_deg.empty()) j["frame_angle_error_deg"] = list(frame_angle_error_deg);
+  if (mean_silhouette_iou) {
+    j["silhouette_iou"] = named(silhouette_iou, r4);
+    j["mean_silhouette_iou"] = r4(*mean_silhouette_iou);
+  }
+  j["filter_steps"] = filter_steps;
+  j["seconds_per_step"] = round_to(seconds_per_step, 6);
+  j["evaluations_per_step"] = evaluations_per_step;
+  j["tracker_evaluations_per_s"] = round_to(tracker_evaluations_per_s, 1);
+  j["likelihood_share_of_steps"] = r4(likelihood_share_of_steps);
+  j["seconds"] = {{"decode", r3(seconds.decode)}, {"segment", r3(seconds.segment)}, {"carve", r3(seconds.carve)},
+                  {"track", r3(seconds.track)}};
+  // Invalid UTF-8 in a name (a camera named by bytes) is replaced, not a reason to fail a run.
+  return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+RunMetrics RunMetrics::from_json(const std::string& text, const std::string& source) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number too large
+    throw Error(fmt::format("{}: not valid JSON ({})", source, e.what()));
+  }
+  RunMetrics m;
+  try {
+    m.filter = j.at("filter").get<std::string>();
+    m.frames = j.at("frames").get<int>();
+    m.interrupted = j.at("interrupted").get<bool>();
+    m.fps = j.at("fps").get<double>();
+    m.fps_whole_run = j.at("fps_whole_run").get<double>();
+    m.evaluations_per_frame = j.at("evaluations_per_frame").get<std::int64_t>();
+    auto opt = [&](const char* key) -> std::optional<double> {
+      if (!j.contains(key) || j[key].is_null()) return std::nullopt;
+      return j[key].get<double>();
+    };
+    m.mean_joint_error_mm = opt("mean_joint_error_mm");
+    m.std_joint_error_mm = opt("std_joint_error_mm");
+    m.mean_angle_error_deg = opt("mean_angle_error_deg");
+    m.std_angle_error_deg = opt("std_angle_error_deg");
+    if (j.contains("per_joint_error_mm")) m.per_joint_error_mm = named_from(j["per_joint_error_mm"]);
+    if (j.contains("frame_joint_error_mm")) m.frame_joint_error_mm = j["frame_joint_error_mm"].get<std::vector<double>>();
+    if (j.contains("frame_angle_error_deg")) m.frame_angle_error_deg = j["frame_angle_error_deg"].get<std::vector<double>>();
+    if (j.contains("silhouette_iou")) m.silhouette_iou = named_from(j["silhouette_iou"]);
+    m.mean_silhouette_iou = opt("mean_silhouette_iou");
+    m.filter_steps = j.value("filter_steps", std::int64_t(0));
+    m.seconds_per_step = j.value("seconds_per_step", 0.0);
+    m.evaluations_per_step = j.value("evaluations_per_step", std::int64_t(0));
+    m.tracker_evaluations_per_s = j.value("tracker_evaluations_per_s", 0.0);
+    m.likelihood_share_of_steps = j.value("likelihood_share_of_steps", 0.0);
+    if (j.contains("seconds")) {
+      const json& s = j["seconds"];
+      m.seconds = {s.value("decode", 0.0), s.value("segment", 0.0), s.value("carve", 0.0), s.value("track", 0.0)};
+    }
+  } catch (const json::exception& e) {
+    throw Error(fmt::format("{}: not a mocap-run metrics file ({})", source, e.what()));
+  }
+  return m;
+}
+
+void RunMetrics::write(const std::filesystem::path& file) const { write_text_atomically(file, to_json()); }
+
+RunMetrics RunMetrics::read(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot be read", file.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return from_json(ss.str(), file.string());
+}
+
+}  // namespace mocap::pipeline
