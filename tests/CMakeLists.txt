@@ -69,3 +69,10 @@ endif()
 add_dependencies(test_tools test_disk_full test_plugins_bad mocap-run mocap-synth mocap-eval mocap-bench mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
 
 add_subdirectory(fuzz)
+
+# The code follows .clang-format (scripts/format.sh formats it).
+find_program(MOCAP_CLANG_FORMAT clang-format)
+if(MOCAP_CLANG_FORMAT)
+  add_test(NAME format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/format.sh --check WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(format PROPERTIES ENVIRONMENT "CLANG_FORMAT=${MOCAP_CLANG_FORMAT}")
+endif()

@@ -25,12 +25,15 @@ int main(int argc, char** argv) {
     const auto bodytrack = mocap::pipeline::config_dir().parent_path().parent_path() / "shared" / "data" /
                            "bodytrack-sequenceB" / "sequenceB_1";
     if (std::filesystem::exists(bodytrack / "BodyShapeParameters.txt")) lo.bodytrack_dir = bodytrack.string();
-    auto* lik = app.add_subcommand("likelihood", "poses scored per second, fast vs reference, 2 and 1 cm, 1 and 2 threads");
+    auto* lik =
+        app.add_subcommand("likelihood", "poses scored per second, fast vs reference, 2 and 1 cm, 1 and 2 threads");
     lik->add_flag("--json", lo.json, "print one JSON object");
     lik->add_option("--poses", lo.poses, "distinct poses scored")->check(CLI::Range(16, 1 << 20));
-    lik->add_option("--reference-poses", lo.reference_poses, "poses scored by the reference")->check(CLI::Range(1, 1 << 16));
+    lik->add_option("--reference-poses", lo.reference_poses, "poses scored by the reference")
+        ->check(CLI::Range(1, 1 << 16));
     lik->add_option("--seconds", lo.seconds, "minimum time per measurement")->check(CLI::Range(0.05, 600.0));
-    lik->add_option("--body", lo.body_files, "body file (repeat for several; default: default.toml and superellipsoid.toml)")
+    lik->add_option("--body", lo.body_files,
+                    "body file (repeat for several; default: default.toml and superellipsoid.toml)")
         ->check(CLI::ExistingFile);
     lik->add_option("--bodytrack", lo.bodytrack_dir,
                     "a PARSEC bodytrack sequence folder: also score the body mocap builds for it (default: the shared "
@@ -38,7 +41,8 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingDirectory);
     mocap::bench::CarveBenchOptions co;
     co.body_file = default_bodies.front();
-    auto* carve = app.add_subcommand("carve", "frames carved per second, Embree vs brute force, 2 and 1 cm, 1 and 2 threads");
+    auto* carve =
+        app.add_subcommand("carve", "frames carved per second, Embree vs brute force, 2 and 1 cm, 1 and 2 threads");
     carve->add_flag("--json", co.json, "print one JSON object");
     carve->add_option("--seconds", co.seconds, "minimum time per measurement")->check(CLI::Range(0.05, 600.0));
     try {

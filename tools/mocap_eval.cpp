@@ -33,9 +33,11 @@ int main(int argc, char** argv) {
     o.out = out;
     o.mocap_run = mocap_run.empty() ? std::filesystem::canonical("/proc/self/exe").parent_path() / "mocap-run"
                                     : std::filesystem::path(mocap_run);
-    if (!std::filesystem::exists(o.mocap_run)) throw mocap::Error(fmt::format("{}: mocap-run not found", o.mocap_run.string()));
+    if (!std::filesystem::exists(o.mocap_run))
+      throw mocap::Error(fmt::format("{}: mocap-run not found", o.mocap_run.string()));
     bool root = true;
-    const int failed = pipeline::launched_by_mpi() ? pipeline::run_suite_mpi(suite, o, argc, argv, root) : pipeline::run_suite(suite, o);
+    const int failed = pipeline::launched_by_mpi() ? pipeline::run_suite_mpi(suite, o, argc, argv, root)
+                                                   : pipeline::run_suite(suite, o);
     if (!root) return failed ? pipeline::kBadInput : pipeline::kOk;
     fmt::print("mocap-eval: {} written (results.json, results.md, plots){}\n", out,
                failed ? fmt::format("; {} runs failed (listed in results.md)", failed) : "");

@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
     app.add_option("--threads,-j", threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
     app.add_option("--seed", seed, "random seed (overrides [run] seed)");
     app.add_option("--set", sets, "override a config key, section.key=value (TOML value; repeatable)");
-    app.add_option("--frames", frames, "frames to track (overrides [run] frames; 0: all)")->check(CLI::Range(0, 10'000'000));
+    app.add_option("--frames", frames, "frames to track (overrides [run] frames; 0: all)")
+        ->check(CLI::Range(0, 10'000'000));
     app.add_option("--bvh-names", bvh_names, "motion.bvh's joint names: mocap or cmu (overrides [output] bvh_names)")
         ->check(CLI::IsMember({"mocap", "cmu"}));
     try {
@@ -83,7 +84,8 @@ int main(int argc, char** argv) {
     pipeline::RunConfig rc;
     if (!dataset.empty() && !config.empty()) {
       // A run config on another dataset (what mocap-eval does): --dataset replaces [dataset] path.
-      if (demo || !filter_name.empty()) return usage("--config with --dataset takes the filter from the config, not --filter or --demo");
+      if (demo || !filter_name.empty())
+        return usage("--config with --dataset takes the filter from the config, not --filter or --demo");
       rc = pipeline::read_run_config(config, sets);
       rc.dataset = dataset;
     } else if (!dataset.empty()) {
@@ -91,7 +93,8 @@ int main(int argc, char** argv) {
       rc = pipeline::shortcut_run_config(dataset, filter_name.empty() ? "hsapf" : filter_name, sets);
       name = "--dataset " + dataset;
     } else {
-      if (!filter_name.empty()) return usage("--filter goes with --dataset (a run config names its filter in [filter] type)");
+      if (!filter_name.empty())
+        return usage("--filter goes with --dataset (a run config names its filter in [filter] type)");
       if (demo) name = (pipeline::config_dir() / "demo.toml").string();
       if (name.empty()) return usage("give --config FILE, --dataset DIR or --demo (see --help)");
       rc = pipeline::read_run_config(name, sets);

@@ -34,16 +34,19 @@ int main(int argc, char** argv) {
     app.add_option("--bvh-fps", bvh_fps, "the BVH's true frame rate (CMU's files say 30, were captured at 120)")
         ->check(CLI::Range(1.0, 10000.0));
     app.add_option("--fps", fps, "output frame rate (takes every n-th BVH frame)")->check(CLI::Range(1.0, 10000.0));
-    app.add_option("--unit-scale", unit_scale, "metres per BVH length unit (default 0.056444, CMU)")->check(CLI::Range(1e-6, 1e3));
+    app.add_option("--unit-scale", unit_scale, "metres per BVH length unit (default 0.056444, CMU)")
+        ->check(CLI::Range(1e-6, 1e3));
     app.add_option("--rig", rig, "camera rig: a rig TOML or a dataset folder (default: the 4-camera room)")
         ->check(CLI::ExistingPath);
     app.add_option("--body", body, "the tracker's body model to retarget to (default configs/body/default.toml)")
         ->check(CLI::ExistingFile);
     app.add_option("--seed", seed, "seed of the subject's shapes, the noise and the calibration error");
-    app.add_option("--noise", noise, "TOML file with a [noise] table (masks and calibration)")->check(CLI::ExistingFile);
+    app.add_option("--noise", noise, "TOML file with a [noise] table (masks and calibration)")
+        ->check(CLI::ExistingFile);
     app.add_option("--variation", variation, "how much the subject's shapes differ from the model (0.15 = 15%)")
         ->check(CLI::Range(0.0, 0.5));
-    app.add_option("--sensor-noise", sensor_noise, "image noise, grey levels (default 2.5)")->check(CLI::Range(0.0, 100.0));
+    app.add_option("--sensor-noise", sensor_noise, "image noise, grey levels (default 2.5)")
+        ->check(CLI::Range(0.0, 100.0));
     app.add_flag("--no-images", no_images, "write masks only");
     app.add_flag("--force", force, "replace an existing output folder");
     app.add_option("--threads", threads, "threads (default: all cores)")->check(CLI::Range(1, 1024));

@@ -43,8 +43,8 @@ void CarveOptions::validate(int cameras) const {
 namespace {
 
 constexpr unsigned kCone = 0, kFrustum = 1, kShadow = 2;
-constexpr double kFar = 100.0;       // metres: static cones end far beyond any capture volume
-constexpr double kMinDepth = 0.05;   // metres: parts of a column nearer the camera plane are not seen
+constexpr double kFar = 100.0;      // metres: static cones end far beyond any capture volume
+constexpr double kMinDepth = 0.05;  // metres: parts of a column nearer the camera plane are not seen
 
 struct Hit {
   float t;
@@ -241,9 +241,7 @@ class PolygonTest {
   struct Edge {
     Eigen::Vector2d a, b;
   };
-  int bucket(double y) const {
-    return std::clamp(int((y - y0_) * inv_h_), 0, int(buckets_.size()) - 1);
-  }
+  int bucket(double y) const { return std::clamp(int((y - y0_) * inv_h_), 0, int(buckets_.size()) - 1); }
   std::vector<Edge> edges_;
   std::vector<std::vector<unsigned>> buckets_;
   double y0_ = 0, inv_h_ = 0;
@@ -337,7 +335,8 @@ int cast_segment(RTCScene scene, Scratch& s, const Eigen::Vector3d& from, const 
   rh.ray.mask = ~0u;
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(scene, &ctx.ctx, &rh);
-  if (ctx.n > ctx.cap) throw Error(fmt::format("carve: camera {}: more than {} surface crossings on one column", who, ctx.cap));
+  if (ctx.n > ctx.cap)
+    throw Error(fmt::format("carve: camera {}: more than {} surface crossings on one column", who, ctx.cap));
   Hit* h = ctx.hits;
   std::sort(h, h + ctx.n, [](const Hit& a, const Hit& b) { return a.t < b.t || (a.t == b.t && a.geom < b.geom); });
   int n = 0;
@@ -414,9 +413,10 @@ struct SilhouetteCarver::Impl {
     }
     if (!ok_up && !ok_down) {
       rtcReleaseScene(scene);
-      throw Error(fmt::format("camera {}: sees the whole vertical extent above and below the volume; "
-                              "column carving needs one end out of view",
-                              cam.name));
+      throw Error(
+          fmt::format("camera {}: sees the whole vertical extent above and below the volume; "
+                      "column carving needs one end out of view",
+                      cam.name));
     }
     const double start = ok_up ? up : down, stop = ok_up ? g.origin().z() - 1.0 : g.max_corner().z() + 1.0;
     c.seen.assign(std::size_t(g.nx()) * std::size_t(g.ny()) * std::size_t(wpr), 0);
@@ -427,7 +427,8 @@ struct SilhouetteCarver::Impl {
           const Eigen::Vector3d base = g.centre(ix, iy, 0);
           // Whether the start is hidden, so that crossing the shadow volumes toggles from there.
           bool hidden = occ.blocked({base.x(), base.y(), start}, c.centre);
-          const int n = cast_segment(scene, s, {base.x(), base.y(), start}, {base.x(), base.y(), stop}, cam.name.c_str());
+          const int n =
+              cast_segment(scene, s, {base.x(), base.y(), start}, {base.x(), base.y(), stop}, cam.name.c_str());
           std::uint64_t* row = c.seen.data() + g.row_offset(ix, iy);
           bool in_view = false;
           double z_prev = start;
@@ -464,7 +465,8 @@ SilhouetteCarver::SilhouetteCarver(std::vector<Camera> cameras, const VoxelGrid&
   const double pad = 2 * g.voxel_size();
   I.z_bottom = g.origin().z() - pad;
   I.z_top = g.max_corner().z() + pad;
-  const Eigen::Vector3d lo = g.origin() - Eigen::Vector3d::Constant(pad), hi = g.max_corner() + Eigen::Vector3d::Constant(pad);
+  const Eigen::Vector3d lo = g.origin() - Eigen::Vector3d::Constant(pad),
+                        hi = g.max_corner() + Eigen::Vector3d::Constant(pad);
   for (auto& cam : cameras) {
     cam.validate(fmt::format("camera {}", cam.name));
     if (cam.width <= 0 || cam.height <= 0) throw Error(fmt::format("camera {}: image size unknown", cam.name));
@@ -485,8 +487,8 @@ SilhouetteCarver::SilhouetteCarver(std::vector<Camera> cameras, const VoxelGrid&
     c.w_hi = 1.0 / zmin * (1 + 1e-6);
     I.compute_seen(c, occluders);
     if (std::all_of(c.seen.begin(), c.seen.end(), [](std::uint64_t w) { return w == 0; }))
-      I.notes.push_back(fmt::format("camera {}: sees none of the volume (behind it, or looking away); it takes no part",
-                                    cam.name));
+      I.notes.push_back(
+          fmt::format("camera {}: sees none of the volume (behind it, or looking away); it takes no part", cam.name));
     I.camera_list.push_back(cam);
     I.cams.push_back(std::move(c));
   }
@@ -510,7 +512,8 @@ CarveReport SilhouetteCarver::carve(const std::vector<cv::Mat>& masks, VoxelGrid
     if (!m.empty() && (m.cols != cam.width || m.rows != cam.height))
       throw Error(fmt::format("camera {}: mask is {}x{} but the calibration says {}x{}", cam.name, m.cols, m.rows,
                               cam.width, cam.height));
-    if (!m.empty() && m.type() != CV_8UC1) throw Error(fmt::format("camera {}: mask must be 8-bit, one channel", cam.name));
+    if (!m.empty() && m.type() != CV_8UC1)
+      throw Error(fmt::format("camera {}: mask must be 8-bit, one channel", cam.name));
   }
   // Per camera: the silhouette's cone over the padded slab, and its xy box there.
   std::vector<std::string> notes(I.cams.size());
@@ -591,7 +594,8 @@ CarveReport SilhouetteCarver::carve(const std::vector<cv::Mat>& masks, VoxelGrid
           // the column's ends there, its start status from the polygons themselves, then a
           // toggle at each crossing of the prism's walls.
           std::fill(s.fg.begin(), s.fg.end(), 0);
-          Eigen::Vector3d A = c.cam.to_camera({xy.x(), xy.y(), I.z_top}), B = c.cam.to_camera({xy.x(), xy.y(), I.z_bottom});
+          Eigen::Vector3d A = c.cam.to_camera({xy.x(), xy.y(), I.z_top}),
+                          B = c.cam.to_camera({xy.x(), xy.y(), I.z_bottom});
           double za = I.z_top, zb = I.z_bottom;
           const bool in_front = A.z() >= kMinDepth || B.z() >= kMinDepth;
           if (in_front && (A.z() < kMinDepth || B.z() < kMinDepth)) {  // clip to the seen side of the camera
@@ -606,7 +610,8 @@ CarveReport SilhouetteCarver::carve(const std::vector<cv::Mat>& masks, VoxelGrid
               zb = zp;
             }
           }
-          const Eigen::Vector3d Pa(A.x() / A.z(), A.y() / A.z(), 1 / A.z()), Pb(B.x() / B.z(), B.y() / B.z(), 1 / B.z());
+          const Eigen::Vector3d Pa(A.x() / A.z(), A.y() / A.z(), 1 / A.z()),
+              Pb(B.x() / B.z(), B.y() / B.z(), 1 / B.z());
           bool in_sil = in_front && c.polygons.inside(Pa.head<2>());
           const int n = in_front ? cast_segment(c.scene, s, Pa, Pb, c.cam.name.c_str()) : 0;
           double z_prev = za;

@@ -28,8 +28,8 @@ long pixel_of(const Camera& c, const Eigen::Vector3d& p) {
 
 }  // namespace
 
-void reference_carve(const std::vector<Camera>& cams, const std::vector<cv::Mat>& masks, const std::vector<Mesh>& occluders,
-                     const CarveOptions& o, VoxelGrid& out) {
+void reference_carve(const std::vector<Camera>& cams, const std::vector<cv::Mat>& masks,
+                     const std::vector<Mesh>& occluders, const CarveOptions& o, VoxelGrid& out) {
   o.validate(int(cams.size()));
   if (masks.size() != cams.size()) throw Error("reference carve: one mask per camera is needed");
   const OccluderScene occ(occluders);
@@ -39,19 +39,19 @@ void reference_carve(const std::vector<Camera>& cams, const std::vector<cv::Mat>
   std::vector<std::vector<Eigen::Vector2i>> kept(std::size_t(g.nz()));
   arena.execute([&] {
     tbb::parallel_for(0, g.nz(), [&](int z) {
-  for (int y = 0; y < g.ny(); ++y)
-      for (int x = 0; x < g.nx(); ++x) {
-        const Eigen::Vector3d p = g.centre(x, y, z);
-        int seeing = 0, against = 0;
-        for (std::size_t c = 0; c < cams.size(); ++c) {
-          if (masks[c].empty()) continue;
-          const long px = pixel_of(cams[c], p);
-          if (px < 0 || occ.blocked(p, cams[c].centre())) continue;
-          ++seeing;
-          against += masks[c].data[px] == 0;
+      for (int y = 0; y < g.ny(); ++y)
+        for (int x = 0; x < g.nx(); ++x) {
+          const Eigen::Vector3d p = g.centre(x, y, z);
+          int seeing = 0, against = 0;
+          for (std::size_t c = 0; c < cams.size(); ++c) {
+            if (masks[c].empty()) continue;
+            const long px = pixel_of(cams[c], p);
+            if (px < 0 || occ.blocked(p, cams[c].centre())) continue;
+            ++seeing;
+            against += masks[c].data[px] == 0;
+          }
+          if (seeing >= o.min_views && against <= o.tolerance) kept[std::size_t(z)].emplace_back(x, y);
         }
-        if (seeing >= o.min_views && against <= o.tolerance) kept[std::size_t(z)].emplace_back(x, y);
-      }
     });
   });
   for (int z = 0; z < g.nz(); ++z)
@@ -79,7 +79,8 @@ VoxelGrid boundary_voxels(const std::vector<Camera>& cams, const std::vector<cv:
         for (std::size_t c = 0; c < cams.size(); ++c) {
           if (masks[c].empty() || cams[c].to_camera(p).z() <= 0) continue;
           const Eigen::Vector2d px = cams[c].project(p);
-          const double border = std::min({px.x() + 0.5, px.y() + 0.5, cams[c].width - 0.5 - px.x(), cams[c].height - 0.5 - px.y()});
+          const double border =
+              std::min({px.x() + 0.5, px.y() + 0.5, cams[c].width - 0.5 - px.x(), cams[c].height - 0.5 - px.y()});
           if (border < -pixels) continue;  // well outside: not seen
           bool near = std::abs(border) <= pixels;
           if (!near) {

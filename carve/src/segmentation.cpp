@@ -25,7 +25,8 @@ void SegmentationOptions::validate() const {
   if (!(var_threshold > 0)) throw Error("segmentation: var_threshold must be > 0");
   if (learning_rate != -1.0 && !(learning_rate >= 0 && learning_rate <= 1))
     throw Error("segmentation: learning_rate must be -1 (automatic) or lie in [0, 1]");
-  if (open_radius < 0 || close_radius < 0 || min_blob_area < 0) throw Error("segmentation: radii and areas must be >= 0");
+  if (open_radius < 0 || close_radius < 0 || min_blob_area < 0)
+    throw Error("segmentation: radii and areas must be >= 0");
 }
 
 Segmenter::Segmenter(SegmentationOptions options) : options_(options) {

@@ -29,7 +29,8 @@ std::vector<std::vector<cv::Point2d>> silhouette_polygons(const cv::Mat& mask) {
     if (simple.size() < 3) {
       // A one- or two-pixel blob: keep it as the small square it covers.
       cv::Rect r = cv::boundingRect(c);
-      simple = {{r.x, r.y}, {r.x + r.width - 1, r.y}, {r.x + r.width - 1, r.y + r.height - 1}, {r.x, r.y + r.height - 1}};
+      simple = {
+          {r.x, r.y}, {r.x + r.width - 1, r.y}, {r.x + r.width - 1, r.y + r.height - 1}, {r.x, r.y + r.height - 1}};
       if (r.width == 1 && r.height == 1) simple = {{r.x, r.y}, {r.x + 1, r.y}, {r.x + 1, r.y + 1}, {r.x, r.y + 1}};
     }
     std::vector<cv::Point2d> poly;

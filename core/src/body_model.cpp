@@ -97,8 +97,10 @@ BodyModel BodyModel::from_config(const Config& cfg) {
   const Config jc = cfg.table("joints");
   for (std::size_t j = 0; j < kJointNames.size(); ++j) {
     const std::string jn(kJointNames[j]);
-    if (!jc.has(jn)) jc.fail(jn, "every HumanEva joint must be placed (pelvis, thorax, head, shoulders, elbows, "
-                                 "wrists, hips, knees, ankles)");
+    if (!jc.has(jn))
+      jc.fail(jn,
+              "every HumanEva joint must be placed (pelvis, thorax, head, shoulders, elbows, "
+              "wrists, hips, knees, ankles)");
     const Config one = jc.table(jn);
     JointSite s;
     s.name = jn;
@@ -187,7 +189,8 @@ BodyModel BodyModel::at_frame_rate(double fps) const {
 BodyModel BodyModel::with_shape_exponents(int link, double e1, double e2) const {
   if (link < 0 || link >= link_count() || !links_[std::size_t(link)].shape)
     throw Error(fmt::format("body '{}': link {} has no shape", name_, link));
-  if (!(e1 > 0 && e1 <= 2 && e2 > 0 && e2 <= 2)) throw Error(fmt::format("exponents [{}, {}] must lie in (0, 2]", e1, e2));
+  if (!(e1 > 0 && e1 <= 2 && e2 > 0 && e2 <= 2))
+    throw Error(fmt::format("exponents [{}, {}] must lie in (0, 2]", e1, e2));
   BodyModel b = *this;
   b.links_[std::size_t(link)].shape->e1 = e1;
   b.links_[std::size_t(link)].shape->e2 = e2;
@@ -204,14 +207,16 @@ BodyScales BodyScales::ones(int links) {
 
 BodyModel BodyModel::with_scales(const BodyScales& scales, std::string name) const {
   if (scales.offset.size() != links_.size())
-    throw Error(fmt::format("{} link scales given, body '{}' has {} links", scales.offset.size(), name_, links_.size()));
+    throw Error(
+        fmt::format("{} link scales given, body '{}' has {} links", scales.offset.size(), name_, links_.size()));
   auto check = [](const Eigen::Vector3d& s) {
     if (!(s.minCoeff() > 0 && s.allFinite())) throw Error("body scales must be positive and finite");
   };
   for (const auto& s : scales.offset) check(s);
   for (const auto& s : scales.site) check(s);
   if (!scales.girth.empty() && scales.girth.size() != links_.size())
-    throw Error(fmt::format("{} girth factors given, body '{}' has {} links", scales.girth.size(), name_, links_.size()));
+    throw Error(
+        fmt::format("{} girth factors given, body '{}' has {} links", scales.girth.size(), name_, links_.size()));
   for (const double g : scales.girth)
     if (!(g > 0 && std::isfinite(g))) throw Error("body girth factors must be positive and finite");
   BodyModel b = *this;
@@ -328,8 +333,9 @@ void BodyModel::save(const std::filesystem::path& file) const {
     }
     return out + "\"";
   };
-  std::string t = fmt::format("# Written by mocap (BodyModel::save); format: docs/body-model.md.\nname = {}\nmotion_fps = {}\n",
-                              quoted(name_), motion_fps_);
+  std::string t =
+      fmt::format("# Written by mocap (BodyModel::save); format: docs/body-model.md.\nname = {}\nmotion_fps = {}\n",
+                  quoted(name_), motion_fps_);
   for (const Link& l : links_) {
     t += fmt::format("\n[[link]]\nname = {}\n", quoted(l.name));
     if (l.parent >= 0) t += fmt::format("parent = {}\n", quoted(links_[std::size_t(l.parent)].name));
@@ -341,7 +347,8 @@ void BodyModel::save(const std::filesystem::path& file) const {
         static constexpr const char* kAxis[] = {"tx", "ty", "tz", "x", "y", "z"};
         const double unit = dof.rotational() ? 180.0 / std::numbers::pi : 1.0;
         t += fmt::format("  {{ name = {}, axis = \"{}{}\", min = {}, max = {}, motion = {} }},\n", quoted(dof.name),
-                         dof.sign < 0 ? "-" : "", kAxis[int(dof.type)], dof.min * unit, dof.max * unit, dof.motion * unit);
+                         dof.sign < 0 ? "-" : "", kAxis[int(dof.type)], dof.min * unit, dof.max * unit,
+                         dof.motion * unit);
       }
       t += "]\n";
     }

@@ -20,9 +20,12 @@ std::pair<int, int> bmp_size(const std::filesystem::path& f) {
   unsigned char h[26] = {};
   if (!in.read(reinterpret_cast<char*>(h), 26) || h[0] != 'B' || h[1] != 'M')
     throw Error(fmt::format("{}: not a BMP image", f.string()));
-  auto i32 = [&](int at) { return std::int32_t(h[at] | (h[at + 1] << 8) | (h[at + 2] << 16) | (std::uint32_t(h[at + 3]) << 24)); };
+  auto i32 = [&](int at) {
+    return std::int32_t(h[at] | (h[at + 1] << 8) | (h[at + 2] << 16) | (std::uint32_t(h[at + 3]) << 24));
+  };
   const int w = i32(18), hgt = std::abs(i32(22));
-  if (w <= 0 || hgt <= 0 || w > 100000 || hgt > 100000) throw Error(fmt::format("{}: bad BMP size {} x {}", f.string(), w, hgt));
+  if (w <= 0 || hgt <= 0 || w > 100000 || hgt > 100000)
+    throw Error(fmt::format("{}: bad BMP size {} x {}", f.string(), w, hgt));
   return {w, hgt};
 }
 
@@ -39,7 +42,8 @@ Dataset read_bodytrack(const std::filesystem::path& dir) {
     DatasetCamera dc;
     const auto first = dir / fmt::format("CAM{}", c) / "image0000.bmp";
     if (!std::filesystem::exists(first))
-      throw Error(fmt::format("{}: camera {} has a calibration but no first image {}", dir.string(), c, first.string()));
+      throw Error(
+          fmt::format("{}: camera {} has a calibration but no first image {}", dir.string(), c, first.string()));
     const auto [w, h] = bmp_size(first);
     dc.calibration = cal;
     dc.size_given = true;  // a .cal holds no image size
@@ -109,7 +113,8 @@ BodyScales bodytrack_body_scales(const std::filesystem::path& f, const BodyModel
   // The torso from the hips' line to the neck: the hips' drop, the torso's offset and the thorax.
   const int thigh = link("l_thigh"), torso = link("torso");
   if (thigh >= 0 && torso >= 0) {
-    const double hips = -body.links()[std::size_t(thigh)].offset.z(), base = body.links()[std::size_t(torso)].offset.z();
+    const double hips = -body.links()[std::size_t(thigh)].offset.z(),
+                 base = body.links()[std::size_t(torso)].offset.z();
     const double now = hips + base + body.joints()[1].at.z();
     const double k = L[0] * mm / now;
     for (const char* n : {"head", "l_upperarm", "r_upperarm"})
@@ -135,7 +140,8 @@ BodyScales bodytrack_body_scales(const std::filesystem::path& f, const BodyModel
     const int l = link(n);
     if (l < 0 || !body.links()[std::size_t(l)].shape) return;
     double r = 0;
-    for (const int p : parts) r += (R[4 * p] + R[4 * p + 1]) / 2 * (R[4 * p + 2] + R[4 * p + 3]) / 2 * mm / double(parts.size());
+    for (const int p : parts)
+      r += (R[4 * p] + R[4 * p + 1]) / 2 * (R[4 * p + 2] + R[4 * p + 3]) / 2 * mm / double(parts.size());
     const auto& a = body.links()[std::size_t(l)].shape->semi_axes;
     if (r > 0) s.girth[std::size_t(l)] = r / ((a.x() + a.y()) / 2);
   };
@@ -156,8 +162,8 @@ BodyScales bodytrack_body_scales(const std::filesystem::path& f, const BodyModel
 BodyModel bodytrack_body(const std::filesystem::path& shape_file, const BodyModel& body) {
   BodyModel b = body.with_scales(bodytrack_body_scales(shape_file, body),
                                  fmt::format("{} with the proportions of {}", body.name(), shape_file.string()));
-  for (const char* n : {"pelvis", "torso", "head", "l_upperarm", "r_upperarm", "l_forearm", "r_forearm", "l_thigh", "r_thigh",
-                        "l_shin", "r_shin"})
+  for (const char* n : {"pelvis", "torso", "head", "l_upperarm", "r_upperarm", "l_forearm", "r_forearm", "l_thigh",
+                        "r_thigh", "l_shin", "r_shin"})
     if (const int l = b.link_index(n); l >= 0 && b.links()[std::size_t(l)].shape)
       b = b.with_shape_exponents(l, 0.4, b.links()[std::size_t(l)].shape->e2);
   return b;

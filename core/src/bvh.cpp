@@ -133,7 +133,7 @@ void parse_joint(Lexer& lx, BvhMotion& m, int parent, const std::string& name, i
 
 Eigen::Matrix3d axis(BvhChannel c, double degrees) {
   const double a = degrees * std::numbers::pi / 180.0;
-  const Eigen::Vector3d ax = c == BvhChannel::Xrotation ? Eigen::Vector3d::UnitX()
+  const Eigen::Vector3d ax = c == BvhChannel::Xrotation   ? Eigen::Vector3d::UnitX()
                              : c == BvhChannel::Yrotation ? Eigen::Vector3d::UnitY()
                                                           : Eigen::Vector3d::UnitZ();
   return Eigen::AngleAxisd(a, ax).toRotationMatrix();
@@ -157,7 +157,8 @@ BvhMotion parse_bvh(const std::string& text, const std::string& source, const Bv
   const Token fc = lx.next("the frame count");
   char* end = nullptr;
   const long frames = std::strtol(fc.text.c_str(), &end, 10);
-  if (end != fc.text.c_str() + fc.text.size()) lx.fail(fc.line, fmt::format("frame count '{}' is not a whole number", fc.text));
+  if (end != fc.text.c_str() + fc.text.size())
+    lx.fail(fc.line, fmt::format("frame count '{}' is not a whole number", fc.text));
   if (frames < 0) lx.fail(fc.line, fmt::format("negative frame count {}", frames));
   if (frames > 10'000'000) lx.fail(fc.line, fmt::format("frame count {} is implausibly large", frames));
   lx.expect("Frame");
@@ -170,13 +171,14 @@ BvhMotion parse_bvh(const std::string& text, const std::string& source, const Bv
   for (long f = 0; f < frames; ++f)
     for (int c = 0; c < m.channel_count; ++c) {
       if (lx.done())
-        lx.fail(lx.line(), fmt::format("the motion ends in frame {} of {} (value {} of {}): truncated", f + 1, frames, c + 1,
-                                       m.channel_count));
+        lx.fail(lx.line(), fmt::format("the motion ends in frame {} of {} (value {} of {}): truncated", f + 1, frames,
+                                       c + 1, m.channel_count));
       values(f, c) = lx.number("a channel value");
     }
   if (!lx.done()) {
     const Token extra = lx.next("the end");
-    lx.fail(extra.line, fmt::format("more values than {} frames of {} channels (found '{}')", frames, m.channel_count, extra.text));
+    lx.fail(extra.line,
+            fmt::format("more values than {} frames of {} channels (found '{}')", frames, m.channel_count, extra.text));
   }
   // Position channels carry lengths: scale them like the offsets.
   for (const auto& j : m.joints)
@@ -225,7 +227,8 @@ std::vector<Eigen::Matrix3d> BvhMotion::rotations(int frame) const {
     const BvhJoint& j = joints[i];
     Eigen::Matrix3d local = Eigen::Matrix3d::Identity();
     for (std::size_t k = 0; k < j.channels.size(); ++k)
-      if (j.channels[k] >= BvhChannel::Xrotation) local = local * axis(j.channels[k], values(frame, j.first_channel + int(k)));
+      if (j.channels[k] >= BvhChannel::Xrotation)
+        local = local * axis(j.channels[k], values(frame, j.first_channel + int(k)));
     R[i] = j.parent < 0 ? local : R[std::size_t(j.parent)] * local;
   }
   return R;

@@ -23,8 +23,8 @@ constexpr double kToDeg = 180.0 / std::numbers::pi;
 Eigen::Vector3d to_y_up(const Eigen::Vector3d& v) { return {v.x(), v.z(), -v.y()}; }
 
 struct Channel {
-  char axis;      // 'X', 'Y', 'Z' in the y-up file
-  int dof = -1;   // the body's DoF it carries, -1 for a padding channel (always 0)
+  char axis;     // 'X', 'Y', 'Z' in the y-up file
+  int dof = -1;  // the body's DoF it carries, -1 for a padding channel (always 0)
   double sign = 1;
 };
 
@@ -56,11 +56,17 @@ struct Naming {
   std::string link(const BodyModel& body, int l) const {
     const std::string& n = body.links()[std::size_t(l)].name;
     if (names == BvhNames::Mocap) return n;
-    static const std::pair<const char*, const char*> cmu[] = {
-        {"pelvis", "Hips"},           {"torso", "Spine"},         {"head", "Neck"},
-        {"l_upperarm", "LeftArm"},    {"l_forearm", "LeftForeArm"}, {"r_upperarm", "RightArm"},
-        {"r_forearm", "RightForeArm"}, {"l_thigh", "LeftUpLeg"},  {"l_shin", "LeftLeg"},
-        {"r_thigh", "RightUpLeg"},    {"r_shin", "RightLeg"}};
+    static const std::pair<const char*, const char*> cmu[] = {{"pelvis", "Hips"},
+                                                              {"torso", "Spine"},
+                                                              {"head", "Neck"},
+                                                              {"l_upperarm", "LeftArm"},
+                                                              {"l_forearm", "LeftForeArm"},
+                                                              {"r_upperarm", "RightArm"},
+                                                              {"r_forearm", "RightForeArm"},
+                                                              {"l_thigh", "LeftUpLeg"},
+                                                              {"l_shin", "LeftLeg"},
+                                                              {"r_thigh", "RightUpLeg"},
+                                                              {"r_shin", "RightLeg"}};
     for (const auto& [from, to] : cmu)
       if (n == from) return to;
     return n;
@@ -81,12 +87,12 @@ struct Naming {
 };
 
 struct Written {
-  int link;                      // the link whose channels follow (or -1: a tip joint's zeros)
+  int link;                       // the link whose channels follow (or -1: a tip joint's zeros)
   std::vector<Channel> channels;  // rotations (the root's positions come first, apart)
 };
 
-void write_joint(const BodyModel& body, const Naming& naming, int l, int depth, const std::string& file, std::string& out,
-                 std::vector<Written>& order) {
+void write_joint(const BodyModel& body, const Naming& naming, int l, int depth, const std::string& file,
+                 std::string& out, std::vector<Written>& order) {
   const Link& link = body.links()[std::size_t(l)];
   const std::string pad(std::size_t(depth), '\t');
   const bool root = link.parent < 0;
@@ -112,23 +118,25 @@ void write_joint(const BodyModel& body, const Naming& naming, int l, int depth, 
     const std::string tj = naming.tip_joint(body, l);
     if (tj.empty()) {
       const Eigen::Vector3d t = to_y_up(tip);
-      out += fmt::format("{}\tEnd Site\n{}\t{{\n{}\t\tOFFSET {:.6f} {:.6f} {:.6f}\n{}\t}}\n", pad, pad, pad, t.x(), t.y(),
-                         t.z(), pad);
+      out += fmt::format("{}\tEnd Site\n{}\t{{\n{}\t\tOFFSET {:.6f} {:.6f} {:.6f}\n{}\t}}\n", pad, pad, pad, t.x(),
+                         t.y(), t.z(), pad);
     } else if (tj == "Head") {
       // Neck -> Head half-way up, its End Site (Head_end) at the head top.
       const Eigen::Vector3d h = to_y_up(tip / 2);
-      out += fmt::format("{0}\tJOINT Head\n{0}\t{{\n{0}\t\tOFFSET {1:.6f} {2:.6f} {3:.6f}\n"
-                         "{0}\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n{0}\t\tEnd Site\n{0}\t\t{{\n"
-                         "{0}\t\t\tOFFSET {1:.6f} {2:.6f} {3:.6f}\n{0}\t\t}}\n{0}\t}}\n",
-                         pad, h.x(), h.y(), h.z());
+      out += fmt::format(
+          "{0}\tJOINT Head\n{0}\t{{\n{0}\t\tOFFSET {1:.6f} {2:.6f} {3:.6f}\n"
+          "{0}\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n{0}\t\tEnd Site\n{0}\t\t{{\n"
+          "{0}\t\t\tOFFSET {1:.6f} {2:.6f} {3:.6f}\n{0}\t\t}}\n{0}\t}}\n",
+          pad, h.x(), h.y(), h.z());
       order.push_back({-1, {{'Z'}, {'X'}, {'Y'}}});
     } else {
       // A hand or a foot at the tip, with a short End Site along the link.
       const Eigen::Vector3d t = to_y_up(tip), stub = to_y_up(tip.normalized() * 0.08);
-      out += fmt::format("{0}\tJOINT {1}\n{0}\t{{\n{0}\t\tOFFSET {2:.6f} {3:.6f} {4:.6f}\n"
-                         "{0}\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n{0}\t\tEnd Site\n{0}\t\t{{\n"
-                         "{0}\t\t\tOFFSET {5:.6f} {6:.6f} {7:.6f}\n{0}\t\t}}\n{0}\t}}\n",
-                         pad, tj, t.x(), t.y(), t.z(), stub.x(), stub.y(), stub.z());
+      out += fmt::format(
+          "{0}\tJOINT {1}\n{0}\t{{\n{0}\t\tOFFSET {2:.6f} {3:.6f} {4:.6f}\n"
+          "{0}\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n{0}\t\tEnd Site\n{0}\t\t{{\n"
+          "{0}\t\t\tOFFSET {5:.6f} {6:.6f} {7:.6f}\n{0}\t\t}}\n{0}\t}}\n",
+          pad, tj, t.x(), t.y(), t.z(), stub.x(), stub.y(), stub.z());
       order.push_back({-1, {{'Z'}, {'X'}, {'Y'}}});
     }
   }

@@ -44,8 +44,7 @@ std::vector<Number> read_numbers(const std::filesystem::path& file) {
       v = std::strtod(tok.c_str(), &end);
       if (end != tok.c_str() + tok.size() || tok.empty())
         throw Error(fmt::format("{}:{}: '{}' is not a number", file.string(), lineno, tok));
-      if (!std::isfinite(v))
-        throw Error(fmt::format("{}:{}: '{}' is not a finite number", file.string(), lineno, tok));
+      if (!std::isfinite(v)) throw Error(fmt::format("{}:{}: '{}' is not a finite number", file.string(), lineno, tok));
       out.push_back({v, lineno});
       i = j;
     }
@@ -107,13 +106,15 @@ cv::Mat read_mat(const cv::FileStorage& fs, const std::string& key, const std::f
       // whole numbers, data of another length) made it allocate tens of gigabytes (found by
       // fuzzing, tests/fuzz/regressions/opencv_yml/).
       const cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"], dt = n["dt"];
-      const bool ok = n.isMap() && rows.isInt() && cols.isInt() && int(rows) >= 1 && int(rows) <= 16 && int(cols) >= 1 &&
-                      int(cols) <= 16 && data.isSeq() && data.size() == std::size_t(int(rows) * int(cols)) && dt.isString() &&
+      const bool ok = n.isMap() && rows.isInt() && cols.isInt() && int(rows) >= 1 && int(rows) <= 16 &&
+                      int(cols) >= 1 && int(cols) <= 16 && data.isSeq() &&
+                      data.size() == std::size_t(int(rows) * int(cols)) && dt.isString() &&
                       (std::string(dt) == "d" || std::string(dt) == "f" || std::string(dt) == "i");
       if (!ok)
-        throw Error(fmt::format("{}: key '{}' is not a matrix (an opencv-matrix with rows and cols from 1 to 16, dt d, f or i, "
-                                "and rows x cols numbers of data)",
-                                file.string(), key));
+        throw Error(
+            fmt::format("{}: key '{}' is not a matrix (an opencv-matrix with rows and cols from 1 to 16, dt d, f or i, "
+                        "and rows x cols numbers of data)",
+                        file.string(), key));
       n >> m;
     }
   } catch (const cv::Exception& e) {
@@ -163,8 +164,9 @@ Camera read_opencv_camera(const std::filesystem::path& file) {
   if (!D.empty()) {
     const int n = static_cast<int>(D.total());
     if (n != 4 && n != 5)
-      throw Error(fmt::format("{}: key 'distortion_coefficients' must hold 4 or 5 numbers (k1 k2 p1 p2 [k3]), it holds {}",
-                              file.string(), n));
+      throw Error(
+          fmt::format("{}: key 'distortion_coefficients' must hold 4 or 5 numbers (k1 k2 p1 p2 [k3]), it holds {}",
+                      file.string(), n));
     for (int i = 0; i < n; ++i) c.kc[static_cast<std::size_t>(i)] = D.at<double>(i);
   }
   cv::Mat R = read_mat(fs, "R", file);

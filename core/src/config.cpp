@@ -36,30 +36,44 @@ std::string position(const std::string& source, const toml::node& n) {
 
 std::string type_name(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::date: return "a date";
-    case toml::node_type::time: return "a time";
-    case toml::node_type::date_time: return "a date-time";
-    default: return "nothing";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a number";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::date:
+      return "a date";
+    case toml::node_type::time:
+      return "a time";
+    case toml::node_type::date_time:
+      return "a date-time";
+    default:
+      return "nothing";
   }
 }
 
-template <class T> struct Converter;
+template <class T>
+struct Converter;
 
-template <> struct Converter<bool> {
+template <>
+struct Converter<bool> {
   static constexpr const char* expected = "a boolean";
   static std::optional<bool> from(const toml::node& n) { return n.value_exact<bool>(); }
 };
-template <> struct Converter<std::int64_t> {
+template <>
+struct Converter<std::int64_t> {
   static constexpr const char* expected = "an integer";
   static std::optional<std::int64_t> from(const toml::node& n) { return n.value_exact<std::int64_t>(); }
 };
-template <> struct Converter<int> {
+template <>
+struct Converter<int> {
   static constexpr const char* expected = "an integer";
   static std::optional<int> from(const toml::node& n) {
     auto v = n.value_exact<std::int64_t>();
@@ -67,18 +81,21 @@ template <> struct Converter<int> {
     return static_cast<int>(*v);
   }
 };
-template <> struct Converter<double> {
+template <>
+struct Converter<double> {
   static constexpr const char* expected = "a number";
   static std::optional<double> from(const toml::node& n) {
     if (auto i = n.value_exact<std::int64_t>()) return static_cast<double>(*i);
     return n.value_exact<double>();
   }
 };
-template <> struct Converter<std::string> {
+template <>
+struct Converter<std::string> {
   static constexpr const char* expected = "a string";
   static std::optional<std::string> from(const toml::node& n) { return n.value_exact<std::string>(); }
 };
-template <> struct Converter<std::vector<double>> {
+template <>
+struct Converter<std::vector<double>> {
   static constexpr const char* expected = "an array of numbers";
   static std::optional<std::vector<double>> from(const toml::node& n) {
     const auto* a = n.as_array();
@@ -92,7 +109,8 @@ template <> struct Converter<std::vector<double>> {
     return out;
   }
 };
-template <> struct Converter<std::vector<std::string>> {
+template <>
+struct Converter<std::vector<std::string>> {
   static constexpr const char* expected = "an array of strings";
   static std::optional<std::vector<std::string>> from(const toml::node& n) {
     const auto* a = n.as_array();
@@ -106,7 +124,8 @@ template <> struct Converter<std::vector<std::string>> {
     return out;
   }
 };
-template <> struct Converter<Eigen::Vector3d> {
+template <>
+struct Converter<Eigen::Vector3d> {
   static constexpr const char* expected = "an array of 3 numbers";
   static std::optional<Eigen::Vector3d> from(const toml::node& n) {
     auto v = Converter<std::vector<double>>::from(n);
@@ -116,9 +135,13 @@ template <> struct Converter<Eigen::Vector3d> {
 };
 
 bool finite_value(const double& v) { return std::isfinite(v); }
-template <class T> bool finite_value(const T&) { return true; }
+template <class T>
+bool finite_value(const T&) {
+  return true;
+}
 bool finite_value(const std::vector<double>& v) {
-  for (double x : v) if (!std::isfinite(x)) return false;
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
   return true;
 }
 bool finite_value(const Eigen::Vector3d& v) { return v.allFinite(); }
@@ -138,7 +161,8 @@ Config Config::load(const std::filesystem::path& file) {
 }
 
 void Config::set(std::string_view dotted_key, std::string_view toml_value, const std::string& origin) {
-  if (table_ != static_cast<const void*>(&state_->root)) throw Error(fmt::format("{}: only a whole config can be changed", origin));
+  if (table_ != static_cast<const void*>(&state_->root))
+    throw Error(fmt::format("{}: only a whole config can be changed", origin));
   std::vector<std::string> parts;
   std::string key(dotted_key);
   for (std::size_t at = 0;;) {
@@ -203,7 +227,8 @@ std::filesystem::path Config::directory() const {
   return p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
 }
 
-template <class T> std::optional<T> Config::find(std::string_view key) const {
+template <class T>
+std::optional<T> Config::find(std::string_view key) const {
   const auto* n = static_cast<const toml::node*>(node(key));
   if (!n) return std::nullopt;
   state_->used.insert(n);
@@ -224,7 +249,8 @@ std::string as_text(const std::vector<std::string>& v) { return fmt::format("[\"
 std::string as_text(const Eigen::Vector3d& v) { return fmt::format("[{}, {}, {}]", v.x(), v.y(), v.z()); }
 }  // namespace
 
-template <class T> T Config::get(std::string_view key, const T& fallback) const {
+template <class T>
+T Config::get(std::string_view key, const T& fallback) const {
   auto v = find<T>(key);
   const std::string name = prefix_ + std::string(key);
   auto& reads = state_->reads;
@@ -242,15 +268,16 @@ std::vector<Config::Setting> Config::settings() const {
   return out;
 }
 
-template <class T> T Config::require(std::string_view key) const {
+template <class T>
+T Config::require(std::string_view key) const {
   auto v = find<T>(key);
   if (!v) fail(key, fmt::format("is required ({}) but missing", Converter<T>::expected));
   return *v;
 }
 
-#define MOCAP_CONFIG_INSTANTIATE(T)                                              \
-  template std::optional<T> Config::find<T>(std::string_view) const;           \
-  template T Config::get<T>(std::string_view, const T&) const;                  \
+#define MOCAP_CONFIG_INSTANTIATE(T)                                  \
+  template std::optional<T> Config::find<T>(std::string_view) const; \
+  template T Config::get<T>(std::string_view, const T&) const;       \
   template T Config::require<T>(std::string_view) const;
 MOCAP_CONFIG_INSTANTIATE(bool)
 MOCAP_CONFIG_INSTANTIATE(int)
@@ -268,8 +295,7 @@ double Config::get_in_range(std::string_view key, double fallback, double lo, do
   return v;
 }
 
-std::int64_t Config::get_in_range(std::string_view key, std::int64_t fallback, std::int64_t lo,
-                                  std::int64_t hi) const {
+std::int64_t Config::get_in_range(std::string_view key, std::int64_t fallback, std::int64_t lo, std::int64_t hi) const {
   std::int64_t v = get<std::int64_t>(key, fallback);
   if (v < lo || v > hi) fail(key, fmt::format("value {} is out of range [{}, {}]", v, lo, hi));
   return v;

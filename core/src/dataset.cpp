@@ -100,7 +100,8 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
   const Config vol = c.table("volume");
   d.volume_min = vol.require<Eigen::Vector3d>("min");
   d.volume_max = vol.require<Eigen::Vector3d>("max");
-  if (!((d.volume_max - d.volume_min).minCoeff() > 0)) vol.fail("max", "the volume must have positive size on every axis");
+  if (!((d.volume_max - d.volume_min).minCoeff() > 0))
+    vol.fail("max", "the volume must have positive size on every axis");
   d.voxel_size = vol.get_in_range("voxel_size", 0.02, 0.001, 1.0);
   const auto cams = c.tables("camera");
   if (cams.empty()) c.fail("camera", "a dataset needs at least one [[camera]]");
@@ -134,7 +135,8 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
     if (!dc.images && !dc.masks) cc.fail("masks", "a camera needs images or masks (or both)");
     for (const auto& b : cc.get<std::vector<std::string>>("background", {})) {
       const auto p = dir / b;
-      if (!std::filesystem::exists(p)) cc.fail("background", fmt::format("background frame '{}' not found", p.string()));
+      if (!std::filesystem::exists(p))
+        cc.fail("background", fmt::format("background frame '{}' not found", p.string()));
       dc.background.push_back(p);
     }
     d.cameras.push_back(std::move(dc));
@@ -217,7 +219,8 @@ void Dataset::save(const std::filesystem::path& to, const std::string& comment) 
   }
   for (const auto& c : cameras) {
     if (c.calibration.empty())
-      throw Error(fmt::format("{}: camera '{}' has no calibration file to name", (to / "dataset.toml").string(), c.camera.name));
+      throw Error(fmt::format("{}: camera '{}' has no calibration file to name", (to / "dataset.toml").string(),
+                              c.camera.name));
     t += fmt::format("\n[[camera]]\nname = {}\ncalibration = {}\n", toml_string(c.camera.name), rel(c.calibration));
     if (c.cal_unit_scale != 0.001) t += fmt::format("cal_unit_scale = {}\n", toml_float(c.cal_unit_scale));
     if (c.size_given) t += fmt::format("width = {}\nheight = {}\n", c.camera.width, c.camera.height);
@@ -255,11 +258,13 @@ std::vector<JointPositions> read_joints_csv(const std::filesystem::path& file, i
         if (header[h] == fmt::format("{}_{}", kJointNames[j], "xyz"[a])) col[j * 3 + std::size_t(a)] = int(h);
   for (std::size_t k = 0; k < col.size(); ++k)
     if (col[k] < 0)
-      throw Error(fmt::format("{}:{}: the header lacks column '{}_{}'", file.string(), lines[0], kJointNames[k / 3], "xyz"[k % 3]));
+      throw Error(fmt::format("{}:{}: the header lacks column '{}_{}'", file.string(), lines[0], kJointNames[k / 3],
+                              "xyz"[k % 3]));
   std::vector<JointPositions> out;
   for (std::size_t r = 1; r < rows.size(); ++r) {
     if (rows[r].size() != header.size())
-      throw Error(fmt::format("{}:{}: {} values, the header has {}", file.string(), lines[r], rows[r].size(), header.size()));
+      throw Error(
+          fmt::format("{}:{}: {} values, the header has {}", file.string(), lines[r], rows[r].size(), header.size()));
     JointPositions p;
     for (std::size_t j = 0; j < 15; ++j)
       for (int a = 0; a < 3; ++a) {
@@ -285,7 +290,8 @@ void write_joints_csv(const std::filesystem::path& file, const std::vector<Joint
   write_text_atomically(file, s);
 }
 
-std::vector<Eigen::VectorXd> read_poses_csv(const std::filesystem::path& file, const BodyModel& body, int expected_rows) {
+std::vector<Eigen::VectorXd> read_poses_csv(const std::filesystem::path& file, const BodyModel& body,
+                                            int expected_rows) {
   std::vector<int> lines;
   const auto rows = read_csv(file, &lines);
   const auto& header = rows[0];
@@ -294,15 +300,18 @@ std::vector<Eigen::VectorXd> read_poses_csv(const std::filesystem::path& file, c
     const int d = body.dof_index(header[h]);
     if (d >= 0) col[std::size_t(d)] = int(h);
     else if (header[h] != "frame")
-      throw Error(fmt::format("{}:{}: column '{}' is not a DoF of body '{}'", file.string(), lines[0], header[h], body.name()));
+      throw Error(
+          fmt::format("{}:{}: column '{}' is not a DoF of body '{}'", file.string(), lines[0], header[h], body.name()));
   }
   for (int d = 0; d < body.dof_count(); ++d)
     if (col[std::size_t(d)] < 0)
-      throw Error(fmt::format("{}:{}: the header lacks DoF '{}'", file.string(), lines[0], body.dofs()[std::size_t(d)].name));
+      throw Error(
+          fmt::format("{}:{}: the header lacks DoF '{}'", file.string(), lines[0], body.dofs()[std::size_t(d)].name));
   std::vector<Eigen::VectorXd> out;
   for (std::size_t r = 1; r < rows.size(); ++r) {
     if (rows[r].size() != header.size())
-      throw Error(fmt::format("{}:{}: {} values, the header has {}", file.string(), lines[r], rows[r].size(), header.size()));
+      throw Error(
+          fmt::format("{}:{}: {} values, the header has {}", file.string(), lines[r], rows[r].size(), header.size()));
     Eigen::VectorXd q(body.dof_count());
     for (int d = 0; d < body.dof_count(); ++d) {
       const int h = col[std::size_t(d)];
@@ -316,7 +325,8 @@ std::vector<Eigen::VectorXd> read_poses_csv(const std::filesystem::path& file, c
   return out;
 }
 
-void write_poses_csv(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& poses) {
+void write_poses_csv(const std::filesystem::path& file, const BodyModel& body,
+                     const std::vector<Eigen::VectorXd>& poses) {
   std::string s = "frame";
   for (const auto& d : body.dofs()) s += "," + d.name;
   s += '\n';

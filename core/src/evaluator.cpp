@@ -41,7 +41,8 @@ void ParticleEvaluator::evaluate_into(const Eigen::MatrixXd& poses, int level, d
   auto body = [&](const tbb::blocked_range<Eigen::Index>& r) {
     auto& s = impl_->scratch.local();
     if (!s) s = lik->make_scratch();
-    for (Eigen::Index j = r.begin(); j != r.end(); ++j) log_weights[j] = lik->log_weight(poses.col(j).data(), level, *s);
+    for (Eigen::Index j = r.begin(); j != r.end(); ++j)
+      log_weights[j] = lik->log_weight(poses.col(j).data(), level, *s);
   };
   if (impl_->threads == 1) {
     body(tbb::blocked_range<Eigen::Index>(0, n));
@@ -49,7 +50,8 @@ void ParticleEvaluator::evaluate_into(const Eigen::MatrixXd& poses, int level, d
     impl_->arena.execute([&] { tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 16), body); });
   }
   impl_->evaluations += n;
-  impl_->nanoseconds += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+  impl_->nanoseconds +=
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
 }
 
 int ParticleEvaluator::threads() const { return impl_->threads; }

@@ -37,7 +37,8 @@ Eigen::VectorXd normalized_weights(const Eigen::VectorXd& lw, double beta, bool*
 double effective_sample_size(const Eigen::VectorXd& w) { return 1.0 / w.squaredNorm(); }
 
 double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta_max) {
-  if (!(survival > 0 && survival <= 1)) throw Error(fmt::format("particles: survival rate {} must lie in (0, 1]", survival));
+  if (!(survival > 0 && survival <= 1))
+    throw Error(fmt::format("particles: survival rate {} must lie in (0, 1]", survival));
   const double n = double(lw.size());
   auto rate = [&](double b) { return effective_sample_size(normalized_weights(lw, b)) / n; };
   if (rate(beta_max) >= survival) return beta_max;
@@ -83,8 +84,8 @@ void propagate(Eigen::MatrixXd& X, const Eigen::VectorXd& sigma, const BodyModel
   }
 }
 
-Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& pose, int n, const Eigen::VectorXd& sigma,
-                                  std::uint64_t seed, std::uint32_t index) {
+Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& pose, int n,
+                                  const Eigen::VectorXd& sigma, std::uint64_t seed, std::uint32_t index) {
   Eigen::MatrixXd X = body.clamp(pose).replicate(1, n);
   propagate(X, sigma, body, seed, 0, rng_stage(RngStep::Init, index));
   return X;
@@ -136,7 +137,7 @@ Eigen::VectorXd default_sigma(const BodyModel& body) {
 namespace {
 
 Eigen::Vector3d axis_of(const Dof& d) {
-  const Eigen::Vector3d a = d.type == DofType::Rx ? Eigen::Vector3d::UnitX()
+  const Eigen::Vector3d a = d.type == DofType::Rx   ? Eigen::Vector3d::UnitX()
                             : d.type == DofType::Ry ? Eigen::Vector3d::UnitY()
                                                     : Eigen::Vector3d::UnitZ();
   return a * d.sign;
@@ -169,11 +170,13 @@ Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& X, const Eigen::VectorXd& w
   for (const int i : body.links()[0].dofs)
     if (body.dofs()[std::size_t(i)].rotational()) rot.push_back(i);
   if (rot.size() == 3) {
-    const Dof &a = body.dofs()[std::size_t(rot[0])], &b = body.dofs()[std::size_t(rot[1])], &c = body.dofs()[std::size_t(rot[2])];
+    const Dof &a = body.dofs()[std::size_t(rot[0])], &b = body.dofs()[std::size_t(rot[1])],
+              &c = body.dofs()[std::size_t(rot[2])];
     if (axis_index(a) != axis_index(b) && axis_index(b) != axis_index(c) && axis_index(a) != axis_index(c)) {
       Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
       for (Eigen::Index j = 0; j < X.cols(); ++j) {
-        const Eigen::Quaterniond q = Eigen::AngleAxisd(X(rot[0], j), axis_of(a)) * Eigen::AngleAxisd(X(rot[1], j), axis_of(b)) *
+        const Eigen::Quaterniond q = Eigen::AngleAxisd(X(rot[0], j), axis_of(a)) *
+                                     Eigen::AngleAxisd(X(rot[1], j), axis_of(b)) *
                                      Eigen::AngleAxisd(X(rot[2], j), axis_of(c));
         const Eigen::Vector4d v(q.w(), q.x(), q.y(), q.z());
         M += w[j] * v * v.transpose();

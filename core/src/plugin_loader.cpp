@@ -84,13 +84,15 @@ PluginLoader::~PluginLoader() = default;
 namespace {
 
 void check_info(const mocap_plugin_info* info, const std::string& origin, const std::string& wanted_name) {
-  if (!info) throw Error(fmt::format("{}: the entry point {}() returned no plugin info", origin, MOCAP_PLUGIN_ENTRY_SYMBOL));
+  if (!info)
+    throw Error(fmt::format("{}: the entry point {}() returned no plugin info", origin, MOCAP_PLUGIN_ENTRY_SYMBOL));
   if (info->abi_version != MOCAP_PLUGIN_ABI_VERSION)
-    throw Error(fmt::format("{}: plugin ABI version {} but this mocap speaks version {}; rebuild the plugin against mocap {}",
-                            origin, info->abi_version, MOCAP_PLUGIN_ABI_VERSION, MOCAP_VERSION_STRING));
+    throw Error(
+        fmt::format("{}: plugin ABI version {} but this mocap speaks version {}; rebuild the plugin against mocap {}",
+                    origin, info->abi_version, MOCAP_PLUGIN_ABI_VERSION, MOCAP_VERSION_STRING));
   if (info->struct_size != sizeof(mocap_plugin_info))
-    throw Error(fmt::format("{}: plugin info struct has size {} but this mocap expects {}; rebuild the plugin",
-                            origin, info->struct_size, sizeof(mocap_plugin_info)));
+    throw Error(fmt::format("{}: plugin info struct has size {} but this mocap expects {}; rebuild the plugin", origin,
+                            info->struct_size, sizeof(mocap_plugin_info)));
   if (info->kind != MOCAP_PLUGIN_KIND_FILTER)
     throw Error(fmt::format("{}: plugin is of kind {}, not a filter plugin (kind {})", origin, info->kind,
                             MOCAP_PLUGIN_KIND_FILTER));
@@ -166,7 +168,8 @@ std::unique_ptr<FilterHandle> PluginLoader::create(const std::string& name_or_pa
   std::array<char, 2048> err{};
   void* instance = f.info->create(&setup, err.data(), err.size());
   if (!instance)
-    throw Error(fmt::format("filter '{}' ({}): {}", f.info->name, f.module->origin, err[0] ? err.data() : "create() failed"));
+    throw Error(
+        fmt::format("filter '{}' ({}): {}", f.info->name, f.module->origin, err[0] ? err.data() : "create() failed"));
   return std::make_unique<FilterHandle>(f.module, f.info, instance, setup.body->dof_count());
 }
 
@@ -195,7 +198,10 @@ std::vector<PluginListing> PluginLoader::list() {
 
 FilterHandle::FilterHandle(std::shared_ptr<LoadedModule> module, const mocap_plugin_info* info, void* instance,
                            int dof_count)
-    : module_(std::move(module)), info_(info), instance_(static_cast<FilterInterface*>(instance)), dof_count_(dof_count) {}
+    : module_(std::move(module)),
+      info_(info),
+      instance_(static_cast<FilterInterface*>(instance)),
+      dof_count_(dof_count) {}
 
 FilterHandle::~FilterHandle() {
   if (instance_) info_->destroy(instance_);
@@ -203,7 +209,8 @@ FilterHandle::~FilterHandle() {
 
 void FilterHandle::reset(const Eigen::VectorXd& initial_pose) {
   std::string err;
-  if (!instance_->reset(initial_pose, err)) throw Error(fmt::format("filter '{}' ({}): reset: {}", name(), origin(), err));
+  if (!instance_->reset(initial_pose, err))
+    throw Error(fmt::format("filter '{}' ({}): reset: {}", name(), origin(), err));
 }
 
 Estimate FilterHandle::step(const FrameContext& frame) {

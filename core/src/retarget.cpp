@@ -15,12 +15,12 @@ namespace mocap {
 namespace {
 
 // kJointNames order; a name ending in "_end" is an End Site (the parent's name plus "_end").
-constexpr std::array<const char*, 15> kCmuNames = {
-    "hip",     "lowerneck", "head_end", "lhumerus", "lradius", "lwrist", "rhumerus", "rradius",
-    "rwrist",  "lfemur",    "ltibia",   "lfoot",    "rfemur",  "rtibia", "rfoot"};
+constexpr std::array<const char*, 15> kCmuNames = {"hip",    "lowerneck", "head_end", "lhumerus", "lradius",
+                                                   "lwrist", "rhumerus",  "rradius",  "rwrist",   "lfemur",
+                                                   "ltibia", "lfoot",     "rfemur",   "rtibia",   "rfoot"};
 constexpr std::array<const char*, 15> kMotionBuilderNames = {
-    "Hips",         "Neck",      "Head_end", "LeftArm",  "LeftForeArm", "LeftHand",     "RightArm",    "RightForeArm",
-    "RightHand",    "LeftUpLeg", "LeftLeg",  "LeftFoot", "RightUpLeg",  "RightLeg",     "RightFoot"};
+    "Hips",      "Neck",      "Head_end", "LeftArm",  "LeftForeArm", "LeftHand", "RightArm", "RightForeArm",
+    "RightHand", "LeftUpLeg", "LeftLeg",  "LeftFoot", "RightUpLeg",  "RightLeg", "RightFoot"};
 
 Eigen::Vector3d to_mocap(const Eigen::Vector3d& p) { return {p.x(), -p.z(), p.y()}; }
 
@@ -59,9 +59,10 @@ std::array<int, 15> map_bvh_joints(const BvhMotion& motion) {
     }
     if (ok) return map;
   }
-  throw Error(fmt::format("{}: cannot find the 15 HumanEva joints by CMU names (missing {}) or MotionBuilder names "
-                          "(missing {})",
-                          motion.source, missing[0], missing[1]));
+  throw Error(
+      fmt::format("{}: cannot find the 15 HumanEva joints by CMU names (missing {}) or MotionBuilder names "
+                  "(missing {})",
+                  motion.source, missing[0], missing[1]));
 }
 
 JointPositions bvh_joints(const BvhMotion& motion, const std::array<int, 15>& map, int frame) {
@@ -213,13 +214,15 @@ Retargeting retarget(const BvhMotion& motion, const BodyModel& body, const Retar
   if (options.fit_lengths) {
     const int m = std::clamp(options.fit_frames, 1, motion.frames());
     std::vector<JointPositions> targets;
-    for (int k = 0; k < m; ++k) targets.push_back(out.joints[std::size_t(k * (motion.frames() - 1) / std::max(1, m - 1))]);
+    for (int k = 0; k < m; ++k)
+      targets.push_back(out.joints[std::size_t(k * (motion.frames() - 1) / std::max(1, m - 1))]);
     std::vector<Eigen::VectorXd> poses(targets.size());
     for (int round = 0; round < options.rounds; ++round) {
       for (std::size_t k = 0; k < targets.size(); ++k)
         poses[k] = round == 0 ? fit_from_scratch(out.body, targets[k]) : fit_pose(out.body, targets[k], poses[k], 100);
       out.scales = fit_scales(body, poses, targets);
-      out.body = body.with_scales(out.scales, fmt::format("{} fitted to {}", body.name(), std::filesystem::path(motion.source).filename().string()));
+      out.body = body.with_scales(out.scales, fmt::format("{} fitted to {}", body.name(),
+                                                          std::filesystem::path(motion.source).filename().string()));
     }
   }
 

@@ -60,7 +60,8 @@ Shbm Shbm::from_config(const std::vector<Config>& tables, const BodyModel& body)
   for (int l = 0; l < body.link_count(); ++l) {
     const auto& link = body.links()[std::size_t(l)];
     if (level_of[std::size_t(l)] < 0)
-      tables.back().fail("adds", fmt::format("link '{}' is in no level: the last model must hold the whole body", link.name));
+      tables.back().fail("adds",
+                         fmt::format("link '{}' is in no level: the last model must hold the whole body", link.name));
     if (link.parent >= 0 && level_of[std::size_t(link.parent)] > level_of[std::size_t(l)])
       tables[std::size_t(level_of[std::size_t(l)])].fail(
           "adds", fmt::format("link '{}' comes before its parent '{}': the models would not be nested", link.name,

@@ -64,7 +64,8 @@ TrcData parse_trc(const std::string& text, const std::string& source) {
   std::vector<std::string> lines;
   for (std::string l; std::getline(in, l);) lines.push_back(l);
   if (lines.size() < 5 || lines[0].rfind("PathFileType", 0) != 0)
-    throw Error(fmt::format("{}: not a TRC file (it must start with a PathFileType line and four more header lines)", source));
+    throw Error(
+        fmt::format("{}: not a TRC file (it must start with a PathFileType line and four more header lines)", source));
   const auto keys = split_tabs(lines[1]), vals = split_tabs(lines[2]);
   TrcData d;
   int frames = -1, markers = -1;
@@ -103,7 +104,8 @@ TrcData parse_trc(const std::string& text, const std::string& source) {
     rows.push_back(std::move(r));
   }
   if (int(rows.size()) != frames)
-    throw Error(fmt::format("{}: {} data rows, the header says NumFrames {} (truncated?)", source, rows.size(), frames));
+    throw Error(
+        fmt::format("{}: {} data rows, the header says NumFrames {} (truncated?)", source, rows.size(), frames));
   d.values.resize(Eigen::Index(rows.size()), 3 * markers);
   for (std::size_t i = 0; i < rows.size(); ++i)
     for (int c = 0; c < 3 * markers; ++c) d.values(Eigen::Index(i), c) = rows[i][std::size_t(c)];
@@ -131,7 +133,8 @@ void write_joints_trc(const std::filesystem::path& file, const std::vector<Joint
   out += "\n\n";
   for (std::size_t f = 0; f < n; ++f) {
     out += fmt::format("{}\t{:.6f}", f + 1, double(f) / fps);
-    for (const Eigen::Vector3d& p : joints[f]) out += fmt::format("\t{:.4f}\t{:.4f}\t{:.4f}", 1000 * p.x(), 1000 * p.z(), -1000 * p.y());
+    for (const Eigen::Vector3d& p : joints[f])
+      out += fmt::format("\t{:.4f}\t{:.4f}\t{:.4f}", 1000 * p.x(), 1000 * p.z(), -1000 * p.y());
     out += '\n';
   }
   write_text_atomically(file, out);

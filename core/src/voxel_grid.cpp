@@ -26,8 +26,8 @@ VoxelGrid VoxelGrid::covering(const Eigen::Vector3d& min, const Eigen::Vector3d&
   if (!(voxel_size > 0)) throw Error(fmt::format("voxel grid: voxel size must be positive, got {}", voxel_size));
   const Eigen::Vector3d extent = max - min;
   if (!extent.allFinite() || extent.minCoeff() <= 0)
-    throw Error(fmt::format("voxel grid: volume [{}, {}, {}]..[{}, {}, {}] has zero or negative size", min.x(),
-                            min.y(), min.z(), max.x(), max.y(), max.z()));
+    throw Error(fmt::format("voxel grid: volume [{}, {}, {}]..[{}, {}, {}] has zero or negative size", min.x(), min.y(),
+                            min.z(), max.x(), max.y(), max.z()));
   Eigen::Vector3i dims;
   for (int a = 0; a < 3; ++a) dims[a] = std::max(1, int(std::ceil(extent[a] / voxel_size - 1e-9)));
   return VoxelGrid(min, voxel_size, dims);

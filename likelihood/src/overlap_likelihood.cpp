@@ -19,14 +19,18 @@ LikelihoodOptions LikelihoodOptions::from_config(const Config& t) {
 }
 
 void LikelihoodOptions::validate() const {
-  if (!(lambda >= 0) || !std::isfinite(lambda)) throw Error(fmt::format("likelihood: lambda must be >= 0, got {}", lambda));
-  if (!(margin >= 0) || !std::isfinite(margin)) throw Error(fmt::format("likelihood: margin must be >= 0, got {}", margin));
+  if (!(lambda >= 0) || !std::isfinite(lambda))
+    throw Error(fmt::format("likelihood: lambda must be >= 0, got {}", lambda));
+  if (!(margin >= 0) || !std::isfinite(margin))
+    throw Error(fmt::format("likelihood: margin must be >= 0, got {}", margin));
 }
 
 namespace {
 
 struct Scratch final : LikelihoodScratch {
-  Scratch(const VoxelGrid& g, int links) : raster(g), link_poses(std::size_t(links)) { shapes.reserve(std::size_t(links)); }
+  Scratch(const VoxelGrid& g, int links) : raster(g), link_poses(std::size_t(links)) {
+    shapes.reserve(std::size_t(links));
+  }
   SpanRasterizer raster;
   std::vector<LinkPose> link_poses;
   std::vector<PosedShape> shapes;
@@ -45,7 +49,8 @@ OverlapLikelihood::OverlapLikelihood(const BodyModel& body, const Shbm& shbm, Li
     if (!(s.semi_axes.minCoeff() > 0) || !s.semi_axes.allFinite())
       throw Error(fmt::format("body '{}': link '{}' has a non-positive semi-axis", body.name(), link.name));
     if (!(s.e1 > 0 && s.e1 <= 2 && s.e2 > 0 && s.e2 <= 2))
-      throw Error(fmt::format("body '{}': link '{}' has exponents [{}, {}] outside (0, 2]", body.name(), link.name, s.e1, s.e2));
+      throw Error(fmt::format("body '{}': link '{}' has exponents [{}, {}] outside (0, 2]", body.name(), link.name,
+                              s.e1, s.e2));
     all.push_back(l);
   }
   if (all.empty()) throw Error(fmt::format("body '{}' has no link with a shape: nothing to score", body.name()));
@@ -73,15 +78,17 @@ void OverlapLikelihood::set_grid(const VoxelGrid* grid) {
     for (int z = 1; z <= nz; ++z)
       for (int y = 1; y <= ny; ++y)
         for (int x = 1; x <= nx; ++x)
-          at(x, y, z) = std::int32_t(grid_->get(x - 1, y - 1, z - 1)) + at(x - 1, y, z) + at(x, y - 1, z) + at(x, y, z - 1) -
-                        at(x - 1, y - 1, z) - at(x - 1, y, z - 1) - at(x, y - 1, z - 1) + at(x - 1, y - 1, z - 1);
+          at(x, y, z) = std::int32_t(grid_->get(x - 1, y - 1, z - 1)) + at(x - 1, y, z) + at(x, y - 1, z) +
+                        at(x, y, z - 1) - at(x - 1, y - 1, z) - at(x - 1, y, z - 1) - at(x, y - 1, z - 1) +
+                        at(x - 1, y - 1, z - 1);
   }
 }
 
 std::int64_t OverlapLikelihood::foreground_in_box(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {
   const int nx = grid_->nx(), ny = grid_->ny();
   auto at = [&](int x, int y, int z) {
-    return std::int64_t(summed_[(std::size_t(z) * std::size_t(ny + 1) + std::size_t(y)) * std::size_t(nx + 1) + std::size_t(x)]);
+    return std::int64_t(
+        summed_[(std::size_t(z) * std::size_t(ny + 1) + std::size_t(y)) * std::size_t(nx + 1) + std::size_t(x)]);
   };
   const int x0 = lo.x(), y0 = lo.y(), z0 = lo.z(), x1 = hi.x() + 1, y1 = hi.y() + 1, z1 = hi.z() + 1;
   return at(x1, y1, z1) - at(x0, y1, z1) - at(x1, y0, z1) - at(x1, y1, z0) + at(x0, y0, z1) + at(x0, y1, z0) +

@@ -46,7 +46,6 @@ namespace {
 
 constexpr double kGuard = 1e-6;  // voxel units: closer than this to a boundary, ask the predicate
 
-
 struct Target {
   const VoxelGrid& Z;
   std::int32_t* line_i0;  // per-line scratch, ny entries each
@@ -95,7 +94,8 @@ struct Tally {
     t.row_epoch[row] = t.epoch;
     for (std::size_t w = 0; w < t.wpr; ++w) {
       const int wi = int(w);
-      const std::uint64_t m = wi < w0 || wi > w1 ? 0 : (wi == w0 ? lo_mask : ~std::uint64_t(0)) & (wi == w1 ? hi_mask : ~std::uint64_t(0));
+      const std::uint64_t m =
+          wi < w0 || wi > w1 ? 0 : (wi == w0 ? lo_mask : ~std::uint64_t(0)) & (wi == w1 ? hi_mask : ~std::uint64_t(0));
       t.d[off + w] = m;
       c.overlap += std::popcount(m & t.z[off + w]);
     }
@@ -125,8 +125,8 @@ struct Tally {
 // units, centre gc), for all lines j0..j1 at once (vectorised, off the rows' critical path),
 // widened by `widen` so that rows exactly on its edge are not lost to rounding, and clamped to
 // [lo, hi]. disc(dx, dy) >= 0  <=>  A2 dx^2 + 2 A1 dy dx + A0(dy) <= 0.
-[[gnu::always_inline]] inline void line_footprints(Target& t, const Eigen::Matrix3d& M, const Eigen::Vector3d& gc, int j0,
-                                                   int j1, double lo, double hi, double widen) {
+[[gnu::always_inline]] inline void line_footprints(Target& t, const Eigen::Matrix3d& M, const Eigen::Vector3d& gc,
+                                                   int j0, int j1, double lo, double hi, double widen) {
   const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2), m11 = M(1, 1), m12 = M(1, 2), m22 = M(2, 2);
   const double A2 = m22 * m00 - m02 * m02, A1 = m22 * m01 - m02 * m12, Ayy = m22 * m11 - m12 * m12;
   const double inv_A2 = 1.0 / A2;
@@ -456,14 +456,31 @@ template <bool P2>
   const SuperTables& tab = t.tables_for(e);
   // The inner cylinder's rim (rho, |z|) = (r, r) lies on the surface where 2 r^s = 1.
   const double rho_in = std::pow(0.5, e.e1 / 2.0) * (1 - 1e-6);
-  const SuperRows rows{N(0, 0), N(0, 1), N(1, 0), N(1, 1), N(2, 0), N(2, 1),
-                       n2[0], n2[1], n2[2],
-                       n2[0] != 0.0 ? 1.0 / n2[0] : 0.0, n2[1] != 0.0 ? 1.0 / n2[1] : 0.0, n2[2] != 0.0 ? 1.0 / n2[2] : 0.0,
+  const SuperRows rows{N(0, 0),
+                       N(0, 1),
+                       N(1, 0),
+                       N(1, 1),
+                       N(2, 0),
+                       N(2, 1),
+                       n2[0],
+                       n2[1],
+                       n2[2],
+                       n2[0] != 0.0 ? 1.0 / n2[0] : 0.0,
+                       n2[1] != 0.0 ? 1.0 / n2[1] : 0.0,
+                       n2[2] != 0.0 ? 1.0 / n2[2] : 0.0,
                        1.0 / (n2[0] * n2[0] + n2[1] * n2[1] + n2[2] * n2[2]),
-                       n2[0] == 0.0, n2[1] == 0.0, n2[2] == 0.0,
-                       sb.c_in * sb.c_in, sb.c_out * sb.c_out, sb.b_in, gz, double(nz - 1),
+                       n2[0] == 0.0,
+                       n2[1] == 0.0,
+                       n2[2] == 0.0,
+                       sb.c_in * sb.c_in,
+                       sb.c_out * sb.c_out,
+                       sb.b_in,
+                       gz,
+                       double(nz - 1),
                        n2[0] * n2[0] + n2[1] * n2[1] > 0.0 ? 1.0 / (n2[0] * n2[0] + n2[1] * n2[1]) : 0.0,
-                       rho_in * rho_in, rho_in, !(n2[0] * n2[0] + n2[1] * n2[1] > 0.0)};
+                       rho_in * rho_in,
+                       rho_in,
+                       !(n2[0] * n2[0] + n2[1] * n2[1] > 0.0)};
   Tally c;
   RowBatch& b = *t.batch;
   auto flush = [&]() __attribute__((always_inline)) {
@@ -540,8 +557,8 @@ template <bool P2>
 
 // One body of code, compiled for baseline x86-64 and for x86-64-v3 (popcnt, AVX2), chosen at
 // load time; both give the same numbers (no FMA contraction: -ffp-contract=off).
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-void rasterize_all(Target& t, std::span<const PosedShape> shapes) {
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void rasterize_all(
+    Target& t, std::span<const PosedShape> shapes) {
   for (const PosedShape& s : shapes) {
     if (s.shape->is_ellipsoid()) rasterize_ellipsoid(t, s);
     else rasterize_super(t, s);
@@ -551,7 +568,9 @@ void rasterize_all(Target& t, std::span<const PosedShape> shapes) {
 }  // namespace
 
 SpanRasterizer::SpanRasterizer(const VoxelGrid& like)
-    : d_(like.words().size(), 0), line_i0_(std::size_t(like.ny())), line_i1_(std::size_t(like.ny())),
+    : d_(like.words().size(), 0),
+      line_i0_(std::size_t(like.ny())),
+      line_i1_(std::size_t(like.ny())),
       batch_(std::make_unique<RowBatch>()) {
   row_epoch_.assign(std::size_t(like.nx()) * std::size_t(like.ny()), 0);
 }
@@ -575,8 +594,18 @@ OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedSha
     std::fill(row_epoch_.begin(), row_epoch_.end(), 0);
     epoch_ = 1;
   }
-  Target t{Z, line_i0_.data(), line_i1_.data(), batch_.get(), Z.words().data(), d_.data(), row_epoch_.data(), epoch_,
-           std::size_t(Z.words_per_row()), {}, 0, &tables_};
+  Target t{Z,
+           line_i0_.data(),
+           line_i1_.data(),
+           batch_.get(),
+           Z.words().data(),
+           d_.data(),
+           row_epoch_.data(),
+           epoch_,
+           std::size_t(Z.words_per_row()),
+           {},
+           0,
+           &tables_};
   rasterize_all(t, shapes);
   spans_ = t.spans;
   return t.counts;

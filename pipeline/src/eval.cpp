@@ -63,11 +63,12 @@ std::string last_error_line(const std::filesystem::path& log) {
   return last;
 }
 
-const cv::Scalar kColours[] = {{40, 40, 200}, {200, 120, 30}, {40, 160, 40}, {160, 40, 160}, {30, 160, 200}, {90, 90, 90}};
+const cv::Scalar kColours[] = {{40, 40, 200},  {200, 120, 30}, {40, 160, 40},
+                               {160, 40, 160}, {30, 160, 200}, {90, 90, 90}};
 
 void plot_lines(const std::filesystem::path& file, const std::string& title, const std::string& unit,
-                const std::vector<std::string>& names, const std::vector<std::vector<double>>& ys, const std::vector<double>& xs,
-                const std::string& xlabel) {
+                const std::vector<std::string>& names, const std::vector<std::vector<double>>& ys,
+                const std::vector<double>& xs, const std::string& xlabel) {
   const int W = 900, H = 500, L = 70, R = 20, T = 40, B = 60;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   double lo = 0, hi = 1;
@@ -86,8 +87,8 @@ void plot_lines(const std::filesystem::path& file, const std::string& title, con
   }
   cv::putText(img, title, {L, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
   cv::putText(img, unit, {5, T - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
-  cv::putText(img, fmt::format("{} ({:g} to {:g})", xlabel, xlo, xhi), {L, H - 30}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1,
-              cv::LINE_AA);
+  cv::putText(img, fmt::format("{} ({:g} to {:g})", xlabel, xlo, xhi), {L, H - 30}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              {0, 0, 0}, 1, cv::LINE_AA);
   for (std::size_t k = 0; k < ys.size(); ++k) {
     const cv::Scalar col = kColours[k % 6];
     auto pt = [&](std::size_t i) {
@@ -132,7 +133,8 @@ Suite Suite::load(const std::filesystem::path& file) {
     SuiteTracker st;
     st.name = t.require<std::string>("name");
     st.config = t.require_path("config");
-    if (!std::filesystem::exists(st.config)) t.fail("config", fmt::format("run config '{}' not found", st.config.string()));
+    if (!std::filesystem::exists(st.config))
+      t.fail("config", fmt::format("run config '{}' not found", st.config.string()));
     if (t.has("paper_mu")) st.paper_mu = t.get_in_range("paper_mu", 0.0, 0.0, 1e6);
     if (t.has("paper_mu_theta")) st.paper_mu_theta = t.get_in_range("paper_mu_theta", 0.0, 0.0, 1e6);
     for (const auto& o : s.trackers)
@@ -227,11 +229,16 @@ int start_run(const Suite& s, const SuiteRun& r, const EvalOptions& o) {
   std::filesystem::create_directories(r.dir);
   std::filesystem::remove(r.dir / "metrics.json");
   std::vector<std::string> args = {o.mocap_run.string(),
-                                   "--config", s.trackers[std::size_t(r.tracker)].config.string(),
-                                   "--dataset", s.datasets[std::size_t(r.dataset)].path.string(),
-                                   "--out", r.dir.string(),
-                                   "--seed", std::to_string(r.seed),
-                                   "--threads", std::to_string(s.threads)};
+                                   "--config",
+                                   s.trackers[std::size_t(r.tracker)].config.string(),
+                                   "--dataset",
+                                   s.datasets[std::size_t(r.dataset)].path.string(),
+                                   "--out",
+                                   r.dir.string(),
+                                   "--seed",
+                                   std::to_string(r.seed),
+                                   "--threads",
+                                   std::to_string(s.threads)};
   if (s.frames > 0) args.insert(args.end(), {"--frames", std::to_string(s.frames)});
   const SuiteTracker& t = s.trackers[std::size_t(r.tracker)];
   if (!t.sweep_key.empty()) args.insert(args.end(), {"--set", fmt::format("{}={}", t.sweep_key, t.sweep_value)});
@@ -287,8 +294,8 @@ int run_suite(const Suite& s, const EvalOptions& o) {
   const int parallel = s.parallel > 0 ? s.parallel : std::max(1, cores / s.threads);
   if (!o.quiet)
     fmt::print("mocap-eval: {} runs ({} datasets x {} trackers x {} seeds), {} to do, {} at a time, {} thread{} each\n",
-               plan.runs.size(), s.datasets.size(), s.trackers.size(), s.seeds.size(), plan.todo.size(), parallel, s.threads,
-               s.threads == 1 ? "" : "s");
+               plan.runs.size(), s.datasets.size(), s.trackers.size(), s.seeds.size(), plan.todo.size(), parallel,
+               s.threads, s.threads == 1 ? "" : "s");
   std::atomic<std::size_t> next{0};
   std::atomic<int> done{0};
   std::mutex print;
@@ -324,10 +331,11 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
   json["suite"] = s.name;
   json["seeds"] = s.seeds;
   json["datasets"] = json_t::array();
-  std::string md = fmt::format("# {}\n\nμ, σ: mean and standard deviation over frames of the mean error of the 15 joints "
-                               "(mm); μθ, σθ: the same for the mean absolute joint-angle error (degrees; "
-                               "docs/metrics.md). Each cell: mean ± spread (standard deviation) over {} seed{}.\n",
-                               s.name, s.seeds.size(), s.seeds.size() == 1 ? "" : "s");
+  std::string md = fmt::format(
+      "# {}\n\nμ, σ: mean and standard deviation over frames of the mean error of the 15 joints "
+      "(mm); μθ, σθ: the same for the mean absolute joint-angle error (degrees; "
+      "docs/metrics.md). Each cell: mean ± spread (standard deviation) over {} seed{}.\n",
+      s.name, s.seeds.size(), s.seeds.size() == 1 ? "" : "s");
   json_t failed_json = json_t::array();
   for (std::size_t i = 0; i < runs.size(); ++i)
     if (!results[i].ok)
@@ -337,9 +345,10 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
                              {"error", results[i].error}});
   for (std::size_t d = 0; d < s.datasets.size(); ++d) {
     const std::string ds = s.datasets[d].name;
-    md += fmt::format("\n## {}\n\n| tracker | μ (mm) | σ (mm) | μθ (deg) | σθ (deg) | frames/s (tracking) | frames/s (whole run) | "
-                      "evaluations/frame | runs | paper μ | paper μθ |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
-                      ds);
+    md += fmt::format(
+        "\n## {}\n\n| tracker | μ (mm) | σ (mm) | μθ (deg) | σθ (deg) | frames/s (tracking) | frames/s (whole run) | "
+        "evaluations/frame | runs | paper μ | paper μθ |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        ds);
     json_t ds_json = {{"name", ds}, {"trackers", json_t::array()}, {"reductions", json_t::array()}};
     std::vector<MeanSd> mus(s.trackers.size()), mts(s.trackers.size());
     std::vector<std::vector<double>> curves(s.trackers.size());
@@ -376,11 +385,13 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
       names.push_back(s.trackers[t].name);
       mus[t] = mean_sd(mu);
       mts[t] = mean_sd(mt);
-      const auto f = [](const MeanSd& x, int prec) { return fmt::format("{:.{}f} ± {:.{}f}", x.mean, prec, x.sd, prec); };
-      md += fmt::format("| {} | {} | {} | {} | {} | {:.0f} | {:.0f} | {:.0f} | {}{} | {} | {} |\n", s.trackers[t].name, f(mus[t], 1),
-                        f(mean_sd(sg), 1), f(mts[t], 2), f(mean_sd(st), 2), mean_sd(fps).mean, mean_sd(whole).mean,
-                        mean_sd(ev).mean, ok, bad ? fmt::format(" ({} failed)", bad) : "", paper(s.trackers[t].paper_mu),
-                        paper(s.trackers[t].paper_mu_theta));
+      const auto f = [](const MeanSd& x, int prec) {
+        return fmt::format("{:.{}f} ± {:.{}f}", x.mean, prec, x.sd, prec);
+      };
+      md += fmt::format("| {} | {} | {} | {} | {} | {:.0f} | {:.0f} | {:.0f} | {}{} | {} | {} |\n", s.trackers[t].name,
+                        f(mus[t], 1), f(mean_sd(sg), 1), f(mts[t], 2), f(mean_sd(st), 2), mean_sd(fps).mean,
+                        mean_sd(whole).mean, mean_sd(ev).mean, ok, bad ? fmt::format(" ({} failed)", bad) : "",
+                        paper(s.trackers[t].paper_mu), paper(s.trackers[t].paper_mu_theta));
       auto js = [&](const MeanSd& x) { return json_t{{"mean", rounded(x.mean, 3)}, {"sd", rounded(x.sd, 3)}}; };
       json_t pj = json_t::object();
       for (std::size_t j = 0; j < kJointNames.size(); ++j) pj[std::string(kJointNames[j])] = rounded(joints[j], 3);
@@ -395,7 +406,9 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
                                      {"per_joint_error_mm", pj},
                                      {"seed_mean_joint_error_mm", per_seed}});
     }
-    md += "\nRelative reductions (1 - later / earlier), ours and the paper's:\n\n| from → to | μ | μθ | paper μ | paper μθ |\n|---|---|---|---|---|\n";
+    md +=
+        "\nRelative reductions (1 - later / earlier), ours and the paper's:\n\n| from → to | μ | μθ | paper μ | paper "
+        "μθ |\n|---|---|---|---|---|\n";
     for (std::size_t a = 0; a < s.trackers.size(); ++a)
       for (std::size_t b = a + 1; b < s.trackers.size(); ++b) {
         const double rm = 1 - mus[b].mean / mus[a].mean, rt = 1 - mts[b].mean / mts[a].mean;
@@ -404,8 +417,11 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         std::optional<double> pm, pt;
         if (A.paper_mu && B.paper_mu) pm = 1 - *B.paper_mu / *A.paper_mu;
         if (A.paper_mu_theta && B.paper_mu_theta) pt = 1 - *B.paper_mu_theta / *A.paper_mu_theta;
-        auto pc = [](const std::optional<double>& v) { return v ? fmt::format("{:.1f}%", 100 * *v) : std::string("-"); };
-        md += fmt::format("| {} → {} | {:.1f}% | {:.1f}% | {} | {} |\n", A.name, B.name, 100 * rm, 100 * rt, pc(pm), pc(pt));
+        auto pc = [](const std::optional<double>& v) {
+          return v ? fmt::format("{:.1f}%", 100 * *v) : std::string("-");
+        };
+        md += fmt::format("| {} → {} | {:.1f}% | {:.1f}% | {} | {} |\n", A.name, B.name, 100 * rm, 100 * rt, pc(pm),
+                          pc(pt));
         ds_json["reductions"].push_back(
             {{"from", A.name}, {"to", B.name}, {"mu", rounded(rm, 4)}, {"mu_theta", rounded(rt, 4)}});
       }
@@ -426,7 +442,8 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
           key = s.trackers[t].sweep_key;
         }
       const std::string plot = fmt::format("sweep_{}_{}.png", slug(ds), slug(g));
-      plot_lines(out / plot, fmt::format("{}: {} swept, mean joint error (mean over seeds)", ds, g), "mm", {g}, {mu}, xs, key);
+      plot_lines(out / plot, fmt::format("{}: {} swept, mean joint error (mean over seeds)", ds, g), "mm", {g}, {mu},
+                 xs, key);
       md += fmt::format("\n{} with `{}` swept:\n\n| {} | μ (mm) | μθ (deg) |\n|---|---|---|\n", g, key, key);
       for (std::size_t k = 0; k < xs.size(); ++k) md += fmt::format("| {} | {:.1f} | {:.2f} |\n", xs[k], mu[k], mt[k]);
       md += fmt::format("\n![sweep]({})\n", plot);
@@ -437,16 +454,19 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
     for (const auto& c : curves) longest = std::max(longest, c.size());
     for (std::size_t f = 0; f < longest; ++f) xs.push_back(double(f));
     const std::string plot = fmt::format("error_{}.png", slug(ds));
-    plot_lines(out / plot, fmt::format("{}: mean joint error per frame (mean over seeds)", ds), "mm", names, curves, xs, "frame");
+    plot_lines(out / plot, fmt::format("{}: mean joint error per frame (mean over seeds)", ds), "mm", names, curves, xs,
+               "frame");
     md += fmt::format("\n![error over time]({})\n", plot);
     for (std::size_t t = 0; t < s.trackers.size(); ++t)
       for (std::size_t i = 0; i < runs.size(); ++i)
         if (runs[i].dataset == int(d) && runs[i].tracker == int(t) && results[i].ok &&
             std::filesystem::exists(runs[i].dir / "angles.png")) {
           const std::string a = fmt::format("angles_{}_{}.png", slug(ds), slug(s.trackers[t].name));
-          std::filesystem::copy_file(runs[i].dir / "angles.png", out / a, std::filesystem::copy_options::overwrite_existing);
-          md += fmt::format("\n{} (seed {}), elbow and knee angles against the ground truth (the paper's Fig. 5):\n\n![{}]({})\n",
-                            s.trackers[t].name, runs[i].seed, s.trackers[t].name, a);
+          std::filesystem::copy_file(runs[i].dir / "angles.png", out / a,
+                                     std::filesystem::copy_options::overwrite_existing);
+          md += fmt::format(
+              "\n{} (seed {}), elbow and knee angles against the ground truth (the paper's Fig. 5):\n\n![{}]({})\n",
+              s.trackers[t].name, runs[i].seed, s.trackers[t].name, a);
           break;
         }
   }

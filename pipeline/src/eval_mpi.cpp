@@ -51,10 +51,11 @@ int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv,
     // Rank 0: hands out runs as ranks ask, and runs its own share in between.
     SuitePlan plan = plan_suite(s, o);
     if (!o.quiet)
-      fmt::print("mocap-eval: {} runs ({} datasets x {} trackers x {} seeds), {} to do, over {} MPI ranks, one run at a time "
-                 "each, {} thread{} a run\n",
-                 plan.runs.size(), s.datasets.size(), s.trackers.size(), s.seeds.size(), plan.todo.size(), size, s.threads,
-                 s.threads == 1 ? "" : "s");
+      fmt::print(
+          "mocap-eval: {} runs ({} datasets x {} trackers x {} seeds), {} to do, over {} MPI ranks, one run at a time "
+          "each, {} thread{} a run\n",
+          plan.runs.size(), s.datasets.size(), s.trackers.size(), s.seeds.size(), plan.todo.size(), size, s.threads,
+          s.threads == 1 ? "" : "s");
     std::fflush(stdout);
     std::size_t next = 0;
     int workers = size - 1, done = 0;

@@ -22,9 +22,11 @@ cv::Mat read_image(const std::filesystem::path& file, int width, int height, boo
   } catch (const cv::Exception& e) {
     throw Error(fmt::format("{}: cannot decode the image: {}", file.string(), e.msg));
   }
-  if (img.empty()) throw Error(fmt::format("{}: cannot decode the image (unreadable, truncated or not an image)", file.string()));
+  if (img.empty())
+    throw Error(fmt::format("{}: cannot decode the image (unreadable, truncated or not an image)", file.string()));
   if ((width > 0 && img.cols != width) || (height > 0 && img.rows != height))
-    throw Error(fmt::format("{}: image is {}x{} but its camera is {}x{}", file.string(), img.cols, img.rows, width, height));
+    throw Error(
+        fmt::format("{}: image is {}x{} but its camera is {}x{}", file.string(), img.cols, img.rows, width, height));
   return img;
 }
 

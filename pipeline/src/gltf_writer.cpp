@@ -112,8 +112,8 @@ int shape_mesh(tinygltf::Model& m, Blob& blob, const SuperEllipsoid& s, const st
 
 }  // namespace
 
-void write_body_gltf(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& poses,
-                     double fps) {
+void write_body_gltf(const std::filesystem::path& file, const BodyModel& body,
+                     const std::vector<Eigen::VectorXd>& poses, double fps) {
   if (!(fps > 0)) throw Error(fmt::format("{}: frame rate must be positive", file.string()));
   if (poses.empty()) throw Error(fmt::format("{}: no frames to write", file.string()));
   tinygltf::Model m;

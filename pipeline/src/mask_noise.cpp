@@ -33,8 +33,8 @@ MaskNoise MaskNoise::none() {
 }
 
 void MaskNoise::validate() const {
-  const double v[] = {holes_per_mpx, hole_radius_px, blobs_per_frame, blob_radius_px, jitter_px, calib_rotation_deg,
-                      calib_translation_m};
+  const double v[] = {holes_per_mpx, hole_radius_px,     blobs_per_frame,    blob_radius_px,
+                      jitter_px,     calib_rotation_deg, calib_translation_m};
   for (double x : v)
     if (!(x >= 0) || !std::isfinite(x)) throw Error("mask noise: every amount must be a finite number >= 0");
   if (!(drop >= 0 && drop <= 1)) throw Error(fmt::format("mask noise: drop {} must lie in [0, 1]", drop));
@@ -89,7 +89,8 @@ cv::Mat MaskNoise::apply(const cv::Mat& clean, std::uint64_t seed, int camera, i
   const int blobs = poisson(rng, blobs_per_frame);
   for (int b = 0; b < blobs; ++b) {
     const cv::Point c(int(rng.below(std::uint64_t(m.cols))), int(rng.below(std::uint64_t(m.rows))));
-    const cv::Size axes(std::max(1, int(blob_radius_px * (0.5 + rng.uniform()))), std::max(1, int(blob_radius_px * (0.5 + rng.uniform()))));
+    const cv::Size axes(std::max(1, int(blob_radius_px * (0.5 + rng.uniform()))),
+                        std::max(1, int(blob_radius_px * (0.5 + rng.uniform()))));
     cv::ellipse(m, c, axes, 180 * rng.uniform(), 0, 360, 255, cv::FILLED);
   }
   return m;

@@ -17,8 +17,8 @@ void write_png(const std::filesystem::path& file, const cv::Mat& image) {
   write_text_atomically(file, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
 }
 
-void write_angles_plot(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& est,
-                       const std::vector<Eigen::VectorXd>* truth, double fps) {
+void write_angles_plot(const std::filesystem::path& file, const BodyModel& body,
+                       const std::vector<Eigen::VectorXd>& est, const std::vector<Eigen::VectorXd>* truth, double fps) {
   const char* names[4] = {"lelbow_flex", "relbow_flex", "lknee_flex", "rknee_flex"};
   const char* titles[4] = {"left elbow", "right elbow", "left knee", "right knee"};
   const int W = 1200, H = 800, pw = W / 2, ph = H / 2, m = 50;
@@ -28,8 +28,8 @@ void write_angles_plot(const std::filesystem::path& file, const BodyModel& body,
     const int d = body.dof_index(names[k]);
     const cv::Rect box((k % 2) * pw + m, (k / 2) * ph + m / 2, pw - m - 20, ph - m - 30);
     cv::rectangle(img, box, {0, 0, 0}, 1);
-    cv::putText(img, fmt::format("{} (deg)", titles[k]), {box.x + 5, box.y + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1,
-                cv::LINE_AA);
+    cv::putText(img, fmt::format("{} (deg)", titles[k]), {box.x + 5, box.y + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                {0, 0, 0}, 1, cv::LINE_AA);
     if (d < 0 || est.empty()) continue;
     const Dof& dof = body.dofs()[std::size_t(d)];
     const double lo = dof.min * deg, hi = dof.max * deg;
@@ -41,18 +41,21 @@ void write_angles_plot(const std::filesystem::path& file, const BodyModel& body,
     for (double tick = std::ceil(lo / 30) * 30; tick <= hi; tick += 30) {
       const int y = box.y + box.height - int((tick - lo) / std::max(hi - lo, 1e-9) * box.height);
       cv::line(img, {box.x, y}, {box.x + box.width, y}, {225, 225, 225}, 1);
-      cv::putText(img, fmt::format("{:.0f}", tick), {box.x - 38, y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {80, 80, 80}, 1, cv::LINE_AA);
+      cv::putText(img, fmt::format("{:.0f}", tick), {box.x - 38, y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {80, 80, 80}, 1,
+                  cv::LINE_AA);
     }
     for (int f = 1; f < n; ++f) {
       if (truth && int(truth->size()) == n)
-        cv::line(img, pt(f - 1, (*truth)[std::size_t(f - 1)][d]), pt(f, (*truth)[std::size_t(f)][d]), {60, 170, 60}, 2, cv::LINE_AA);
-      cv::line(img, pt(f - 1, est[std::size_t(f - 1)][d]), pt(f, est[std::size_t(f)][d]), {200, 80, 30}, 2, cv::LINE_AA);
+        cv::line(img, pt(f - 1, (*truth)[std::size_t(f - 1)][d]), pt(f, (*truth)[std::size_t(f)][d]), {60, 170, 60}, 2,
+                 cv::LINE_AA);
+      cv::line(img, pt(f - 1, est[std::size_t(f - 1)][d]), pt(f, est[std::size_t(f)][d]), {200, 80, 30}, 2,
+               cv::LINE_AA);
     }
-    cv::putText(img, fmt::format("{:.1f} s", n / fps), {box.x + box.width - 50, box.y + box.height + 18}, cv::FONT_HERSHEY_SIMPLEX,
-                0.4, {80, 80, 80}, 1, cv::LINE_AA);
+    cv::putText(img, fmt::format("{:.1f} s", n / fps), {box.x + box.width - 50, box.y + box.height + 18},
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, {80, 80, 80}, 1, cv::LINE_AA);
   }
-  cv::putText(img, truth ? "blue: estimate   green: ground truth" : "blue: estimate", {m, H - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(img, truth ? "blue: estimate   green: ground truth" : "blue: estimate", {m, H - 8},
+              cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
   write_png(file, img);
 }
 
@@ -63,8 +66,8 @@ void write_overlay(const std::filesystem::path& file, const cv::Mat& image, cons
   else img = image.clone();
   const JointPositions j = body.joint_positions(pose);
   // Bones between the HumanEva joints (indices into kJointNames).
-  const int bones[][2] = {{0, 1}, {1, 2}, {1, 3}, {3, 4}, {4, 5}, {1, 6}, {6, 7}, {7, 8},
-                          {0, 9}, {9, 10}, {10, 11}, {0, 12}, {12, 13}, {13, 14}};
+  const int bones[][2] = {{0, 1}, {1, 2}, {1, 3},  {3, 4},   {4, 5},  {1, 6},   {6, 7},
+                          {7, 8}, {0, 9}, {9, 10}, {10, 11}, {0, 12}, {12, 13}, {13, 14}};
   auto px = [&](int k) {
     const Eigen::Vector2d p = cam.project(j[std::size_t(k)]);
     return std::isfinite(p.x()) ? cv::Point(int(std::lround(p.x())), int(std::lround(p.y()))) : cv::Point(-1000, -1000);

@@ -39,8 +39,15 @@ Eigen::Vector2d person_centre(const VoxelGrid& grid) {
 
 }  // namespace
 
-Tracking::Tracking(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm, FilterHandle& filter)
-    : rc_(rc), ds_(ds), body_(body), shbm_(shbm), filter_(filter), lik_(body, shbm, rc.likelihood), evaluator_(rc.threads) {}
+Tracking::Tracking(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm,
+                   FilterHandle& filter)
+    : rc_(rc),
+      ds_(ds),
+      body_(body),
+      shbm_(shbm),
+      filter_(filter),
+      lik_(body, shbm, rc.likelihood),
+      evaluator_(rc.threads) {}
 
 Estimate Tracking::step(int f, const VoxelGrid& grid) {
   const auto t0 = Clock::now();
@@ -76,9 +83,14 @@ void Tracking::report(RunSummary& s) const {
   s.step_likelihood_seconds = step_likelihood_;
 }
 
-Pipeline::Pipeline(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm, FilterHandle& filter,
-                   Logger& log)
-    : rc_(rc), ds_(ds), body_(body), shbm_(shbm), filter_(filter), log_(log),
+Pipeline::Pipeline(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm,
+                   FilterHandle& filter, Logger& log)
+    : rc_(rc),
+      ds_(ds),
+      body_(body),
+      shbm_(shbm),
+      filter_(filter),
+      log_(log),
       source_(std::make_unique<DatasetFrames>(ds, false)) {}
 
 void Pipeline::set_source(std::unique_ptr<FrameSource> source) {

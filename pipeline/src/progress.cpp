@@ -33,8 +33,13 @@ Progress::Style Progress::style_for(std::FILE* out) {
 }
 
 Progress::Progress(std::string label, std::int64_t total, std::string unit, std::FILE* out)
-    : label_(std::move(label)), unit_(std::move(unit)), total_(std::max<std::int64_t>(total, 0)), out_(out),
-      style_(style_for(out)), start_(Clock::now()), last_draw_(start_) {}
+    : label_(std::move(label)),
+      unit_(std::move(unit)),
+      total_(std::max<std::int64_t>(total, 0)),
+      out_(out),
+      style_(style_for(out)),
+      start_(Clock::now()),
+      last_draw_(start_) {}
 
 Progress::~Progress() { finish(); }
 
@@ -48,14 +53,13 @@ std::string Progress::line(std::int64_t done, std::string_view note, bool bar) c
   std::string s = fmt::format("{:<8}", label_);
   if (bar && total_ > 0) {
     const int filled = int(double(kBarWidth) * double(done) / double(total_));
-    s += fmt::format(" [{}{}]", std::string(std::size_t(filled), '#'), std::string(std::size_t(kBarWidth - filled), '.'));
+    s += fmt::format(" [{}{}]", std::string(std::size_t(filled), '#'),
+                     std::string(std::size_t(kBarWidth - filled), '.'));
   }
   s += total_ > 0 ? fmt::format(" {}/{}", done, total_) : fmt::format(" {}", done);
   if (done > 0) s += fmt::format("  {:.1f} {}/s", r, unit_);
-  if (done >= total_ && total_ > 0)
-    s += fmt::format("  in {}", format_duration(t));
-  else if (done > 0 && total_ > 0)
-    s += fmt::format("  ETA {}", format_duration(double(total_ - done) / r));
+  if (done >= total_ && total_ > 0) s += fmt::format("  in {}", format_duration(t));
+  else if (done > 0 && total_ > 0) s += fmt::format("  ETA {}", format_duration(double(total_ - done) / r));
   if (!note.empty()) s += fmt::format("  {}", note);
   return s;
 }

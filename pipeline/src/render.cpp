@@ -228,7 +228,8 @@ struct SubjectRenderer::Impl {
   void add_noise(cv::Mat& img, std::uint64_t seed, int frame, int camera) const {
     if (!(options.noise_sigma > 0)) return;
     for (int v = 0; v < img.rows; ++v) {
-      Rng rng(seed, std::uint64_t(std::int64_t(frame)), rng_stage(RngStep::User, 3), std::uint64_t(camera) * 65536 + std::uint64_t(v));
+      Rng rng(seed, std::uint64_t(std::int64_t(frame)), rng_stage(RngStep::User, 3),
+              std::uint64_t(camera) * 65536 + std::uint64_t(v));
       auto* row = img.ptr<std::uint8_t>(v);
       for (int u = 0; u < img.cols; ++u)
         row[u] = cv::saturate_cast<std::uint8_t>(double(row[u]) + options.noise_sigma * rng.normal());
@@ -250,16 +251,20 @@ SubjectRenderer::SubjectRenderer(std::vector<Camera> cameras, RenderOptions opti
     lo = lo.cwiseMin(c.centre());
     hi = hi.cwiseMax(c.centre());
   }
-  I.room = {Eigen::Vector3d(lo.x() - 0.4, lo.y() - 0.4, 0.0), Eigen::Vector3d(hi.x() + 0.4, hi.y() + 0.4, hi.z() + 0.6)};
+  I.room = {Eigen::Vector3d(lo.x() - 0.4, lo.y() - 0.4, 0.0),
+            Eigen::Vector3d(hi.x() + 0.4, hi.y() + 0.4, hi.z() + 0.6)};
   // The room's six faces as twelve triangles: floor, ceiling, x-, x+, y-, y+.
   const Eigen::Vector3d a = I.room.lo, b = I.room.hi;
-  const Eigen::Vector3d v[8] = {{a.x(), a.y(), a.z()}, {b.x(), a.y(), a.z()}, {b.x(), b.y(), a.z()}, {a.x(), b.y(), a.z()},
-                                {a.x(), a.y(), b.z()}, {b.x(), a.y(), b.z()}, {b.x(), b.y(), b.z()}, {a.x(), b.y(), b.z()}};
+  const Eigen::Vector3d v[8] = {{a.x(), a.y(), a.z()}, {b.x(), a.y(), a.z()}, {b.x(), b.y(), a.z()},
+                                {a.x(), b.y(), a.z()}, {a.x(), a.y(), b.z()}, {b.x(), a.y(), b.z()},
+                                {b.x(), b.y(), b.z()}, {a.x(), b.y(), b.z()}};
   const unsigned quads[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 3, 7, 4}, {1, 2, 6, 5}, {0, 1, 5, 4}, {3, 2, 6, 7}};
   RTCScene scene = rtcNewScene(I.device);
   RTCGeometry g = rtcNewGeometry(I.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 8));
-  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), 12));
+  auto* vb = static_cast<float*>(
+      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 8));
+  auto* ib = static_cast<unsigned*>(
+      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), 12));
   if (!vb || !ib) check(I.device, "allocating the room");
   for (int i = 0; i < 8; ++i)
     for (int k = 0; k < 3; ++k) vb[3 * i + k] = float(v[i][k]);
@@ -277,23 +282,25 @@ SubjectRenderer::SubjectRenderer(std::vector<Camera> cameras, RenderOptions opti
   for (const Camera& cam : I.cams) {
     cv::Mat bg(cam.height, cam.width, CV_8U, cv::Scalar(0));
     const Eigen::Vector3d C = cam.centre();
-    if (options.room) I.arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, cam.height), [&](const tbb::blocked_range<int>& rows) {
-        RTCIntersectContext ctx;
-        for (int y = rows.begin(); y < rows.end(); ++y)
-          for (int x = 0; x < cam.width; ++x) {
-            const Eigen::Vector3d d = cam.pixel_ray({double(x), double(y)}).direction;
-            RTCRayHit rh = make_ray(C, d);
-            rtcInitIntersectContext(&ctx);
-            rtcIntersect1(scene, &ctx, &rh);
-            if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
-            const Eigen::Vector3d p = C + double(rh.ray.tfar) * d;
-            const Eigen::Vector3d n = Eigen::Vector3d(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
-            const double shade = 0.55 + 0.45 * std::abs(n.dot(light));
-            bg.at<std::uint8_t>(y, x) = cv::saturate_cast<std::uint8_t>(255 * room_albedo(I.room, p, int(rh.hit.primID / 2)) * shade);
-          }
+    if (options.room)
+      I.arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<int>(0, cam.height), [&](const tbb::blocked_range<int>& rows) {
+          RTCIntersectContext ctx;
+          for (int y = rows.begin(); y < rows.end(); ++y)
+            for (int x = 0; x < cam.width; ++x) {
+              const Eigen::Vector3d d = cam.pixel_ray({double(x), double(y)}).direction;
+              RTCRayHit rh = make_ray(C, d);
+              rtcInitIntersectContext(&ctx);
+              rtcIntersect1(scene, &ctx, &rh);
+              if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+              const Eigen::Vector3d p = C + double(rh.ray.tfar) * d;
+              const Eigen::Vector3d n = Eigen::Vector3d(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
+              const double shade = 0.55 + 0.45 * std::abs(n.dot(light));
+              bg.at<std::uint8_t>(y, x) =
+                  cv::saturate_cast<std::uint8_t>(255 * room_albedo(I.room, p, int(rh.hit.primID / 2)) * shade);
+            }
+        });
       });
-    });
     I.background.push_back(bg);
   }
   rtcReleaseScene(scene);
@@ -350,7 +357,8 @@ RenderedFrame SubjectRenderer::render(const BodyModel& subject, const Eigen::Vec
     for (const auto& s : geo.shapes) {
       const Eigen::Vector3d h = s.half_extent();
       for (int k = 0; k < 8; ++k) {
-        const Eigen::Vector3d corner = s.c + Eigen::Vector3d(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(), k & 4 ? h.z() : -h.z());
+        const Eigen::Vector3d corner =
+            s.c + Eigen::Vector3d(k & 1 ? h.x() : -h.x(), k & 2 ? h.y() : -h.y(), k & 4 ? h.z() : -h.z());
         const Eigen::Vector3d pc = cam.to_camera(corner);
         if (pc.z() <= 1e-6) behind = true;
         const Eigen::Vector2d n(pc.x() / pc.z(), pc.y() / pc.z());
@@ -363,8 +371,10 @@ RenderedFrame SubjectRenderer::render(const BodyModel& subject, const Eigen::Vec
       double plo_x = 1e300, plo_y = 1e300, phi_x = -1e300, phi_y = -1e300;
       for (int k = 0; k <= 64; ++k) {
         const double s = k / 64.0;
-        const Eigen::Vector2d edge[4] = {{nlo.x() + s * (nhi.x() - nlo.x()), nlo.y()}, {nlo.x() + s * (nhi.x() - nlo.x()), nhi.y()},
-                                         {nlo.x(), nlo.y() + s * (nhi.y() - nlo.y())}, {nhi.x(), nlo.y() + s * (nhi.y() - nlo.y())}};
+        const Eigen::Vector2d edge[4] = {{nlo.x() + s * (nhi.x() - nlo.x()), nlo.y()},
+                                         {nlo.x() + s * (nhi.x() - nlo.x()), nhi.y()},
+                                         {nlo.x(), nlo.y() + s * (nhi.y() - nlo.y())},
+                                         {nhi.x(), nlo.y() + s * (nhi.y() - nlo.y())}};
         for (const auto& n : edge) {
           const Eigen::Vector2d d = cam.distort(n);
           const double px = cam.fx * d.x() + cam.skew * d.y() + cam.cx, py = cam.fy * d.y() + cam.cy;

@@ -58,7 +58,8 @@ RunConfig interpret(Config file) {
 
   r.overlay_every = int(c.table("output").get_in_range("overlay_every", std::int64_t(r.overlay_every), 0, 1'000'000));
   r.diagnostics_every = int(c.table("output").get_in_range("diagnostics_every", std::int64_t(0), 0, 1'000'000));
-  r.bvh_names = c.table("output").get_choice("bvh_names", "mocap", {"mocap", "cmu"}) == "cmu" ? BvhNames::Cmu : BvhNames::Mocap;
+  r.bvh_names =
+      c.table("output").get_choice("bvh_names", "mocap", {"mocap", "cmu"}) == "cmu" ? BvhNames::Cmu : BvhNames::Mocap;
 
   const Config demo = c.table("demo");
   r.voxel_size = demo.get_in_range("voxel_size", 0.02, 0.002, 0.2);

@@ -18,7 +18,9 @@ namespace {
 using json = nlohmann::ordered_json;
 
 // v to `decimals` places, as the nearest double to that decimal (so that it prints as one).
-double round_to(double v, int decimals) { return std::isfinite(v) ? std::stod(fmt::format("{:.{}f}", v, decimals)) : v; }
+double round_to(double v, int decimals) {
+  return std::isfinite(v) ? std::stod(fmt::format("{:.{}f}", v, decimals)) : v;
+}
 double r3(double v) { return round_to(v, 3); }
 double r4(double v) { return round_to(v, 4); }
 
@@ -69,7 +71,9 @@ std::string RunMetrics::to_json() const {
   j["evaluations_per_step"] = evaluations_per_step;
   j["tracker_evaluations_per_s"] = round_to(tracker_evaluations_per_s, 1);
   j["likelihood_share_of_steps"] = r4(likelihood_share_of_steps);
-  j["seconds"] = {{"decode", r3(seconds.decode)}, {"segment", r3(seconds.segment)}, {"carve", r3(seconds.carve)},
+  j["seconds"] = {{"decode", r3(seconds.decode)},
+                  {"segment", r3(seconds.segment)},
+                  {"carve", r3(seconds.carve)},
                   {"track", r3(seconds.track)}};
   // Invalid UTF-8 in a name (a camera named by bytes) is replaced, not a reason to fail a run.
   return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
@@ -99,8 +103,10 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     m.mean_angle_error_deg = opt("mean_angle_error_deg");
     m.std_angle_error_deg = opt("std_angle_error_deg");
     if (j.contains("per_joint_error_mm")) m.per_joint_error_mm = named_from(j["per_joint_error_mm"]);
-    if (j.contains("frame_joint_error_mm")) m.frame_joint_error_mm = j["frame_joint_error_mm"].get<std::vector<double>>();
-    if (j.contains("frame_angle_error_deg")) m.frame_angle_error_deg = j["frame_angle_error_deg"].get<std::vector<double>>();
+    if (j.contains("frame_joint_error_mm"))
+      m.frame_joint_error_mm = j["frame_joint_error_mm"].get<std::vector<double>>();
+    if (j.contains("frame_angle_error_deg"))
+      m.frame_angle_error_deg = j["frame_angle_error_deg"].get<std::vector<double>>();
     if (j.contains("silhouette_iou")) m.silhouette_iou = named_from(j["silhouette_iou"]);
     m.mean_silhouette_iou = opt("mean_silhouette_iou");
     m.filter_steps = j.value("filter_steps", std::int64_t(0));

@@ -14,7 +14,7 @@ Eigen::VectorXd walking_pose(const BodyModel& body, double x, double y) {
   Eigen::VectorXd q = body.standing_pose(x, y);
   constexpr double deg = std::numbers::pi / 180;
   const std::pair<const char*, double> angles[] = {
-      {"lhip_flex", 22}, {"rhip_flex", -12}, {"lknee_flex", 35}, {"rknee_flex", 8},  {"lshoulder_flex", -18},
+      {"lhip_flex", 22},      {"rhip_flex", -12},  {"lknee_flex", 35},  {"rknee_flex", 8},  {"lshoulder_flex", -18},
       {"rshoulder_flex", 20}, {"lelbow_flex", 15}, {"relbow_flex", 30}, {"spine_twist", 6}, {"root_yaw", 25}};
   for (const auto& [name, a] : angles)
     if (const int i = body.dof_index(name); i >= 0) q[i] = a * deg;
@@ -99,7 +99,8 @@ std::vector<cv::Mat> render_masks(const BodyModel& body, const Eigen::VectorXd& 
           const Eigen::Vector3d a = s.shape->semi_axes;
           const Eigen::Vector3d o = s.to_local(C).cwiseQuotient(a), dl = (s.Rt * d).cwiseQuotient(a);
           // The ray meets the bounding ellipsoid of the shape's box at all?
-          const double A = dl.squaredNorm(), B = o.dot(dl), Cq = o.squaredNorm() - (s.shape->is_ellipsoid() ? 1.0 : 3.0);
+          const double A = dl.squaredNorm(), B = o.dot(dl),
+                       Cq = o.squaredNorm() - (s.shape->is_ellipsoid() ? 1.0 : 3.0);
           const double disc = B * B - A * Cq;
           if (disc < 0) continue;
           const double t1 = (-B + std::sqrt(disc)) / A;
@@ -129,7 +130,8 @@ Eigen::MatrixXd perturbed_poses(const BodyModel& body, const Eigen::VectorXd& ce
   Eigen::MatrixXd poses(body.dof_count(), n);
   for (int j = 0; j < n; ++j) {
     Rng rng(seed, 0, rng_stage(RngStep::Propagate), std::uint64_t(j));
-    for (int i = 0; i < body.dof_count(); ++i) poses(i, j) = centre[i] + 0.5 * body.dofs()[std::size_t(i)].motion * rng.normal();
+    for (int i = 0; i < body.dof_count(); ++i)
+      poses(i, j) = centre[i] + 0.5 * body.dofs()[std::size_t(i)].motion * rng.normal();
     poses.col(j) = body.clamp(poses.col(j));
   }
   return poses;

@@ -27,8 +27,8 @@ Session::Session(RunConfig rc, std::string config_name, const std::filesystem::p
     so.render.threads = rc_.threads;
     so.background_frames = 0;
     const SynthSummary sum = make_dataset(so);
-    log_.info(fmt::format("demo: rendered {} frames of a walk for {} cameras into {} ({:.1f} s)", sum.frames, sum.cameras,
-                          so.out.string(), sum.render_s + sum.retarget_s + sum.write_s));
+    log_.info(fmt::format("demo: rendered {} frames of a walk for {} cameras into {} ({:.1f} s)", sum.frames,
+                          sum.cameras, so.out.string(), sum.render_s + sum.retarget_s + sum.write_s));
     rc_.dataset = so.out;
   }
   dataset_ = std::make_unique<Dataset>(Dataset::load(*rc_.dataset));
@@ -55,19 +55,22 @@ Session::~Session() = default;
 
 std::string Session::banner() const {
   std::string s = fmt::format("mocap-run: config {}\n", config_name_);
-  s += fmt::format("  dataset   {} ({}): {} cameras, {} frames at {} fps{}\n", dataset_->name, rc_.dataset->string(),
-                   dataset_->cameras.size(), dataset_->frames, dataset_->fps,
-                   rc_.frames > 0 && rc_.frames < dataset_->frames ? fmt::format(", tracking the first {}", rc_.frames) : "");
-  s += fmt::format("  body      {} ({}): {} links, {} DoF\n", body_->name(), rc_.body_file.string(), body_->link_count(),
-                   body_->dof_count());
+  s += fmt::format(
+      "  dataset   {} ({}): {} cameras, {} frames at {} fps{}\n", dataset_->name, rc_.dataset->string(),
+      dataset_->cameras.size(), dataset_->frames, dataset_->fps,
+      rc_.frames > 0 && rc_.frames < dataset_->frames ? fmt::format(", tracking the first {}", rc_.frames) : "");
+  s += fmt::format("  body      {} ({}): {} links, {} DoF\n", body_->name(), rc_.body_file.string(),
+                   body_->link_count(), body_->dof_count());
   for (const auto& lv : shbm_->levels())
-    s += fmt::format("  model     {}: {} links, {} DoF ({} new)\n", lv.name, lv.links.size(), lv.dofs.size(), lv.new_dofs.size());
+    s += fmt::format("  model     {}: {} links, {} DoF ({} new)\n", lv.name, lv.links.size(), lv.dofs.size(),
+                     lv.new_dofs.size());
   s += fmt::format("  filter    {} from {}: {}\n", filter_->name(), filter_->origin(), filter_->description());
   std::vector<std::string> opts;
   for (const auto& o : rc_.filter_options.settings())
     if (o.key != "type") opts.push_back(fmt::format("{} = {}{}", o.key, o.value, o.given ? "" : " (default)"));
   if (!opts.empty()) s += fmt::format("            {}\n", fmt::join(opts, ", "));
-  s += fmt::format("  seed      {}, threads {}\n", rc_.seed, rc_.threads == 0 ? std::string("all") : std::to_string(rc_.threads));
+  s += fmt::format("  seed      {}, threads {}\n", rc_.seed,
+                   rc_.threads == 0 ? std::string("all") : std::to_string(rc_.threads));
   s += fmt::format("  out       {}\n", out_.string());
   return s;
 }
@@ -81,17 +84,20 @@ std::string Session::summary(const PipelineResult& r) const {
   const double total = std::max(t.total, 1e-9);
   auto pct = [&](double x) { return 100.0 * x / total; };
   std::string s = fmt::format(
-      "outputs   {}: poses.csv, joints.csv, joints.trc, motion.bvh, motion.glb, angles.png, metrics.json, overlays/ ({} "
+      "outputs   {}: poses.csv, joints.csv, joints.trc, motion.bvh, motion.glb, angles.png, metrics.json, overlays/ "
+      "({} "
       "frames{})\n",
       r.out.string(), r.frames_done, r.interrupted ? ", interrupted" : "");
-  s += fmt::format("speed     {:.1f} frames/s ({} frames in {:.2f} s: decode {:.0f}%, segment {:.0f}%, carve {:.0f}%, "
-                   "track {:.0f}%, outputs {:.0f}%), {} evaluations a frame\n",
-                   t.frames_per_second(), t.frames, t.total, pct(t.decode), pct(t.segment), pct(t.carve), pct(t.track),
-                   pct(t.sinks), t.frames ? t.evaluations / t.frames : 0);
+  s += fmt::format(
+      "speed     {:.1f} frames/s ({} frames in {:.2f} s: decode {:.0f}%, segment {:.0f}%, carve {:.0f}%, "
+      "track {:.0f}%, outputs {:.0f}%), {} evaluations a frame\n",
+      t.frames_per_second(), t.frames, t.total, pct(t.decode), pct(t.segment), pct(t.carve), pct(t.track), pct(t.sinks),
+      t.frames ? t.evaluations / t.frames : 0);
   if (const auto file = r.out / "metrics.json"; std::filesystem::exists(file)) {
     const RunMetrics m = RunMetrics::read(file);
     if (m.mean_joint_error_mm)
-      s += fmt::format("accuracy  mean joint error {:.1f} mm (sd {:.1f})", *m.mean_joint_error_mm, m.std_joint_error_mm.value_or(0));
+      s += fmt::format("accuracy  mean joint error {:.1f} mm (sd {:.1f})", *m.mean_joint_error_mm,
+                       m.std_joint_error_mm.value_or(0));
     if (m.mean_angle_error_deg)
       s += fmt::format(", mean joint-angle error {:.2f} deg (sd {:.2f})", *m.mean_angle_error_deg,
                        m.std_angle_error_deg.value_or(0));

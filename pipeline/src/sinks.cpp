@@ -139,7 +139,8 @@ class DiagnosticsSink final : public Sink {
       const auto stem = dir / fmt::format("{:05d}_{}", in.frame, cam.name);
       if (!in.masks[k].empty()) write_png(stem.string() + "_mask.png", in.masks[k]);
       cv::Mat picture = !in.images[k].empty() ? in.images[k] : frames_->image(int(k), in.frame);
-      if (picture.empty()) picture = in.masks[k].empty() ? cv::Mat(cam.height, cam.width, CV_8U, cv::Scalar(0)) : in.masks[k] / 2;
+      if (picture.empty())
+        picture = in.masks[k].empty() ? cv::Mat(cam.height, cam.width, CV_8U, cv::Scalar(0)) : in.masks[k] / 2;
       cv::Mat colour;
       cv::cvtColor(picture, colour, cv::COLOR_GRAY2BGR);
       for (const auto& p : hull) {

@@ -55,7 +55,8 @@ SynthOptions SynthOptions::from_config(const Config& c) {
 void SynthOptions::validate() const {
   if (demo == !bvh.empty()) throw Error("mocap-synth: give either a BVH file (--bvh) or --demo");
   if (out.empty()) throw Error("mocap-synth: no output folder (--out)");
-  if (!bvh.empty() && !std::filesystem::is_regular_file(bvh)) throw Error(fmt::format("{}: no such BVH file", bvh.string()));
+  if (!bvh.empty() && !std::filesystem::is_regular_file(bvh))
+    throw Error(fmt::format("{}: no such BVH file", bvh.string()));
   noise.validate();
 }
 
@@ -73,7 +74,8 @@ std::vector<Camera> load_rig(const std::filesystem::path& path) {
     if (cc.has("calibration")) {
       cam = read_camera(cc.require_path("calibration"));
       const auto size = cc.get<std::vector<double>>("size", {double(cam.width), double(cam.height)});
-      if (size.size() != 2 || !(size[0] >= 1 && size[1] >= 1) || size[0] != std::floor(size[0]) || size[1] != std::floor(size[1]))
+      if (size.size() != 2 || !(size[0] >= 1 && size[1] >= 1) || size[0] != std::floor(size[0]) ||
+          size[1] != std::floor(size[1]))
         cc.fail("size", "expected [width, height] in whole pixels");
       cam.width = int(size[0]);
       cam.height = int(size[1]);
@@ -82,7 +84,8 @@ std::vector<Camera> load_rig(const std::filesystem::path& path) {
       if (size.size() != 2 || !(size[0] >= 16 && size[1] >= 16 && size[0] <= 16384 && size[1] <= 16384) ||
           size[0] != std::floor(size[0]) || size[1] != std::floor(size[1]))
         cc.fail("size", "expected [width, height], each 16 to 16384 whole pixels");
-      const Eigen::Vector3d at = cc.require<Eigen::Vector3d>("position"), target = cc.require<Eigen::Vector3d>("target");
+      const Eigen::Vector3d at = cc.require<Eigen::Vector3d>("position"),
+                            target = cc.require<Eigen::Vector3d>("target");
       if ((at - target).norm() < 1e-6) cc.fail("target", "the camera must look away from its own position");
       if (!cc.has("focal")) cc.fail("focal", "give the focal length in pixels");
       const double f = cc.get_in_range("focal", 1.0, 1.0, 1e6);
@@ -104,8 +107,7 @@ SynthSummary make_dataset(const SynthOptions& o, const std::function<void(int, i
   o.validate();
   SynthSummary sum;
   const auto t_start = std::chrono::steady_clock::now();
-  const std::filesystem::path body_file =
-      o.body_file.empty() ? config_dir() / "body" / "default.toml" : o.body_file;
+  const std::filesystem::path body_file = o.body_file.empty() ? config_dir() / "body" / "default.toml" : o.body_file;
   const BodyModel model = BodyModel::load(body_file);
 
   // The motion: angles of the fitted body per frame, and the ground-truth joints.
@@ -135,8 +137,8 @@ SynthSummary make_dataset(const SynthOptions& o, const std::function<void(int, i
     const int available = (motion.frames() - o.first + step - 1) / step;
     const int n = o.frames > 0 ? std::min(o.frames, available) : available;
     if (o.frames > available)
-      throw Error(fmt::format("{}: {} frames asked for, it has {} from frame {} at every {}th", o.bvh.string(), o.frames,
-                              available, o.first, step));
+      throw Error(fmt::format("{}: {} frames asked for, it has {} from frame {} at every {}th", o.bvh.string(),
+                              o.frames, available, o.first, step));
     used.values.resize(n, motion.channel_count);
     for (int f = 0; f < n; ++f) used.values.row(f) = motion.values.row(o.first + f * step);
     const Retargeting r = retarget(used, model);
@@ -163,7 +165,8 @@ SynthSummary make_dataset(const SynthOptions& o, const std::function<void(int, i
   if (std::filesystem::exists(out) && !o.force && !std::filesystem::is_empty(out))
     throw Error(fmt::format("{}: the output folder exists and is not empty (--force replaces it)", out.string()));
   std::filesystem::create_directories(out.parent_path());
-  const std::filesystem::path tmp = out.parent_path() / fmt::format(".{}.partial-{}", out.filename().string(), ::getpid());
+  const std::filesystem::path tmp =
+      out.parent_path() / fmt::format(".{}.partial-{}", out.filename().string(), ::getpid());
   std::filesystem::remove_all(tmp);
   struct Cleanup {
     std::filesystem::path p;
@@ -202,8 +205,10 @@ SynthSummary make_dataset(const SynthOptions& o, const std::function<void(int, i
   ds.frames = sum.frames;
   ds.body = tmp / "body.toml";
   ds.initial_pose = tmp / "initial_pose.csv";
-  ds.volume_min = {one_decimal(rounded(lo.x(), false)), one_decimal(rounded(lo.y(), false)), one_decimal(rounded(lo.z(), false))};
-  ds.volume_max = {one_decimal(rounded(hi.x(), true)), one_decimal(rounded(hi.y(), true)), one_decimal(rounded(hi.z(), true))};
+  ds.volume_min = {one_decimal(rounded(lo.x(), false)), one_decimal(rounded(lo.y(), false)),
+                   one_decimal(rounded(lo.z(), false))};
+  ds.volume_max = {one_decimal(rounded(hi.x(), true)), one_decimal(rounded(hi.y(), true)),
+                   one_decimal(rounded(hi.z(), true))};
   ds.voxel_size = o.voxel_size;
   ds.joints = tmp / "gt" / "joints.csv";
   ds.angles = tmp / "gt" / "angles.csv";
@@ -246,18 +251,22 @@ SynthSummary make_dataset(const SynthOptions& o, const std::function<void(int, i
   for (const int d : dropped) sum.dropped += d;
 
   const auto t0 = std::chrono::steady_clock::now();
-  ds.save(tmp, fmt::format("Written by mocap-synth from {} (seed {}); format: docs/dataset-format.md", sum.source, o.seed));
+  ds.save(tmp,
+          fmt::format("Written by mocap-synth from {} (seed {}); format: docs/dataset-format.md", sum.source, o.seed));
   fitted.save(tmp / "body.toml");
   subject.save(tmp / "subject.toml");
   write_poses_csv(tmp / "initial_pose.csv", fitted, {poses.front()});
   write_poses_csv(tmp / "gt" / "angles.csv", fitted, poses);
   write_joints_csv(tmp / "gt" / "joints.csv", joints);
-  nlohmann::ordered_json info{{"source", sum.source},     {"seed", o.seed},         {"frames", sum.frames},
-                              {"fps", fps},                {"cameras", cams.size()}, {"variation", o.variation},
-                              {"dropped_frames", sum.dropped}, {"mean_fit_residual_mm", std::round(sum.mean_residual_mm * 1000) / 1000}};
+  nlohmann::ordered_json info{
+      {"source", sum.source},          {"seed", o.seed},
+      {"frames", sum.frames},          {"fps", fps},
+      {"cameras", cams.size()},        {"variation", o.variation},
+      {"dropped_frames", sum.dropped}, {"mean_fit_residual_mm", std::round(sum.mean_residual_mm * 1000) / 1000}};
   nlohmann::ordered_json residuals = nlohmann::ordered_json::object();
   if (sum.residual_mm)
-    for (std::size_t j = 0; j < kJointCount; ++j) residuals[std::string(kJointNames[j])] = std::round((*sum.residual_mm)[j] * 1000) / 1000;
+    for (std::size_t j = 0; j < kJointCount; ++j)
+      residuals[std::string(kJointNames[j])] = std::round((*sum.residual_mm)[j] * 1000) / 1000;
   info["fit_residual_mm"] = residuals;
   write_text_atomically(tmp / "synth.json", info.dump(2) + "\n");
   // Into place: an old folder (with --force) goes only once the new one is complete.

@@ -80,7 +80,8 @@ class HierarchicalAnnealedFilter final : public Filter {
         velocity_.predict(Y);
       } else {
         Y = hsapf::crossover(X_[std::size_t(i - 1)], w_[std::size_t(i - 1)], X_[std::size_t(i)], w_[std::size_t(i)],
-                             shbm_.level(i - 1).dofs, n, high_, seed_, frame, rng_stage(RngStep::Crossover, std::uint32_t(i)));
+                             shbm_.level(i - 1).dofs, n, high_, seed_, frame,
+                             rng_stage(RngStep::Crossover, std::uint32_t(i)));
       }
       propagate(Y, hsapf::level_sigma(shbm_, i, sigma_, alpha_) * recovery_.factor(), body_, seed_, frame,
                 rng_stage(RngStep::Propagate, std::uint32_t(i)));
@@ -117,7 +118,8 @@ class HierarchicalAnnealedFilter final : public Filter {
       o.fail("particles", "needs one count per model of the hierarchy (" + std::to_string(models) + " models), got " +
                               std::to_string(c.size()));
     for (double v : c)
-      if (!(v >= 1 && v <= 1e7 && v == std::floor(v))) o.fail("particles", "counts must be whole numbers from 1 to 10,000,000");
+      if (!(v >= 1 && v <= 1e7 && v == std::floor(v)))
+        o.fail("particles", "counts must be whole numbers from 1 to 10,000,000");
     return c;
   }
 

@@ -50,7 +50,8 @@ bool ray_hits_sphere(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const E
   return t > 0 && (oc - t * d).squaredNorm() <= r * r;
 }
 
-bool ray_hits_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+bool ray_hits_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi) {
   double t0 = 0, t1 = 1e9;
   for (int a = 0; a < 3; ++a) {
     if (std::abs(d[a]) < 1e-15) {
@@ -297,8 +298,8 @@ TEST_CASE("missing camera, empty mask, wrong size, a camera that cannot see the 
   CHECK(ge.count() < g4.count() / 10);  // camera 2 sees background everywhere it looks
   auto wrong = masks;
   cv::resize(masks[0], wrong[0], {320, 240});
-  CHECK_THROWS_WITH_AS(carver.carve(wrong, ge), doctest::Contains("camera C1: mask is 320x240 but the calibration says 640x480"),
-                       Error);
+  CHECK_THROWS_WITH_AS(carver.carve(wrong, ge),
+                       doctest::Contains("camera C1: mask is 320x240 but the calibration says 640x480"), Error);
   // A camera turned away from the volume sees none of it and takes no part.
   auto away = cams;
   away[3] = look_at("away", {0, 0, 2.5}, {0, 0, 10.0}, 584, 640, 480);
@@ -318,11 +319,13 @@ TEST_CASE("missing camera, empty mask, wrong size, a camera that cannot see the 
 TEST_CASE("bad files: unreadable image, corrupt mesh") {
   const auto dir = test::scratch_dir("carve-bad");
   std::ofstream(dir / "broken.png") << "not a png";
-  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "broken.png"), doctest::Contains("broken.png: cannot decode the image"), Error);
-  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "absent.png"), doctest::Contains("absent.png: image not found"), Error);
-  cv::imwrite((dir / "small.png").string(), cv::Mat::zeros(10, 10, CV_8U));
-  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "small.png", 640, 480), doctest::Contains("small.png: image is 10x10 but its camera is 640x480"),
+  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "broken.png"),
+                       doctest::Contains("broken.png: cannot decode the image"), Error);
+  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "absent.png"), doctest::Contains("absent.png: image not found"),
                        Error);
+  cv::imwrite((dir / "small.png").string(), cv::Mat::zeros(10, 10, CV_8U));
+  CHECK_THROWS_WITH_AS(pipeline::read_mask(dir / "small.png", 640, 480),
+                       doctest::Contains("small.png: image is 10x10 but its camera is 640x480"), Error);
   std::ofstream(dir / "open.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   CHECK_THROWS_WITH_AS(read_obj(dir / "open.obj"), doctest::Contains("open.obj: the mesh is not a closed"), Error);
   std::ofstream(dir / "bad_index.obj") << "v 0 0 0\nv 1 0 0\nf 1 2 9\n";
@@ -340,7 +343,7 @@ TEST_CASE("segmentation: MOG2 finds a person against a noisy background and drop
     cv::Mat img(240, 320, CV_8U);
     for (int v = 0; v < img.rows; ++v)
       for (int u = 0; u < img.cols; ++u) {
-        double base = 90 + 40 * std::sin(u * 0.05) * std::cos(v * 0.07);  // textured background
+        double base = 90 + 40 * std::sin(u * 0.05) * std::cos(v * 0.07);        // textured background
         if (shadow && u >= 180 && u < 240 && v >= 170 && v < 200) base *= 0.6;  // a cast shadow
         if (person && u >= 120 && u < 170 && v >= 60 && v < 200) base = 210;
         img.at<std::uint8_t>(v, u) = cv::saturate_cast<std::uint8_t>(base + 3 * rng.normal());
@@ -357,7 +360,8 @@ TEST_CASE("segmentation: MOG2 finds a person against a noisy background and drop
   cv::Mat truth = cv::Mat::zeros(240, 320, CV_8U);
   truth(cv::Rect(120, 60, 50, 140)).setTo(255);
   const double inter = cv::countNonZero(m & truth), uni = cv::countNonZero(m | truth);
-  MESSAGE("IoU with the person " << inter / uni << ", shadow pixels kept " << cv::countNonZero(m(cv::Rect(180, 170, 60, 30))));
+  MESSAGE("IoU with the person " << inter / uni << ", shadow pixels kept "
+                                 << cv::countNonZero(m(cv::Rect(180, 170, 60, 30))));
   CHECK(inter / uni > 0.9);
   CHECK(cv::countNonZero(m(cv::Rect(180, 170, 60, 30))) < 60);
   CHECK_THROWS_AS(seg.apply(cv::Mat::zeros(10, 10, CV_8U)), Error);

@@ -120,7 +120,8 @@ TEST_CASE("SHBM: the default refinement hierarchy, nested, with an explicit mapp
   for (int i = 0; i + 1 < s.size(); ++i) {
     const auto& lv = s.level(i);
     REQUIRE(lv.to_next.size() == lv.dofs.size());
-    for (std::size_t j = 0; j < lv.dofs.size(); ++j) CHECK(s.level(i + 1).dofs[std::size_t(lv.to_next[j])] == lv.dofs[j]);
+    for (std::size_t j = 0; j < lv.dofs.size(); ++j)
+      CHECK(s.level(i + 1).dofs[std::size_t(lv.to_next[j])] == lv.dofs[j]);
   }
   const auto c = mocap::Shbm::load(mocap::test::config_dir() / "shbm" / "constructive.toml", body());
   CHECK(c.level(0).dofs.size() == 8);
@@ -157,31 +158,35 @@ std::string tiny_with_joints(const std::string& extra_link = "") {
 
 TEST_CASE("body file validation names file, line and key") {
   CHECK(BodyModel::from_config(mocap::Config::parse(tiny_with_joints(), "tiny.toml")).dof_count() == 1);
+  CHECK_THROWS_WITH_AS(BodyModel::from_config(mocap::Config::parse(
+                           tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"nope\"\n"), "b.toml")),
+                       doctest::Contains("b.toml:9:10: key 'link[1].parent': parent 'nope' is not a link"),
+                       mocap::Error);
   CHECK_THROWS_WITH_AS(
-      BodyModel::from_config(mocap::Config::parse(tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"nope\"\n"), "b.toml")),
-      doctest::Contains("b.toml:9:10: key 'link[1].parent': parent 'nope' is not a link"), mocap::Error);
-  CHECK_THROWS_WITH_AS(BodyModel::from_config(mocap::Config::parse(
-                           tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"root\"\nshape = { semi_axes = [0.1, -0.1, 0.1] }\n"),
-                           "b.toml")),
-                       doctest::Contains("semi-axis must be positive"), mocap::Error);
-  CHECK_THROWS_WITH_AS(BodyModel::from_config(mocap::Config::parse(
-                           tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"root\"\nshape = { semi_axes = [0.1, 0.1, 0.1], exponents = [0, 1] }\n"),
-                           "b.toml")),
+      BodyModel::from_config(mocap::Config::parse(
+          tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"root\"\nshape = { semi_axes = [0.1, -0.1, 0.1] }\n"),
+          "b.toml")),
+      doctest::Contains("semi-axis must be positive"), mocap::Error);
+  CHECK_THROWS_WITH_AS(BodyModel::from_config(
+                           mocap::Config::parse(tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"root\"\nshape = { "
+                                                                 "semi_axes = [0.1, 0.1, 0.1], exponents = [0, 1] }\n"),
+                                                "b.toml")),
                        doctest::Contains("exponents must lie in (0, 2]"), mocap::Error);
-  CHECK_THROWS_WITH_AS(BodyModel::from_config(mocap::Config::parse(
-                           tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"root\"\ncolour = \"red\"\n"), "b.toml")),
-                       doctest::Contains("unknown key 'link[1].colour'"), mocap::Error);
+  CHECK_THROWS_WITH_AS(
+      BodyModel::from_config(mocap::Config::parse(
+          tiny_with_joints("[[link]]\nname = \"a\"\nparent = \"root\"\ncolour = \"red\"\n"), "b.toml")),
+      doctest::Contains("unknown key 'link[1].colour'"), mocap::Error);
   CHECK_THROWS_WITH_AS(BodyModel::from_config(mocap::Config::parse(kTinyBody, "nojoints.toml")),
                        doctest::Contains("key 'joints.pelvis'"), mocap::Error);
-  CHECK_THROWS_WITH_AS(BodyModel::load("/nonexistent/body.toml"), doctest::Contains("/nonexistent/body.toml: cannot open"),
-                       mocap::Error);
+  CHECK_THROWS_WITH_AS(BodyModel::load("/nonexistent/body.toml"),
+                       doctest::Contains("/nonexistent/body.toml: cannot open"), mocap::Error);
 }
 
 TEST_CASE("super-ellipsoid closed-form volume against known solids") {
   mocap::SuperEllipsoid s;
   s.semi_axes = {0.1, 0.2, 0.3};
   CHECK(s.volume() == doctest::Approx(4.0 / 3.0 * kPi * 0.006));  // ellipsoid
-  s.e1 = s.e2 = 2;                                                  // octahedron |x|+|y|+|z| <= 1
+  s.e1 = s.e2 = 2;                                                // octahedron |x|+|y|+|z| <= 1
   CHECK(s.volume() == doctest::Approx(4.0 / 3.0 * 0.006));
   s.e1 = s.e2 = 0.01;  // nearly a box
   CHECK(s.volume() == doctest::Approx(8 * 0.006).epsilon(0.02));
@@ -202,8 +207,10 @@ TEST_CASE("motions scale with the frame rate; girth and exponents change the sha
   const int shin = b.link_index("l_shin");
   s.girth[std::size_t(shin)] = 1.5;
   const BodyModel g = b.with_scales(s, "girth");
-  CHECK(g.links()[std::size_t(shin)].shape->semi_axes.x() == doctest::Approx(1.5 * b.links()[std::size_t(shin)].shape->semi_axes.x()));
-  CHECK(g.links()[std::size_t(shin)].shape->semi_axes.z() == doctest::Approx(b.links()[std::size_t(shin)].shape->semi_axes.z()));
+  CHECK(g.links()[std::size_t(shin)].shape->semi_axes.x() ==
+        doctest::Approx(1.5 * b.links()[std::size_t(shin)].shape->semi_axes.x()));
+  CHECK(g.links()[std::size_t(shin)].shape->semi_axes.z() ==
+        doctest::Approx(b.links()[std::size_t(shin)].shape->semi_axes.z()));
   const BodyModel e = b.with_shape_exponents(shin, 0.4, 1.0);
   CHECK(e.links()[std::size_t(shin)].shape->e1 == 0.4);
   CHECK_THROWS_AS(b.with_shape_exponents(shin, 2.5, 1.0), Error);

@@ -61,7 +61,8 @@ TEST_CASE("CMU 02_01: 31 joints and 7 End Sites, 96 channels, 343 frames, ASF na
   CHECK(m.frames() == 343);
   CHECK_FALSE(m.skipped_tpose);
   CHECK(m.frame_time == doctest::Approx(1.0 / 120));
-  for (const char* n : {"hip", "lfemur", "ltibia", "lfoot", "lowerback", "thorax", "head", "lhumerus", "lradius", "lwrist"})
+  for (const char* n :
+       {"hip", "lfemur", "ltibia", "lfoot", "lowerback", "thorax", "head", "lhumerus", "lradius", "lwrist"})
     CHECK(m.joint_index(n) >= 0);
   // Rotations keep bone lengths: the femur (ltibia's offset) is 7.59 units = 0.43 m in every frame.
   const int femur = m.joint_index("lfemur"), tibia = m.joint_index("ltibia");
@@ -82,7 +83,8 @@ TEST_CASE("CMU 49_04: MotionBuilder names, mixed CRLF/LF, a leading T-pose skipp
   CHECK(m.frames() == 251);
   CHECK(m.channel_count == 96);
   CHECK(m.frame_time == doctest::Approx(1.0 / 120).epsilon(1e-3));
-  for (const char* n : {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "Spine", "Head", "LeftArm", "LeftForeArm", "LeftHand"})
+  for (const char* n :
+       {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "Spine", "Head", "LeftArm", "LeftForeArm", "LeftHand"})
     CHECK(m.joint_index(n) >= 0);
   o.skip_tpose = false;
   CHECK(read_bvh(test::data_dir() / kCmu / "49_04.bvh", o).frames() == 252);
@@ -139,8 +141,8 @@ TEST_CASE("malformed BVH files name the line and the problem") {
   if (test::have_data(kCmu / "02_01.bvh")) {
     // The real file cut mid-motion.
     const std::string real = slurp(test::data_dir() / kCmu / "02_01.bvh");
-    CHECK_THROWS_WITH_AS(parse_bvh(real.substr(0, real.size() * 2 / 3), "02_01_cut.bvh"), doctest::Contains("truncated"),
-                         Error);
+    CHECK_THROWS_WITH_AS(parse_bvh(real.substr(0, real.size() * 2 / 3), "02_01_cut.bvh"),
+                         doctest::Contains("truncated"), Error);
   }
 }
 
@@ -213,7 +215,8 @@ TEST_CASE("written BVH: three rotation channels everywhere, upright rest pose, n
   BvhMotion rest = m;
   rest.values.setZero();
   const auto p = rest.positions(0);
-  const double head = p[std::size_t(m.joint_index("head_end"))].y(), pelvis = p[std::size_t(m.joint_index("pelvis"))].y(),
+  const double head = p[std::size_t(m.joint_index("head_end"))].y(),
+               pelvis = p[std::size_t(m.joint_index("pelvis"))].y(),
                ankle = p[std::size_t(m.joint_index("l_shin_end"))].y();
   CHECK(head > pelvis + 0.4);
   CHECK(pelvis > ankle + 0.7);

@@ -38,7 +38,8 @@ TEST_CASE("bodytrack calibration: projection matches a hand computation of the B
     // The initial pelvis position of the sequence, in mm as the file's units.
     const double Xw[3] = {134.693, 940.095, 867.287};
     double Xc[3];
-    for (int r = 0; r < 3; ++r) Xc[r] = n[10 + 3 * r] * Xw[0] + n[11 + 3 * r] * Xw[1] + n[12 + 3 * r] * Xw[2] + n[19 + r];
+    for (int r = 0; r < 3; ++r)
+      Xc[r] = n[10 + 3 * r] * Xw[0] + n[11 + 3 * r] * Xw[1] + n[12 + 3 * r] * Xw[2] + n[19 + r];
     const double x = Xc[0] / Xc[2], y = Xc[1] / Xc[2];
     const double r2 = x * x + y * y;
     const double k1 = n[5], k2 = n[6], p1 = n[7], p2 = n[8], k3 = n[9];

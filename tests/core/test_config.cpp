@@ -46,7 +46,8 @@ TEST_CASE("an out-of-range value is an error naming file, line, key and range") 
   CHECK_THROWS_WITH_AS(c.table("filter").get_in_range("alpha", 0.5, 0.0, 1.0),
                        "run.toml:3:9: key 'filter.alpha': value 1.5 is out of range [0, 1]", mocap::Error);
   CHECK_THROWS_WITH_AS(c.table("filter").get_in_range("particles", std::int64_t(10), 1, 100000),
-                       doctest::Contains("run.toml:4:13: key 'filter.particles': value 0 is out of range"), mocap::Error);
+                       doctest::Contains("run.toml:4:13: key 'filter.particles': value 0 is out of range"),
+                       mocap::Error);
   CHECK_THROWS_WITH_AS(Config::parse("x = nan", "n.toml").get<double>("x", 0.0), doctest::Contains("not a finite"),
                        mocap::Error);
   CHECK_THROWS_WITH_AS(Config::parse("mode = \"fast\"", "m.toml").get_choice("mode", "eq8", {"eq8", "bidirectional"}),
@@ -55,7 +56,8 @@ TEST_CASE("an out-of-range value is an error naming file, line, key and range") 
 
 TEST_CASE("syntax errors, missing files, required keys") {
   CHECK_THROWS_WITH_AS(Config::parse("a = [1, 2\n", "broken.toml"), doctest::Contains("broken.toml:"), mocap::Error);
-  CHECK_THROWS_WITH_AS(Config::load("/no/such/run.toml"), doctest::Contains("/no/such/run.toml: cannot open"), mocap::Error);
+  CHECK_THROWS_WITH_AS(Config::load("/no/such/run.toml"), doctest::Contains("/no/such/run.toml: cannot open"),
+                       mocap::Error);
   CHECK_THROWS_WITH_AS(Config::parse("[filter]\n", "r.toml").table("filter").require<std::string>("type"),
                        doctest::Contains("key 'filter.type': is required"), mocap::Error);
 }

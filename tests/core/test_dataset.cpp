@@ -25,10 +25,12 @@ std::filesystem::path make_dataset(const std::string& name, const std::string& e
   std::filesystem::create_directories(dir / "calib");
   Camera c = look_at("C1", {2.5, 2.2, 2.5}, {0, 0, 0.9}, 584, 640, 480);
   write_opencv_camera(c, dir / "calib" / "C1.yml");
-  std::ofstream(dir / "dataset.toml") << "name = \"" << name << "\"\nfps = 60\n" << top
-                                      << "[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\nvoxel_size = 0.02\n"
-                                         "[[camera]]\nname = \"C1\"\ncalibration = \"calib/C1.yml\"\nmasks = \"masks/C1/%04d.png\"\n"
-                                      << extra_camera;
+  std::ofstream(dir / "dataset.toml")
+      << "name = \"" << name << "\"\nfps = 60\n"
+      << top
+      << "[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\nvoxel_size = 0.02\n"
+         "[[camera]]\nname = \"C1\"\ncalibration = \"calib/C1.yml\"\nmasks = \"masks/C1/%04d.png\"\n"
+      << extra_camera;
   return dir;
 }
 
@@ -47,11 +49,13 @@ TEST_CASE("a valid dataset reads whole") {
 }
 
 TEST_CASE("dataset errors name the file, line and key") {
-  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("noframes", "", "")), doctest::Contains("key 'frames': is required"), Error);
-  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("badsize", "width = 800\n")),
-                       doctest::Contains("key 'camera[0].width': image size 800x480 differs from the calibration's 640x480"), Error);
-  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("typo", "maskz = \"x\"\n")), doctest::Contains("unknown key 'camera[0].maskz'"),
+  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("noframes", "", "")), doctest::Contains("key 'frames': is required"),
                        Error);
+  CHECK_THROWS_WITH_AS(
+      Dataset::load(make_dataset("badsize", "width = 800\n")),
+      doctest::Contains("key 'camera[0].width': image size 800x480 differs from the calibration's 640x480"), Error);
+  CHECK_THROWS_WITH_AS(Dataset::load(make_dataset("typo", "maskz = \"x\"\n")),
+                       doctest::Contains("unknown key 'camera[0].maskz'"), Error);
   {
     const auto dir = make_dataset("nocal");
     std::filesystem::remove(dir / "calib" / "C1.yml");
@@ -91,9 +95,11 @@ TEST_CASE("poses and joints CSV: round trip, units, and bad files") {
   write_joints_csv(dir / "joints.csv", joints);
   const auto jb = read_joints_csv(dir / "joints.csv", 2);
   CHECK((jb[1][5] - joints[1][5]).norm() < 1e-6);
-  CHECK_THROWS_WITH_AS(read_joints_csv(dir / "joints.csv", 3), doctest::Contains("2 frames of joints, the dataset has 3"), Error);
+  CHECK_THROWS_WITH_AS(read_joints_csv(dir / "joints.csv", 3),
+                       doctest::Contains("2 frames of joints, the dataset has 3"), Error);
   std::ofstream(dir / "bad.csv") << "frame,pelvis_x\n0,1\n";
-  CHECK_THROWS_WITH_AS(read_joints_csv(dir / "bad.csv"), doctest::Contains("bad.csv:1: the header lacks column 'pelvis_y'"), Error);
+  CHECK_THROWS_WITH_AS(read_joints_csv(dir / "bad.csv"),
+                       doctest::Contains("bad.csv:1: the header lacks column 'pelvis_y'"), Error);
   std::ofstream(dir / "badpose.csv") << "frame,root_tx\n";
   CHECK_THROWS_WITH_AS(read_poses_csv(dir / "badpose.csv", body()), doctest::Contains("lacks DoF 'root_ty'"), Error);
   {
@@ -104,8 +110,8 @@ TEST_CASE("poses and joints CSV: round trip, units, and bad files") {
     for (int i = 0; i < body().dof_count(); ++i) f << (i == 4 ? ",abc" : ",0");
     f << "\n";
   }
-  CHECK_THROWS_WITH_AS(read_poses_csv(dir / "nan.csv", body()), doctest::Contains("nan.csv:2: column 'root_pitch': 'abc' is not a number"),
-                       Error);
+  CHECK_THROWS_WITH_AS(read_poses_csv(dir / "nan.csv", body()),
+                       doctest::Contains("nan.csv:2: column 'root_pitch': 'abc' is not a number"), Error);
 }
 
 TEST_CASE("PARSEC bodytrack's layout reads as a dataset, with the subject's proportions") {
@@ -126,7 +132,8 @@ TEST_CASE("PARSEC bodytrack's layout reads as a dataset, with the subject's prop
   REQUIRE(d.body_shape);
   const BodyModel b = bodytrack_body(*d.body_shape, body());
   const auto j = b.joint_positions(b.zero_pose());
-  // Its lengths (PROVENANCE.md, to 0.1 mm): left thigh 424.8 and right 393.6 mm (averaged), shins 449.1 and 464.7, head 268.
+  // Its lengths (PROVENANCE.md, to 0.1 mm): left thigh 424.8 and right 393.6 mm (averaged), shins 449.1 and 464.7, head
+  // 268.
   CHECK((j[10] - j[9]).norm() == doctest::Approx((0.4248 + 0.3936) / 2).epsilon(1e-3));
   CHECK((j[11] - j[10]).norm() == doctest::Approx((0.4491 + 0.4647) / 2).epsilon(1e-3));
   CHECK((j[2] - j[1]).norm() == doctest::Approx(0.268).epsilon(1e-3));
@@ -136,10 +143,11 @@ TEST_CASE("PARSEC bodytrack's layout reads as a dataset, with the subject's prop
 TEST_CASE("a bodytrack body shape file with a wrong count or a bad number is refused, naming it") {
   const auto d = test::scratch_dir("bodytrack-shape");
   std::ofstream(d / "short.txt") << "1 2 3\n";
-  CHECK_THROWS_WITH_AS(bodytrack_body_scales(d / "short.txt", body()), doctest::Contains("short.txt: 3 numbers"), Error);
-  std::ofstream(d / "bad.txt") << "1\n2\nx7\n";
-  CHECK_THROWS_WITH_AS(bodytrack_body_scales(d / "bad.txt", body()), doctest::Contains("bad.txt:3: 'x7' is not a number"),
+  CHECK_THROWS_WITH_AS(bodytrack_body_scales(d / "short.txt", body()), doctest::Contains("short.txt: 3 numbers"),
                        Error);
+  std::ofstream(d / "bad.txt") << "1\n2\nx7\n";
+  CHECK_THROWS_WITH_AS(bodytrack_body_scales(d / "bad.txt", body()),
+                       doctest::Contains("bad.txt:3: 'x7' is not a number"), Error);
   std::filesystem::create_directories(d / "seq" / "CALIB");
   std::filesystem::create_directories(d / "seq" / "CAM1");
   CHECK_THROWS_WITH_AS(Dataset::load(d / "seq"), doctest::Contains("no CALIB/Camera1.cal"), Error);

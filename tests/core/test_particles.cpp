@@ -29,7 +29,8 @@ TEST_CASE("weights from log-likelihoods, with beta, stable, never NaN") {
   CHECK(h[2] == doctest::Approx(1.0));
   CHECK(h.allFinite());
   bool degenerate = false;
-  const Eigen::VectorXd u = normalized_weights(Eigen::VectorXd::Constant(4, -std::numeric_limits<double>::infinity()), 1.0, &degenerate);
+  const Eigen::VectorXd u =
+      normalized_weights(Eigen::VectorXd::Constant(4, -std::numeric_limits<double>::infinity()), 1.0, &degenerate);
   CHECK(degenerate);
   CHECK(u[0] == doctest::Approx(0.25));
   CHECK(effective_sample_size(Eigen::VectorXd::Constant(8, 0.125)) == doctest::Approx(8));

@@ -49,7 +49,8 @@ TEST_CASE("a plugin is loaded from its .so by the name a run config gives") {
     const Estimate e = filter->step(FrameContext{0, nullptr});
     CHECK(e.pose == q);
   }
-  CHECK(loader.create((test::plugin_dir() / "hold.so").string(), s.get())->origin().find("hold.so") != std::string::npos);
+  CHECK(loader.create((test::plugin_dir() / "hold.so").string(), s.get())->origin().find("hold.so") !=
+        std::string::npos);
 }
 
 TEST_CASE("the statically registered in-tree plugin needs no dlopen") {
@@ -64,18 +65,20 @@ TEST_CASE("refusals name the file and the reason") {
   PluginLoader loader({test::bad_plugin_dir()});
   CHECK_THROWS_WITH_AS(loader.create("nonexistent", s.get()),
                        doctest::Contains("filter plugin 'nonexistent' not found: no nonexistent.so in"), Error);
-  CHECK_THROWS_WITH_AS(loader.create(bad("missing.so"), s.get()), doctest::Contains("missing.so: plugin file not found"),
-                       Error);
+  CHECK_THROWS_WITH_AS(loader.create(bad("missing.so"), s.get()),
+                       doctest::Contains("missing.so: plugin file not found"), Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("not_a_library.so"), s.get()),
                        doctest::Contains("not_a_library.so: cannot load the plugin:"), Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("no_entry.so"), s.get()),
-                       doctest::Contains("no_entry.so: not a mocap plugin: no entry point mocap_plugin_entry()"), Error);
+                       doctest::Contains("no_entry.so: not a mocap plugin: no entry point mocap_plugin_entry()"),
+                       Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("bad_abi.so"), s.get()),
                        doctest::Contains("bad_abi.so: plugin ABI version 999 but this mocap speaks version 1"), Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("wrong_kind.so"), s.get()),
                        doctest::Contains("wrong_kind.so: plugin is of kind 7, not a filter plugin"), Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("wrong_build.so"), s.get()),
-                       doctest::Contains("wrong_build.so: plugin was built for 'mocap 0.0.1; gcc 4; libstdc++ 4'"), Error);
+                       doctest::Contains("wrong_build.so: plugin was built for 'mocap 0.0.1; gcc 4; libstdc++ 4'"),
+                       Error);
   // Found by name, but the file holds another plugin.
   std::filesystem::path renamed = test::scratch_dir("renamed-plugin") / "spf.so";
   std::filesystem::copy_file(test::plugin_dir() / "hold.so", renamed);
@@ -93,8 +96,8 @@ TEST_CASE("exceptions inside a plugin come back as errors, not crashes") {
   CHECK_THROWS_WITH_AS(f->step(FrameContext{3, nullptr}), doctest::Contains("frame 3: step failed on purpose"), Error);
   // An incomplete setup is refused before the plugin sees it.
   FilterSetup incomplete;
-  CHECK_THROWS_WITH_AS(loader.create(bad("throws_on_create.so"), incomplete), doctest::Contains("incomplete filter setup"),
-                       Error);
+  CHECK_THROWS_WITH_AS(loader.create(bad("throws_on_create.so"), incomplete),
+                       doctest::Contains("incomplete filter setup"), Error);
 }
 
 TEST_CASE("listing shows usable and unusable plugins") {

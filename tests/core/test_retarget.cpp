@@ -23,8 +23,8 @@ constexpr double kCmuUnit = 0.056444;
 
 TEST_CASE("fit_pose recovers a known pose from its joints") {
   Eigen::VectorXd truth = body().standing_pose(0.3, -0.2);
-  const std::pair<const char*, double> set[] = {{"root_yaw", 70},       {"lhip_flex", 30},     {"lknee_flex", 45},
-                                                {"rshoulder_flex", 50}, {"relbow_flex", 60},   {"spine_flex", 10},
+  const std::pair<const char*, double> set[] = {{"root_yaw", 70},         {"lhip_flex", 30},   {"lknee_flex", 45},
+                                                {"rshoulder_flex", 50},   {"relbow_flex", 60}, {"spine_flex", 10},
                                                 {"lshoulder_abduct", 30}, {"rhip_abduct", 10}, {"root_pitch", 5}};
   for (const auto& [n, a] : set) truth[body().dof_index(n)] = a * kDeg;
   const JointPositions target = body().joint_positions(truth);
@@ -37,9 +37,9 @@ TEST_CASE("fit_pose recovers a known pose from its joints") {
 
 TEST_CASE("link scales: a body with other lengths is recovered by the scale fit") {
   BodyScales s = BodyScales::ones(body().link_count());
-  s.offset[std::size_t(body().link_index("l_shin"))].z() = 1.1;  // a longer left thigh
-  s.offset[std::size_t(body().link_index("head"))].z() = 0.92;   // a shorter torso
-  s.site[1].z() = 0.92;                                          // (the thorax with it)
+  s.offset[std::size_t(body().link_index("l_shin"))].z() = 1.1;      // a longer left thigh
+  s.offset[std::size_t(body().link_index("head"))].z() = 0.92;       // a shorter torso
+  s.site[1].z() = 0.92;                                              // (the thorax with it)
   s.offset[std::size_t(body().link_index("r_upperarm"))].x() = 1.1;  // a wider right shoulder
   const BodyModel other = body().with_scales(s, "other");
   CHECK(other.joint_positions(other.zero_pose())[10].z() ==
@@ -61,10 +61,10 @@ TEST_CASE("link scales: a body with other lengths is recovered by the scale fit"
   BvhMotion m = read_bvh(file);
   // Name the joints as CMU does, so map_bvh_joints finds them.
   const std::pair<const char*, const char*> names[] = {
-      {"pelvis", "hip"},        {"head", "lowerneck"},     {"head_end", "head_end"}, {"l_upperarm", "lhumerus"},
-      {"l_forearm", "lradius"}, {"l_forearm_end", "lwrist"}, {"r_upperarm", "rhumerus"}, {"r_forearm", "rradius"},
-      {"r_forearm_end", "rwrist"}, {"l_thigh", "lfemur"},  {"l_shin", "ltibia"},      {"l_shin_end", "lfoot"},
-      {"r_thigh", "rfemur"},    {"r_shin", "rtibia"},      {"r_shin_end", "rfoot"}};
+      {"pelvis", "hip"},           {"head", "lowerneck"},       {"head_end", "head_end"},   {"l_upperarm", "lhumerus"},
+      {"l_forearm", "lradius"},    {"l_forearm_end", "lwrist"}, {"r_upperarm", "rhumerus"}, {"r_forearm", "rradius"},
+      {"r_forearm_end", "rwrist"}, {"l_thigh", "lfemur"},       {"l_shin", "ltibia"},       {"l_shin_end", "lfoot"},
+      {"r_thigh", "rfemur"},       {"r_shin", "rtibia"},        {"r_shin_end", "rfoot"}};
   for (auto& j : m.joints)
     for (const auto& [from, to] : names)
       if (j.name == from) {
@@ -97,13 +97,15 @@ TEST_CASE("a body saved and loaded is the same body") {
     CHECK(w.links()[std::size_t(l)].shape->e1 == v.links()[std::size_t(l)].shape->e1);
     CHECK(w.links()[std::size_t(l)].shape->semi_axes == v.links()[std::size_t(l)].shape->semi_axes);
   }
-  for (int d = 0; d < v.dof_count(); ++d) CHECK(w.dofs()[std::size_t(d)].max == doctest::Approx(v.dofs()[std::size_t(d)].max));
+  for (int d = 0; d < v.dof_count(); ++d)
+    CHECK(w.dofs()[std::size_t(d)].max == doctest::Approx(v.dofs()[std::size_t(d)].max));
 }
 
 TEST_CASE("a skeleton with neither naming is refused, naming the joints it lacks") {
-  BvhMotion m = parse_bvh("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n}\nMOTION\n"
-                          "Frames: 1\nFrame Time: 0.1\n0 0 0\n",
-                          "odd.bvh");
+  BvhMotion m = parse_bvh(
+      "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n}\nMOTION\n"
+      "Frames: 1\nFrame Time: 0.1\n0 0 0\n",
+      "odd.bvh");
   CHECK_THROWS_WITH_AS(map_bvh_joints(m), doctest::Contains("odd.bvh: cannot find the 15 HumanEva joints"), Error);
 }
 
@@ -116,7 +118,8 @@ TEST_CASE("CMU 02_01 retargets with a mean joint residual under 25 mm") {
   const Retargeting r = retarget(m, body());
   std::string report;
   for (std::size_t j = 0; j < 15; ++j) report += fmt::format(" {} {:.1f}", kJointNames[j], r.residual_mm[j]);
-  MESSAGE("02_01 residual per joint (mm):" << report << "; mean " << r.mean_residual_mm << ", max " << r.max_residual_mm);
+  MESSAGE("02_01 residual per joint (mm):" << report << "; mean " << r.mean_residual_mm << ", max "
+                                           << r.max_residual_mm);
   CHECK(r.mean_residual_mm < 25);
   for (std::size_t j = 0; j < 15; ++j) CHECK(r.residual_mm[j] < 25);
   CHECK(r.poses.size() == 343);

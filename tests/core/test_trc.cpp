@@ -34,7 +34,8 @@ TEST_CASE("the real OpenSim walk: 151 frames of 41 markers at 60 Hz, in mm") {
 TEST_CASE("joints.trc written by mocap reads back to joints.csv's positions, y up, in mm") {
   std::vector<JointPositions> joints(3);
   for (std::size_t f = 0; f < joints.size(); ++f)
-    for (std::size_t j = 0; j < 15; ++j) joints[f][j] = Eigen::Vector3d(0.1 * double(j) - 0.7, 0.01 * double(f) + 0.2, 0.06 * double(j) + 0.05);
+    for (std::size_t j = 0; j < 15; ++j)
+      joints[f][j] = Eigen::Vector3d(0.1 * double(j) - 0.7, 0.01 * double(f) + 0.2, 0.06 * double(j) + 0.05);
   const auto dir = test::scratch_dir("trc");
   write_joints_trc(dir / "joints.trc", joints, 25.0);
   write_joints_csv(dir / "joints.csv", joints);
@@ -55,8 +56,9 @@ TEST_CASE("joints.trc written by mocap reads back to joints.csv's positions, y u
 }
 
 TEST_CASE("bad TRC files are refused with the file and line") {
-  const std::string good = "PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
-                           "30\t30\t2\t1\tmm\nFrame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n1\t0\t1\t2\t3\n2\t0.033\t1\t2\t3\n";
+  const std::string good =
+      "PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+      "30\t30\t2\t1\tmm\nFrame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n1\t0\t1\t2\t3\n2\t0.033\t1\t2\t3\n";
   CHECK(parse_trc(good, "x.trc").frames() == 2);
   CHECK_THROWS_WITH_AS(parse_trc("hello\n", "x.trc"), doctest::Contains("not a TRC file"), Error);
   std::string cut = good.substr(0, good.rfind("2\t0.033"));

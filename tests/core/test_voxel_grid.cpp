@@ -22,7 +22,10 @@ TEST_CASE("spans agree with a plain boolean grid") {
   std::vector<char> plain(7 * 5 * 200, 0);
   auto at = [&](int x, int y, int z) -> char& { return plain[std::size_t((y * 7 + x) * 200 + z)]; };
   unsigned seed = 1;
-  auto rnd = [&](int n) { seed = seed * 1103515245u + 12345u; return int((seed >> 8) % unsigned(n)); };
+  auto rnd = [&](int n) {
+    seed = seed * 1103515245u + 12345u;
+    return int((seed >> 8) % unsigned(n));
+  };
   for (int k = 0; k < 300; ++k) {
     const int x = rnd(7), y = rnd(5), a = rnd(200), b = rnd(200);
     const int z0 = std::min(a, b), z1 = std::max(a, b);

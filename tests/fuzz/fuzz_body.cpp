@@ -6,7 +6,8 @@
 
 MOCAP_FUZZ_TARGET(body) {
   try {
-    const mocap::BodyModel b = mocap::BodyModel::from_config(mocap::Config::parse(mocap::fuzz::text(data, size), "body.toml"));
+    const mocap::BodyModel b =
+        mocap::BodyModel::from_config(mocap::Config::parse(mocap::fuzz::text(data, size), "body.toml"));
     const Eigen::VectorXd q = b.standing_pose();
     (void)b.joint_positions(q);
     (void)b.varied(1, 0.1).joint_positions(q);

@@ -8,7 +8,8 @@ MOCAP_FUZZ_TARGET(dataset) {
   const auto dir = mocap::fuzz::scratch() / "dataset";
   static const bool ready = [&] {
     std::filesystem::create_directories(dir / "calib");
-    mocap::write_opencv_camera(mocap::look_at("C1", {2.5, 2.2, 2.5}, {0, 0, 0.9}, 584, 640, 480), dir / "calib" / "C1.yml");
+    mocap::write_opencv_camera(mocap::look_at("C1", {2.5, 2.2, 2.5}, {0, 0, 0.9}, 584, 640, 480),
+                               dir / "calib" / "C1.yml");
     return true;
   }();
   (void)ready;

@@ -19,7 +19,9 @@
 
 namespace mocap::fuzz {
 
-inline std::string text(const std::uint8_t* data, std::size_t size) { return {reinterpret_cast<const char*>(data), size}; }
+inline std::string text(const std::uint8_t* data, std::size_t size) {
+  return {reinterpret_cast<const char*>(data), size};
+}
 
 /// A scratch folder of this process (the parsers that read files read them from here).
 std::filesystem::path scratch();

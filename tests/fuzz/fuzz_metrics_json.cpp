@@ -5,7 +5,8 @@
 
 MOCAP_FUZZ_TARGET(metrics_json) {
   try {
-    const mocap::pipeline::RunMetrics m = mocap::pipeline::RunMetrics::from_json(mocap::fuzz::text(data, size), "fuzz.json");
+    const mocap::pipeline::RunMetrics m =
+        mocap::pipeline::RunMetrics::from_json(mocap::fuzz::text(data, size), "fuzz.json");
     (void)m.to_json();
   } catch (const mocap::Error&) {
   }

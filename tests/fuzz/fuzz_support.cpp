@@ -16,7 +16,8 @@ std::filesystem::path scratch() {
 
 std::filesystem::path write(const std::string& name, const std::uint8_t* data, std::size_t size) {
   const auto p = scratch() / name;
-  std::ofstream(p, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data), std::streamsize(size));
+  std::ofstream(p, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), std::streamsize(size));
   return p;
 }
 

@@ -58,7 +58,8 @@ Eigen::VectorXd random_pose(const BodyModel& body, Rng& rng, const VoxelGrid& g)
     const Dof& d = body.dofs()[std::size_t(i)];
     q[i] = d.min + (d.max - d.min) * rng.uniform();
   }
-  const Eigen::Vector3d lo = g.origin() - Eigen::Vector3d::Constant(0.3), hi = g.max_corner() + Eigen::Vector3d::Constant(0.3);
+  const Eigen::Vector3d lo = g.origin() - Eigen::Vector3d::Constant(0.3),
+                        hi = g.max_corner() + Eigen::Vector3d::Constant(0.3);
   const char* t[3] = {"root_tx", "root_ty", "root_tz"};
   for (int a = 0; a < 3; ++a) q[body.dof_index(t[a])] = lo[a] + (hi[a] - lo[a]) * rng.uniform();
   return q;
@@ -89,8 +90,9 @@ void check_against_reference(const BodyModel& body, const VoxelGrid& Z, int pose
       const OverlapCounts ref = lik.reference_counts(q.data(), level);
       if (!(fast == ref)) {
         ++mismatches;
-        if (mismatches < 5) MESSAGE("pose " << p << " level " << level << ": fast " << fast.body << "/" << fast.overlap
-                                            << " reference " << ref.body << "/" << ref.overlap);
+        if (mismatches < 5)
+          MESSAGE("pose " << p << " level " << level << ": fast " << fast.body << "/" << fast.overlap << " reference "
+                          << ref.body << "/" << ref.overlap);
       }
       nonempty += ref.body > 0;
     }
@@ -108,7 +110,8 @@ TEST_CASE("ellipsoid body: counts equal the reference for 3000 random poses, in 
 
 TEST_CASE("exponents from 0.1 to 2: counts equal the reference for 1500 random poses") {
   const VoxelGrid Z = noise_grid({-1.0, -1.0, 0.0}, {1.0, 1.0, 2.0}, 0.02, 12);
-  for (std::uint64_t seed = 1; seed <= 3; ++seed) check_against_reference(body_with_random_exponents(seed), Z, 500, seed + 10);
+  for (std::uint64_t seed = 1; seed <= 3; ++seed)
+    check_against_reference(body_with_random_exponents(seed), Z, 500, seed + 10);
 }
 
 TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], degenerate cases included") {
@@ -120,7 +123,9 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
   SpanRasterizer raster(Z);
   Rng rng(99, 0, 0, 0);
   const double special[] = {0.1, 0.1, 0.25, 0.5, 1.0, 1.0, 1.5, 2.0};
-  auto exponent = [&]() { return rng.uniform() < 0.4 ? special[int(rng.uniform() * 8) % 8] : 0.1 + 1.9 * rng.uniform(); };
+  auto exponent = [&]() {
+    return rng.uniform() < 0.4 ? special[int(rng.uniform() * 8) % 8] : 0.1 + 1.9 * rng.uniform();
+  };
   std::vector<SuperEllipsoid> shapes(2);
   int mismatches = 0, nonempty = 0, cases = 0;
   for (int n = 0; n < 5000; ++n) {
@@ -147,7 +152,8 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
         for (int a = 0; a < 3; ++a)
           ps.c[a] = Z.origin()[a] + 0.01 * double(int(rng.uniform() * double(Z.dims()[a]) * 2));
       } else {
-        const Eigen::Quaterniond qr(Eigen::Vector4d(rng.normal(), rng.normal(), rng.normal(), rng.normal()).normalized());
+        const Eigen::Quaterniond qr(
+            Eigen::Vector4d(rng.normal(), rng.normal(), rng.normal(), rng.normal()).normalized());
         ps.Rt = qr.toRotationMatrix();
         for (int a = 0; a < 3; ++a)  // up to 0.3 m beyond the grid on each side
           ps.c[a] = Z.origin()[a] - 0.3 + (Z.max_corner()[a] - Z.origin()[a] + 0.6) * rng.uniform();
@@ -161,8 +167,9 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
     if (!(fast == ref)) {
       ++mismatches;
       if (mismatches < 5)
-        MESSAGE("case " << n << ": e = [" << shapes[0].e1 << ", " << shapes[0].e2 << "] a = " << shapes[0].semi_axes.transpose()
-                        << " fast " << fast.body << "/" << fast.overlap << " reference " << ref.body << "/" << ref.overlap);
+        MESSAGE("case " << n << ": e = [" << shapes[0].e1 << ", " << shapes[0].e2
+                        << "] a = " << shapes[0].semi_axes.transpose() << " fast " << fast.body << "/" << fast.overlap
+                        << " reference " << ref.body << "/" << ref.overlap);
     }
   }
   CHECK(cases == 5000);
@@ -284,7 +291,8 @@ TEST_CASE("batch weights are bit-identical on 1 and 2 threads") {
   Rng rng(5, 0, 0, 0);
   const Eigen::VectorXd base = body.standing_pose();
   for (int j = 0; j < poses.cols(); ++j)
-    for (int i = 0; i < body.dof_count(); ++i) poses(i, j) = base[i] + body.dofs()[std::size_t(i)].motion * rng.normal();
+    for (int i = 0; i < body.dof_count(); ++i)
+      poses(i, j) = base[i] + body.dofs()[std::size_t(i)].motion * rng.normal();
   Eigen::VectorXd w1, w2;
   ParticleEvaluator one(1), two(2);
   one.set_likelihood(&lik);
@@ -349,8 +357,7 @@ TEST_CASE("bad input is refused with a clear message") {
   CHECK_THROWS_WITH_AS(nogrid.make_scratch(), doctest::Contains("no voxel grid"), Error);
   std::string text = default_body_text();
   text.replace(text.find("semi_axes = [0.165"), 18, "semi_axes = [-0.16");
-  CHECK_THROWS_WITH_AS(BodyModel::from_config(Config::parse(text, "neg.toml")),
-                       doctest::Contains("neg.toml:"), Error);
+  CHECK_THROWS_WITH_AS(BodyModel::from_config(Config::parse(text, "neg.toml")), doctest::Contains("neg.toml:"), Error);
   CHECK_THROWS_WITH_AS(LikelihoodOptions::from_config(Config::parse("mode = \"both\"", "lik.toml")),
                        doctest::Contains("lik.toml:1:8: key 'mode': 'both' is not one of: eq8, bidirectional"), Error);
 }

@@ -22,8 +22,8 @@ class CountingSink final : public mocap::pipeline::Sink {
     voxels_ += double(r.grid.count());
   }
   void finish(mocap::pipeline::RunSummary& s) override {
-    std::printf("my sink: %d frames, %.0f voxels a frame, %zu cameras' IoU, %.1f frames/s\n", frames_, voxels_ / frames_,
-                s.silhouette_iou.size(), s.frames_per_second());
+    std::printf("my sink: %d frames, %.0f voxels a frame, %zu cameras' IoU, %.1f frames/s\n", frames_,
+                voxels_ / frames_, s.silhouette_iou.size(), s.frames_per_second());
   }
 
  private:

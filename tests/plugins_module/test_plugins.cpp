@@ -79,17 +79,17 @@ TEST_CASE("crossover G: common variables come from H_{i-1}, the rest from H_i; p
       10, 20,      //
       100, 200,    //
       1000, 2000;
-  fine << -1, -2, -3,  //
-      -10, -20, -30,   //
-      -100, -200, -300, //
+  fine << -1, -2, -3,    //
+      -10, -20, -30,     //
+      -100, -200, -300,  //
       -1000, -2000, -3000;
-  const Eigen::VectorXd wc = (Eigen::VectorXd(2) << 0.0, 1.0).finished();  // only coarse particle 1 counts
+  const Eigen::VectorXd wc = (Eigen::VectorXd(2) << 0.0, 1.0).finished();       // only coarse particle 1 counts
   const Eigen::VectorXd wf = (Eigen::VectorXd(3) << 0.0, 0.0, 1.0).finished();  // only fine particle 2
   const Eigen::MatrixXd kids = hsapf::crossover(coarse, wc, fine, wf, {0, 1}, 50, 1.0, 1, 2, 3);
   for (Eigen::Index j = 0; j < kids.cols(); ++j) {
-    CHECK(kids(0, j) == 2);      // common: from coarse particle 1
+    CHECK(kids(0, j) == 2);  // common: from coarse particle 1
     CHECK(kids(1, j) == 20);
-    CHECK(kids(2, j) == -300);   // others: from fine particle 2
+    CHECK(kids(2, j) == -300);  // others: from fine particle 2
     CHECK(kids(3, j) == -3000);
   }
   // With high_pairing 0, some pairs take a uniformly drawn (low-weight) partner.
@@ -102,7 +102,8 @@ TEST_CASE("crossover G: common variables come from H_{i-1}, the rest from H_i; p
   CHECK(low_coarse > 50);
   CHECK(low_fine > 50);
   // Same seed, same children.
-  CHECK(hsapf::crossover(coarse, wc, fine, wf, {0}, 20, 0.5, 9, 9, 9) == hsapf::crossover(coarse, wc, fine, wf, {0}, 20, 0.5, 9, 9, 9));
+  CHECK(hsapf::crossover(coarse, wc, fine, wf, {0}, 20, 0.5, 9, 9, 9) ==
+        hsapf::crossover(coarse, wc, fine, wf, {0}, 20, 0.5, 9, 9, 9));
 }
 
 TEST_CASE("eq. 6: newer variables drift more, variables of earlier models by alpha per level") {
@@ -110,7 +111,8 @@ TEST_CASE("eq. 6: newer variables drift more, variables of earlier models by alp
   const Eigen::VectorXd sigma = Eigen::VectorXd::Ones(body().dof_count());
   const double a = 0.5;
   const Eigen::VectorXd s0 = hsapf::level_sigma(s, 0, sigma, a), s2 = hsapf::level_sigma(s, 2, sigma, a);
-  const int root = body().dof_index("root_tx"), hip = body().dof_index("lhip_flex"), knee = body().dof_index("lknee_flex");
+  const int root = body().dof_index("root_tx"), hip = body().dof_index("lhip_flex"),
+            knee = body().dof_index("lknee_flex");
   CHECK(s0[root] == 1.0);
   CHECK(s0[hip] == 0.0);  // not in H0: does not move
   CHECK(s2[root] == doctest::Approx(a * a));
@@ -120,8 +122,10 @@ TEST_CASE("eq. 6: newer variables drift more, variables of earlier models by alp
 
 TEST_CASE("the same seed gives bit-identical estimates on 1 and 2 threads") {
   for (const char* name : {"spf", "apf", "hsapf"}) {
-    const Run one = track(name, 4, 1, "particles = " + std::string(name == std::string("hsapf") ? "[60, 120, 60]" : "120") + "\n");
-    const Run two = track(name, 4, 2, "particles = " + std::string(name == std::string("hsapf") ? "[60, 120, 60]" : "120") + "\n");
+    const Run one =
+        track(name, 4, 1, "particles = " + std::string(name == std::string("hsapf") ? "[60, 120, 60]" : "120") + "\n");
+    const Run two =
+        track(name, 4, 2, "particles = " + std::string(name == std::string("hsapf") ? "[60, 120, 60]" : "120") + "\n");
     for (std::size_t f = 0; f < one.poses.size(); ++f)
       CHECK(std::memcmp(one.poses[f].data(), two.poses[f].data(), sizeof(double) * 25) == 0);
   }
@@ -131,16 +135,18 @@ TEST_CASE("every tracker follows a walking person far better than holding still"
   const Run hold = track("hold", 20, 2, "score = false\n");
   for (const char* name : {"spf", "apf", "hsapf"}) {
     const Run r = track(name, 20, 2);
-    MESSAGE(std::string(name) << ": mean joint error " << r.mean_error_mm << " mm over 20 frames (hold: " << hold.mean_error_mm << ")");
+    MESSAGE(std::string(name) << ": mean joint error " << r.mean_error_mm
+                              << " mm over 20 frames (hold: " << hold.mean_error_mm << ")");
     CHECK(r.mean_error_mm < 150);
     CHECK(r.mean_error_mm < hold.mean_error_mm / 3);
   }
 }
 
 TEST_CASE("options are validated with the file, line and key") {
-  CHECK_THROWS_WITH_AS(track("hsapf", 1, 1, "particles = [10, 20]\n"), doctest::Contains("key 'particles': needs one count per model"),
-                       Error);
-  CHECK_THROWS_WITH_AS(track("apf", 1, 1, "survival = 2.0\n"), doctest::Contains("key 'survival': value 2 is out of range"), Error);
+  CHECK_THROWS_WITH_AS(track("hsapf", 1, 1, "particles = [10, 20]\n"),
+                       doctest::Contains("key 'particles': needs one count per model"), Error);
+  CHECK_THROWS_WITH_AS(track("apf", 1, 1, "survival = 2.0\n"),
+                       doctest::Contains("key 'survival': value 2 is out of range"), Error);
   CHECK_THROWS_WITH_AS(track("spf", 1, 1, "particels = 10\n"), doctest::Contains("unknown key 'particels'"), Error);
 }
 

@@ -11,7 +11,8 @@
 extern "C" std::size_t fwrite(const void* data, std::size_t size, std::size_t n, std::FILE* f) {
   using Fn = std::size_t (*)(const void*, std::size_t, std::size_t, std::FILE*);
   static const Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "fwrite"));
-  static const long budget = std::getenv("MOCAP_TEST_DISK_BYTES") ? std::atol(std::getenv("MOCAP_TEST_DISK_BYTES")) : -1;
+  static const long budget =
+      std::getenv("MOCAP_TEST_DISK_BYTES") ? std::atol(std::getenv("MOCAP_TEST_DISK_BYTES")) : -1;
   static std::atomic<long> used{0};
   if (budget >= 0 && f && fileno(f) > 2) {
     const long want = long(size * n);

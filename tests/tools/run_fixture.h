@@ -48,7 +48,8 @@ inline const std::filesystem::path& dataset() {
     std::filesystem::create_directories(d / "calib");
     std::filesystem::create_directories(d / "gt");
     std::ofstream toml(d / "dataset.toml");
-    toml << "name = \"walk\"\nfps = 25\nframes = " << kFrames << "\n[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\n"
+    toml << "name = \"walk\"\nfps = 25\nframes = " << kFrames
+         << "\n[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\n"
          << "voxel_size = 0.02\n[ground_truth]\njoints = \"gt/joints.csv\"\nangles = \"gt/angles.csv\"\n";
     for (const auto& c : cams) {
       write_opencv_camera(c, d / "calib" / (c.name + ".yml"));

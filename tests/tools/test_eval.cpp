@@ -98,8 +98,9 @@ TEST_CASE("--resume runs only the runs without a valid result, and the results a
 namespace {
 int mpirun(int ranks, const std::string& args, const std::filesystem::path& log) {
   // (OpenMPI keeps memory to the end; the sanitizer build must not count it as leaks.)
-  const std::string cmd = fmt::format("{} --allow-run-as-root --oversubscribe -x ASAN_OPTIONS=detect_leaks=0 -np {} {} {} > {} 2>&1", MOCAP_TEST_MPIRUN, ranks,
-                                      (test::bin_dir() / "mocap-eval").string(), args, log.string());
+  const std::string cmd =
+      fmt::format("{} --allow-run-as-root --oversubscribe -x ASAN_OPTIONS=detect_leaks=0 -np {} {} {} > {} 2>&1",
+                  MOCAP_TEST_MPIRUN, ranks, (test::bin_dir() / "mocap-eval").string(), args, log.string());
   const int rc = std::system(cmd.c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
@@ -126,7 +127,8 @@ TEST_CASE("MPI: a run killed part-way fails alone; --resume completes the suite 
   REQUIRE(eval(fmt::format("{} --out {}", file.string(), (d / "local").string()), d / "log-local") == 0);
   const auto victim = d / "killed" / "runs" / "walk" / "hs-apf" / "seed-4";
   const std::string cmd = fmt::format(
-      "bash -c '{} --allow-run-as-root --oversubscribe -x ASAN_OPTIONS=detect_leaks=0 -np 2 {} {} --out {} > {} 2>&1 & m=$!; "
+      "bash -c '{} --allow-run-as-root --oversubscribe -x ASAN_OPTIONS=detect_leaks=0 -np 2 {} {} --out {} > {} 2>&1 & "
+      "m=$!; "
       "for i in $(seq 600); do [ -f {}/run.log ] && break; sleep 0.05; done; sleep 0.3; "
       "for p in $(pgrep -f {}); do [ \"$(cat /proc/$p/comm)\" = mocap-run ] && kill -9 $p; done; wait $m'",
       MOCAP_TEST_MPIRUN, (test::bin_dir() / "mocap-eval").string(), file.string(), (d / "killed").string(),
@@ -135,7 +137,8 @@ TEST_CASE("MPI: a run killed part-way fails alone; --resume completes the suite 
   REQUIRE(WIFEXITED(rc));
   CHECK(WEXITSTATUS(rc) == 1);  // the suite went on and said a run failed
   CHECK(slurp(d / "killed" / "results.md").find("signal 9") != std::string::npos);
-  REQUIRE(mpirun(2, fmt::format("{} --out {} --resume", file.string(), (d / "killed").string()), d / "log-resume") == 0);
+  REQUIRE(mpirun(2, fmt::format("{} --out {} --resume", file.string(), (d / "killed").string()), d / "log-resume") ==
+          0);
   CHECK(slurp(d / "log-resume").find("1 to do") != std::string::npos);
   CHECK(slurp(d / "killed" / "results.json") == slurp(d / "local" / "results.json"));
 }

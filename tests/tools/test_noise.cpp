@@ -86,6 +86,6 @@ TEST_CASE("calibration error within its bounds") {
 TEST_CASE("bad noise settings name the key") {
   CHECK_THROWS_WITH_AS(MaskNoise::from_config(Config::parse("drop = 2.0", "noise.toml")),
                        doctest::Contains("noise.toml:1:8: key 'drop': value 2 is out of range [0, 1]"), Error);
-  CHECK_THROWS_WITH_AS(MaskNoise::from_config(Config::parse("jitter_px = -1", "noise.toml")), doctest::Contains("key 'jitter_px'"),
-                       Error);
+  CHECK_THROWS_WITH_AS(MaskNoise::from_config(Config::parse("jitter_px = -1", "noise.toml")),
+                       doctest::Contains("key 'jitter_px'"), Error);
 }

@@ -52,11 +52,12 @@ TEST_CASE("metrics.json with hostile names (quotes, backslashes, UTF-8, control 
   CHECK_FALSE(r.mean_angle_error_deg.has_value());
   // Python's json module, when the machine has Python.
   if (std::system("command -v python3 > /dev/null 2>&1") == 0) {
-    std::ofstream(dir / "check.py") << "import json, sys\n"
-                                       "m = json.load(open(sys.argv[1], encoding='utf-8'))\n"
-                                       "ok = m['silhouette_iou']['C\"1'] == 0.8593 and m['filter'] == 'a\"b\\\\c'\n"
-                                       "ok = ok and m['silhouette_iou']['caméra ü'] == 0.25 and 'tab\\tctl\\x01' in m['silhouette_iou']\n"
-                                       "sys.exit(0 if ok else 1)\n";
+    std::ofstream(dir / "check.py")
+        << "import json, sys\n"
+           "m = json.load(open(sys.argv[1], encoding='utf-8'))\n"
+           "ok = m['silhouette_iou']['C\"1'] == 0.8593 and m['filter'] == 'a\"b\\\\c'\n"
+           "ok = ok and m['silhouette_iou']['caméra ü'] == 0.25 and 'tab\\tctl\\x01' in m['silhouette_iou']\n"
+           "sys.exit(0 if ok else 1)\n";
     const std::string py = fmt::format("python3 {} {}", (dir / "check.py").string(), (dir / "metrics.json").string());
     CHECK(std::system(py.c_str()) == 0);
   } else {
@@ -74,12 +75,14 @@ bool have_blender() { return std::system("command -v blender > /dev/null 2>&1") 
 // Bone heads and tails per frame, as the Blender script wrote them: frame -> bone -> (head, tail).
 using BlenderBones = std::vector<std::map<std::string, std::pair<Eigen::Vector3d, Eigen::Vector3d>>>;
 
-BlenderBones blender_import(const std::string& kind, const std::filesystem::path& file, const std::filesystem::path& dir,
-                            double& worst_step, std::string& worst_curve, const std::string& extra = "") {
+BlenderBones blender_import(const std::string& kind, const std::filesystem::path& file,
+                            const std::filesystem::path& dir, double& worst_step, std::string& worst_curve,
+                            const std::string& extra = "") {
   const auto script = std::filesystem::path(MOCAP_TEST_SOURCE_DIR) / "tools" / "blender" / "import_motion.py";
-  const std::string cmd = fmt::format("blender -b --factory-startup --python-exit-code 1 --python {} -- {} {} {} {} {} > {} 2>&1",
-                                      script.string(), kind, file.string(), (dir / "bones.csv").string(),
-                                      (dir / "jumps.txt").string(), extra, (dir / "blender.log").string());
+  const std::string cmd =
+      fmt::format("blender -b --factory-startup --python-exit-code 1 --python {} -- {} {} {} {} {} > {} 2>&1",
+                  script.string(), kind, file.string(), (dir / "bones.csv").string(), (dir / "jumps.txt").string(),
+                  extra, (dir / "blender.log").string());
   const int rc = std::system(cmd.c_str());
   if (rc != 0) MESSAGE("Blender said:\n" << slurp(dir / "blender.log"));
   REQUIRE(rc == 0);
@@ -110,9 +113,9 @@ struct JointOnBone {
   bool tail;
 };
 constexpr JointOnBone kMocapBones[15] = {
-    {"pelvis", false},     {"head", false},      {"head", true},       {"l_upperarm", false}, {"l_forearm", false},
-    {"l_forearm", true},   {"r_upperarm", false}, {"r_forearm", false}, {"r_forearm", true},   {"l_thigh", false},
-    {"l_shin", false},     {"l_shin", true},     {"r_thigh", false},   {"r_shin", false},     {"r_shin", true}};
+    {"pelvis", false},   {"head", false},       {"head", true},       {"l_upperarm", false}, {"l_forearm", false},
+    {"l_forearm", true}, {"r_upperarm", false}, {"r_forearm", false}, {"r_forearm", true},   {"l_thigh", false},
+    {"l_shin", false},   {"l_shin", true},      {"r_thigh", false},   {"r_shin", false},     {"r_shin", true}};
 
 // The largest frame-to-frame change of any rotational DoF of a motion, in degrees.
 double largest_step_deg(const std::vector<Eigen::VectorXd>& poses) {
@@ -126,7 +129,8 @@ double largest_step_deg(const std::vector<Eigen::VectorXd>& poses) {
 
 }  // namespace
 
-TEST_CASE("Blender's stock BVH importer reads motion.bvh: every joint in every frame on joints.csv, no rotation jumps") {
+TEST_CASE(
+    "Blender's stock BVH importer reads motion.bvh: every joint in every frame on joints.csv, no rotation jumps") {
   if (!have_blender()) {
     MESSAGE("SKIPPED: blender not found (scripts/setup.sh installs Debian's blender)");
     return;
@@ -156,9 +160,10 @@ TEST_CASE("Blender's stock BVH importer reads motion.bvh: every joint in every f
 
 TEST_CASE("motion.bvh with MotionBuilder names: mocap-synth retargets it onto the same body") {
   const auto out = test::scratch_dir("bvh-cmu-synth");
-  std::ofstream(out / "run.toml") << fmt::format("[filter]\ntype = \"hsapf\"\n\n[dataset]\npath = \"{}\"\n\n[output]\n"
-                                                 "bvh_names = \"cmu\"\noverlay_every = 0\n",
-                                                 dataset().string());
+  std::ofstream(out / "run.toml") << fmt::format(
+      "[filter]\ntype = \"hsapf\"\n\n[dataset]\npath = \"{}\"\n\n[output]\n"
+      "bvh_names = \"cmu\"\noverlay_every = 0\n",
+      dataset().string());
   REQUIRE(run(fmt::format("--config {} --out {}", (out / "run.toml").string(), (out / "run").string())) == 0);
   const std::string cmd = fmt::format("{} --bvh {} --bvh-fps 25 --unit-scale 1 --frames 3 --out {} > {} 2>&1",
                                       (test::bin_dir() / "mocap-synth").string(), (out / "run" / "motion.bvh").string(),
@@ -186,9 +191,9 @@ TEST_CASE("Blender's glTF importer reads motion.glb: every joint in every frame 
       blender_import("glb", out / "run" / "motion.glb", out, worst, curve, fmt::format("{} {}", fps, kFrames));
   const auto joints = read_joints_csv(out / "run" / "joints.csv", kFrames);
   // glTF nodes: the links, and "<link>_end" at the joint sites away from a link's origin.
-  const char* node[15] = {"pelvis",     "torso_end",     "head_end", "l_upperarm", "l_forearm",
+  const char* node[15] = {"pelvis",        "torso_end",  "head_end",  "l_upperarm",    "l_forearm",
                           "l_forearm_end", "r_upperarm", "r_forearm", "r_forearm_end", "l_thigh",
-                          "l_shin",     "l_shin_end",    "r_thigh",  "r_shin",     "r_shin_end"};
+                          "l_shin",        "l_shin_end", "r_thigh",   "r_shin",        "r_shin_end"};
   REQUIRE(nodes.size() == std::size_t(kFrames));
   double largest = 0;
   for (int f = 0; f < kFrames; ++f)
@@ -197,4 +202,3 @@ TEST_CASE("Blender's glTF importer reads motion.glb: every joint in every frame 
   MESSAGE("Blender's glTF joints against joints.csv: largest distance " << largest * 1000 << " mm");
   CHECK(largest < 0.001);
 }
-

@@ -23,15 +23,16 @@
 using namespace mocap;
 using namespace mocap::test_run;
 
-
 TEST_CASE("swapping trackers is one argument; each writes poses, joints and metrics") {
   for (const char* f : {"spf", "apf", "hsapf"}) {
     const auto out = test::scratch_dir(std::string("run-out-") + f);
-    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --threads 2", dataset().string(), f, out.string())) == 0);
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --threads 2", dataset().string(), f, out.string())) ==
+            0);
     const std::string m = slurp(out / "metrics.json");
     const double mu = json_number(m, "mean_joint_error_mm");
-    MESSAGE(std::string(f) << ": mean joint error " << mu << " mm, mean angle error " << json_number(m, "mean_angle_error_deg")
-                           << " deg, " << json_number(m, "fps") << " frames/s");
+    MESSAGE(std::string(f) << ": mean joint error " << mu << " mm, mean angle error "
+                           << json_number(m, "mean_angle_error_deg") << " deg, " << json_number(m, "fps")
+                           << " frames/s");
     CHECK(mu < 150);
     CHECK(json_number(m, "frames") == kFrames);
     // Per-step timing: one step a frame here; the tracker's rate is its evaluations over its time.
@@ -101,7 +102,8 @@ TEST_CASE("the same seed gives byte-identical outputs on 1 and 2 threads") {
       CHECK(!a.empty());
       CHECK_MESSAGE(a == b, f << " " << file);
     }
-    CHECK(without_timings(slurp(d / f / "one" / "metrics.json")) == without_timings(slurp(d / f / "two" / "metrics.json")));
+    CHECK(without_timings(slurp(d / f / "one" / "metrics.json")) ==
+          without_timings(slurp(d / f / "two" / "metrics.json")));
     // Another seed, another run.
     REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 8 --threads 2 --out {}", dataset().string(), f,
                             (d / f / "other").string())) == 0);
@@ -114,10 +116,11 @@ TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames
   // A slow run: 400 filter steps on each frame.
   std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n";
   const auto out = d / "out";
-  const std::string cmd = fmt::format("{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
-                                      "kill -INT $pid; wait $pid",
-                                      (test::bin_dir() / "mocap-run").string(), (d / "slow.toml").string(),
-                                      dataset().string(), out.string(), (d / "log").string());
+  const std::string cmd = fmt::format(
+      "{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
+      "kill -INT $pid; wait $pid",
+      (test::bin_dir() / "mocap-run").string(), (d / "slow.toml").string(), dataset().string(), out.string(),
+      (d / "log").string());
   const int rc = std::system(("bash -c '" + cmd + "'").c_str());
   REQUIRE(WIFEXITED(rc));
   CHECK(WEXITSTATUS(rc) == 130);
@@ -183,7 +186,8 @@ TEST_CASE("progress: plain lines when piped, a bar with ETA on a terminal") {
   const std::string cmd =
       fmt::format("{} --dataset {} --filter spf", (test::bin_dir() / "mocap-run").string(), dataset().string());
   // Piped (what a log file or CI gets): no carriage return, a line for the last frame.
-  REQUIRE(std::system(fmt::format("{} --out {} 2>&1 | cat > {}", cmd, (d / "out").string(), (d / "piped.log").string()).c_str()) == 0);
+  REQUIRE(std::system(fmt::format("{} --out {} 2>&1 | cat > {}", cmd, (d / "out").string(), (d / "piped.log").string())
+                          .c_str()) == 0);
   const std::string piped = slurp(d / "piped.log");
   CHECK(piped.find('\r') == std::string::npos);
   CHECK(piped.find(fmt::format("frames   {0}/{0}", kFrames)) != std::string::npos);
@@ -259,13 +263,14 @@ TEST_CASE("diagnostics: each camera's mask and the carved hull inside it; kept w
   const auto empty = d / "empty";
   std::filesystem::create_directories(empty / "calib");
   std::ofstream toml(empty / "dataset.toml");
-  toml << "name = \"empty\"\nfps = 25\nframes = 1\n[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\nvoxel_size = 0.05\n";
+  toml << "name = \"empty\"\nfps = 25\nframes = 1\n[volume]\nmin = [-1.5, -1.5, 0]\nmax = [1.5, 1.5, 2]\nvoxel_size = "
+          "0.05\n";
   for (const auto& c : pipeline::room_rig()) {
     write_opencv_camera(c, empty / "calib" / (c.name + ".yml"));
     std::filesystem::create_directories(empty / "masks" / c.name);
     cv::imwrite((empty / "masks" / c.name / "0000.png").string(), cv::Mat(c.height, c.width, CV_8U, cv::Scalar(0)));
-    toml << "[[camera]]\nname = \"" << c.name << "\"\ncalibration = \"calib/" << c.name << ".yml\"\nmasks = \"masks/" << c.name
-         << "/%04d.png\"\n";
+    toml << "[[camera]]\nname = \"" << c.name << "\"\ncalibration = \"calib/" << c.name << ".yml\"\nmasks = \"masks/"
+         << c.name << "/%04d.png\"\n";
   }
   toml.close();
   CHECK(std::system(fmt::format("{} --dataset {} --set output.diagnostics_every=1 --out {} > /dev/null 2> {}", bin,

@@ -69,7 +69,8 @@ TEST_CASE("Embree masks agree with the brute-force pixel-ray sampler") {
         }
   }
   const double pixels = double(agree) / double(total), iou = double(fg_both) / double(fg_union);
-  MESSAGE("masks: " << 100 * pixels << "% of pixels agree; foreground IoU " << iou << " over " << fg_union << " pixels");
+  MESSAGE("masks: " << 100 * pixels << "% of pixels agree; foreground IoU " << iou << " over " << fg_union
+                    << " pixels");
   CHECK(pixels >= 0.995);
   CHECK(iou >= 0.99);
   CHECK(fg_union > 20000);  // the subject is in view
@@ -79,7 +80,8 @@ TEST_CASE("images: the subject stands out of the background, the noise is seeded
   const auto cams = pipeline::room_rig();
   const pipeline::SubjectRenderer renderer(cams);
   const Eigen::VectorXd q = pipeline::walking_motion(body(), 3);
-  const auto a = renderer.render(body(), q, 5, 3), b = renderer.render(body(), q, 5, 3), c = renderer.render(body(), q, 6, 3);
+  const auto a = renderer.render(body(), q, 5, 3), b = renderer.render(body(), q, 5, 3),
+             c = renderer.render(body(), q, 6, 3);
   for (std::size_t i = 0; i < cams.size(); ++i) {
     CHECK(cv::norm(a.images[i], b.images[i], cv::NORM_INF) == 0);
     CHECK(cv::norm(a.images[i], c.images[i], cv::NORM_INF) > 0);
@@ -162,9 +164,10 @@ TEST_CASE("the dataset written reads back: cameras, frames, ground truth inside 
 TEST_CASE("rigs: TOML cameras by look-at or calibration file, a dataset's cameras; errors name the key") {
   const auto d = test::scratch_dir("synth-rig");
   write_opencv_camera(pipeline::room_rig()[1], d / "c2.yml");
-  std::ofstream(d / "rig.toml") << "[[camera]]\nname = \"top\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nfocal = 500\n"
-                                   "size = [320, 240]\ndistortion = [-0.1, 0, 0, 0, 0]\n\n[[camera]]\nname = \"side\"\n"
-                                   "calibration = \"c2.yml\"\n";
+  std::ofstream(d / "rig.toml")
+      << "[[camera]]\nname = \"top\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nfocal = 500\n"
+         "size = [320, 240]\ndistortion = [-0.1, 0, 0, 0, 0]\n\n[[camera]]\nname = \"side\"\n"
+         "calibration = \"c2.yml\"\n";
   const auto cams = pipeline::load_rig(d / "rig.toml");
   REQUIRE(cams.size() == 2);
   CHECK(cams[0].width == 320);
@@ -172,9 +175,12 @@ TEST_CASE("rigs: TOML cameras by look-at or calibration file, a dataset's camera
   CHECK((cams[0].centre() - Eigen::Vector3d(0, -3, 3)).norm() < 1e-9);
   CHECK(cams[1].name == "side");
   CHECK((cams[1].centre() - pipeline::room_rig()[1].centre()).norm() < 1e-9);
-  std::ofstream(d / "bad.toml") << "[[camera]]\nname = \"x\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nsize = [320, 240]\n";
-  CHECK_THROWS_WITH_AS(pipeline::load_rig(d / "bad.toml"), doctest::Contains("bad.toml:1:1: key 'camera[0].focal'"), Error);
-  std::ofstream(d / "bad2.toml") << "[[camera]]\nname = \"x\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nfocal = 5\nsize = [3]\n";
+  std::ofstream(d / "bad.toml")
+      << "[[camera]]\nname = \"x\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nsize = [320, 240]\n";
+  CHECK_THROWS_WITH_AS(pipeline::load_rig(d / "bad.toml"), doctest::Contains("bad.toml:1:1: key 'camera[0].focal'"),
+                       Error);
+  std::ofstream(d / "bad2.toml")
+      << "[[camera]]\nname = \"x\"\nposition = [0, -3, 3]\ntarget = [0, 0, 1]\nfocal = 5\nsize = [3]\n";
   CHECK_THROWS_WITH_AS(pipeline::load_rig(d / "bad2.toml"), doctest::Contains("size"), Error);
   // The rig of an existing dataset.
   pipeline::SynthOptions o;
@@ -210,8 +216,9 @@ TEST_CASE("mocap-synth as a user runs it: demo, help, progress, errors leave no 
   std::ofstream(d / "noise.toml") << "[noise]\nholes_per_mpx = -3\n";
   CHECK(run(fmt::format("--demo --out {} --noise {}", (d / "n").string(), (d / "noise.toml").string())) == 1);
   CHECK(slurp("synth.log").find("noise.toml:2:17: key 'noise.holes_per_mpx'") != std::string::npos);
-  std::ofstream(d / "cut.bvh") << "HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n}\n"
-                                  "MOTION\nFrames: 3\nFrame Time: 0.1\n0 0 0\n1 1\n";
+  std::ofstream(d / "cut.bvh")
+      << "HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n}\n"
+         "MOTION\nFrames: 3\nFrame Time: 0.1\n0 0 0\n1 1\n";
   CHECK(run(fmt::format("--bvh {} --out {}", (d / "cut.bvh").string(), (d / "cut").string())) == 1);
   CHECK(slurp("synth.log").find("cut.bvh") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(d / "cut"));

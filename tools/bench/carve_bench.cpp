@@ -31,13 +31,15 @@ int run_carve_bench(const CarveBenchOptions& o) {
   const BodyModel body = BodyModel::load(o.body_file);
   const auto cams = pipeline::room_rig();
   if (!o.json) std::fprintf(stderr, "carve: rendering the frame ...\n");
-  const std::vector<cv::Mat> masks = pipeline::render_masks(body.varied(2024, 0.10), pipeline::walking_pose(body, 0.1, -0.2), cams);
+  const std::vector<cv::Mat> masks =
+      pipeline::render_masks(body.varied(2024, 0.10), pipeline::walking_pose(body, 0.1, -0.2), cams);
   std::vector<Result> results;
   const int max_threads = std::min(2, tbb::info::default_concurrency());
   for (const double vs : {0.02, 0.01}) {
     const VoxelGrid volume = VoxelGrid::covering({-1.5, -1.5, 0.0}, {1.5, 1.5, 2.0}, vs);
     for (int threads = 1; threads <= max_threads; ++threads) {
-      if (!o.json) std::fprintf(stderr, "carve: %.0f cm voxels, %d thread%s ...\n", vs * 100, threads, threads > 1 ? "s" : "");
+      if (!o.json)
+        std::fprintf(stderr, "carve: %.0f cm voxels, %d thread%s ...\n", vs * 100, threads, threads > 1 ? "s" : "");
       carve::CarveOptions co;
       co.threads = threads;
       auto t0 = Clock::now();
@@ -94,9 +96,9 @@ int run_carve_bench(const CarveBenchOptions& o) {
     fmt::print("{:>7} {:>7} {:>10} {:>12} {:>9} {:>10} {:>10} {:>10} {:>8}\n", "voxel", "threads", "fps", "reference",
                "speedup", "agreement", "occupied", "reference", "setup s");
     for (const auto& r : results)
-      fmt::print("{:>5.0f}cm {:>7} {:>10.1f} {:>12.3f} {:>8.0f}x {:>10.5f} {:>10} {:>10} {:>8.2f}\n", r.voxel_size * 100,
-                 r.threads, r.fps, r.reference_fps, r.fps / r.reference_fps, r.agreement, r.occupied, r.reference_occupied,
-                 r.setup_s);
+      fmt::print("{:>5.0f}cm {:>7} {:>10.1f} {:>12.3f} {:>8.0f}x {:>10.5f} {:>10} {:>10} {:>8.2f}\n",
+                 r.voxel_size * 100, r.threads, r.fps, r.reference_fps, r.fps / r.reference_fps, r.agreement,
+                 r.occupied, r.reference_occupied, r.setup_s);
   }
   return 0;
 }

@@ -87,9 +87,11 @@ void bench_body(const std::string& name, const BodyModel& body, const Likelihood
     auto scratch = fast.make_scratch();
     bool match = true;
     for (Eigen::Index j = 0; j < ref_poses.cols(); ++j)
-      match = match && fast.counts(ref_poses.col(j).data(), -1, *scratch) == fast.reference_counts(ref_poses.col(j).data(), -1);
+      match = match &&
+              fast.counts(ref_poses.col(j).data(), -1, *scratch) == fast.reference_counts(ref_poses.col(j).data(), -1);
     double body_voxels = 0;
-    for (Eigen::Index j = 0; j < poses.cols(); ++j) body_voxels += double(fast.counts(poses.col(j).data(), -1, *scratch).body);
+    for (Eigen::Index j = 0; j < poses.cols(); ++j)
+      body_voxels += double(fast.counts(poses.col(j).data(), -1, *scratch).body);
     body_voxels /= double(poses.cols());
     for (int threads = 1; threads <= max_threads; ++threads) {
       if (!o.json)
@@ -101,8 +103,8 @@ void bench_body(const std::string& name, const BodyModel& body, const Likelihood
       ParticleEvaluator rev(threads);
       rev.set_likelihood(&ref);
       const Rate r = measure(rev, ref_poses, o.seconds);
-      results.push_back({name, parts, vs, threads, f.evals_per_s, r.evals_per_s, 1e9 / f.evals_per_s / body_voxels * threads,
-                         body_voxels, match, ref_poses.cols()});
+      results.push_back({name, parts, vs, threads, f.evals_per_s, r.evals_per_s,
+                         1e9 / f.evals_per_s / body_voxels * threads, body_voxels, match, ref_poses.cols()});
     }
   }
 }
@@ -119,7 +121,8 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
   // Each body's rate beside the first body's at the same voxel size and threads.
   auto first_rate = [&](const Result& r) {
     for (const auto& f : results)
-      if (f.body == results.front().body && f.voxel_size == r.voxel_size && f.threads == r.threads) return f.evals_per_s;
+      if (f.body == results.front().body && f.voxel_size == r.voxel_size && f.threads == r.threads)
+        return f.evals_per_s;
     return r.evals_per_s;
   };
   if (o.json) {
@@ -145,15 +148,17 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
                                       {"results", items}};
     fmt::print("{}\n", j.dump());
   } else {
-    fmt::print("likelihood benchmark: {} poses ({} for the reference), volume 3 x 3 x 2 m; 'vs first': rate over the {} "
-               "body's\n", o.poses, o.reference_poses, results.front().body);
-    fmt::print("{:>15} {:>7} {:>7} {:>12} {:>12} {:>9} {:>9} {:>9} {:>10} {:>7}\n", "body", "voxel", "threads", "evals/s",
-               "reference/s", "speedup", "vs first", "ns/voxel", "|D| mean",
-               "counts");
+    fmt::print(
+        "likelihood benchmark: {} poses ({} for the reference), volume 3 x 3 x 2 m; 'vs first': rate over the {} "
+        "body's\n",
+        o.poses, o.reference_poses, results.front().body);
+    fmt::print("{:>15} {:>7} {:>7} {:>12} {:>12} {:>9} {:>9} {:>9} {:>10} {:>7}\n", "body", "voxel", "threads",
+               "evals/s", "reference/s", "speedup", "vs first", "ns/voxel", "|D| mean", "counts");
     for (const auto& r : results)
       fmt::print("{:>15} {:>5.0f}cm {:>7} {:>12.0f} {:>12.1f} {:>8.0f}x {:>8.2f}x {:>9.3f} {:>10.0f} {:>7}\n", r.body,
-                 r.voxel_size * 100, r.threads, r.evals_per_s, r.reference_evals_per_s, r.evals_per_s / r.reference_evals_per_s,
-                 r.evals_per_s / first_rate(r), r.ns_per_voxel, r.mean_body_voxels, r.counts_match ? "same" : "DIFFER");
+                 r.voxel_size * 100, r.threads, r.evals_per_s, r.reference_evals_per_s,
+                 r.evals_per_s / r.reference_evals_per_s, r.evals_per_s / first_rate(r), r.ns_per_voxel,
+                 r.mean_body_voxels, r.counts_match ? "same" : "DIFFER");
   }
   for (const auto& r : results)
     if (!r.counts_match) return 3;

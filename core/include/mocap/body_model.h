@@ -30,9 +30,9 @@ enum class DofType { Tx, Ty, Tz, Rx, Ry, Rz };
 struct Dof {
   std::string name;
   DofType type = DofType::Rx;
-  double sign = 1;           // axis direction, +1 or -1 ("-x" in a body file)
-  double min = 0, max = 0;   // limits, radians or metres
-  double motion = 0;         // largest expected change between two frames, radians or metres
+  double sign = 1;          // axis direction, +1 or -1 ("-x" in a body file)
+  double min = 0, max = 0;  // limits, radians or metres
+  double motion = 0;        // largest expected change between two frames, radians or metres
   int link = -1;
   bool rotational() const { return type == DofType::Rx || type == DofType::Ry || type == DofType::Rz; }
 };
@@ -69,7 +69,7 @@ using JointPositions = std::array<Eigen::Vector3d, kJointCount>;
 /// Per-axis factors on a body's kinematic vectors (see BodyModel::with_scales).
 struct BodyScales {
   std::vector<Eigen::Vector3d> offset;            // per link, on its offset in the parent's frame
-  std::array<Eigen::Vector3d, kJointCount> site;           // per joint, on its place in its link's frame
+  std::array<Eigen::Vector3d, kJointCount> site;  // per joint, on its place in its link's frame
   std::vector<double> girth;                      // per link, on its shape's two cross semi-axes (x, y)
   static BodyScales ones(int links);
 };

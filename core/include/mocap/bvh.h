@@ -30,18 +30,18 @@ struct BvhJoint {
 };
 
 struct BvhReadOptions {
-  double unit_scale = 1.0;              // multiplies OFFSETs and position channels (e.g. CMU units -> m)
-  std::optional<double> frame_time;     // replaces the file's Frame Time (CMU's files say 1/30 s, are 1/120 s)
-  bool skip_tpose = true;               // drop a leading synthetic T-pose: whole-number angles, > 10 deg from frame 2
+  double unit_scale = 1.0;           // multiplies OFFSETs and position channels (e.g. CMU units -> m)
+  std::optional<double> frame_time;  // replaces the file's Frame Time (CMU's files say 1/30 s, are 1/120 s)
+  bool skip_tpose = true;            // drop a leading synthetic T-pose: whole-number angles, > 10 deg from frame 2
 };
 
 struct BvhMotion {
   std::string source;
-  std::vector<BvhJoint> joints;         // parents before children
+  std::vector<BvhJoint> joints;  // parents before children
   int channel_count = 0;
-  double frame_time = 0;                // seconds
+  double frame_time = 0;  // seconds
   bool skipped_tpose = false;
-  Eigen::MatrixXd values;               // frames x channel_count; rotations in degrees, positions scaled
+  Eigen::MatrixXd values;  // frames x channel_count; rotations in degrees, positions scaled
 
   int frames() const { return int(values.rows()); }
   int joint_index(const std::string& name) const;  // -1 if absent

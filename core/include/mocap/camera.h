@@ -60,8 +60,7 @@ Camera look_at(std::string name, const Eigen::Vector3d& centre, const Eigen::Vec
 /// Bouguet .cal file as HumanEva-I (22 numbers: fc cc alpha kc R T) or PARSEC bodytrack
 /// (25 numbers: the same plus the Rodrigues vector omc, checked against R) write it.
 /// Translations in the file are multiplied by `unit_scale` (0.001: millimetres -> metres).
-Camera read_bouguet_cal(const std::filesystem::path& file, double unit_scale = 0.001, int width = 0,
-                        int height = 0);
+Camera read_bouguet_cal(const std::filesystem::path& file, double unit_scale = 0.001, int width = 0, int height = 0);
 
 /// OpenCV FileStorage (.yml/.yaml/.json/.xml) with keys image_width, image_height,
 /// camera_matrix (3x3), distortion_coefficients (5, or 4 = k1 k2 p1 p2), and either R (3x3)

@@ -30,9 +30,12 @@ class Config {
 
   /// Supported T: bool, int, std::int64_t, double, std::string, std::vector<double>,
   /// std::vector<std::string>, Eigen::Vector3d. Integers are accepted where doubles are asked.
-  template <class T> T get(std::string_view key, const T& fallback) const;
-  template <class T> T require(std::string_view key) const;
-  template <class T> std::optional<T> find(std::string_view key) const;
+  template <class T>
+  T get(std::string_view key, const T& fallback) const;
+  template <class T>
+  T require(std::string_view key) const;
+  template <class T>
+  std::optional<T> find(std::string_view key) const;
 
   /// A number in [lo, hi] (inclusive), else an error naming the range.
   double get_in_range(std::string_view key, double fallback, double lo, double hi) const;

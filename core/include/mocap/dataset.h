@@ -36,12 +36,12 @@ struct Dataset {
   std::string name;
   double fps = 25;
   int frames = 0;
-  int first_frame = 0;          // the index that the file patterns number the first frame by
+  int first_frame = 0;  // the index that the file patterns number the first frame by
   std::vector<DatasetCamera> cameras;
   Eigen::Vector3d volume_min = Eigen::Vector3d::Zero(), volume_max = Eigen::Vector3d::Zero();
   double voxel_size = 0.02;
   std::vector<DatasetOccluder> occluders;
-  std::optional<std::filesystem::path> body;          // a body file with the subject's proportions (a hint for trackers)
+  std::optional<std::filesystem::path> body;  // a body file with the subject's proportions (a hint for trackers)
   std::optional<std::filesystem::path> initial_pose;  // CSV: a header of DoF names, one row (degrees, metres)
   std::optional<std::filesystem::path> joints;        // CSV: frame, then <joint>_x/_y/_z in mm for the 15 joints
   std::optional<std::filesystem::path> angles;        // CSV: frame, then body DoFs (degrees, metres)
@@ -62,7 +62,6 @@ struct Dataset {
   std::filesystem::path mask_path(int camera, int frame) const;
 };
 
-
 /// Writes the file name for frame `index` of a printf-style pattern with one integer field.
 std::string frame_file(const std::string& pattern, int index);
 
@@ -75,6 +74,7 @@ void write_joints_csv(const std::filesystem::path& file, const std::vector<Joint
 /// degrees for rotations and metres for translations.
 std::vector<Eigen::VectorXd> read_poses_csv(const std::filesystem::path& file, const BodyModel& body,
                                             int expected_rows = -1);
-void write_poses_csv(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& poses);
+void write_poses_csv(const std::filesystem::path& file, const BodyModel& body,
+                     const std::vector<Eigen::VectorXd>& poses);
 
 }  // namespace mocap

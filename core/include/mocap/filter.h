@@ -34,11 +34,11 @@ struct FrameContext {
 };
 
 struct Estimate {
-  Eigen::VectorXd pose;           // the state estimate X_t
-  std::int64_t evaluations = 0;   // likelihood evaluations spent on this frame
-  double best_log_weight = 0;     // log w of the best particle (of the most detailed model)
-  bool degenerate = false;        // every weight vanished; the filter recovered (see note)
-  std::string note;               // anything the user should hear about this frame
+  Eigen::VectorXd pose;          // the state estimate X_t
+  std::int64_t evaluations = 0;  // likelihood evaluations spent on this frame
+  double best_log_weight = 0;    // log w of the best particle (of the most detailed model)
+  bool degenerate = false;       // every weight vanished; the filter recovered (see note)
+  std::string note;              // anything the user should hear about this frame
 };
 
 class Filter {

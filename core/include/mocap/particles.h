@@ -42,7 +42,8 @@ Eigen::MatrixXd resampled(const Eigen::MatrixXd& particles, const Eigen::VectorX
 /// estimate, and widen the search (the spread doubles, up to 4x) until the person is found.
 class Recovery {
  public:
-  static constexpr const char* kNote = "no particle overlaps the data: holding the last estimate and widening the search";
+  static constexpr const char* kNote =
+      "no particle overlaps the data: holding the last estimate and widening the search";
   /// True when the frame is lost (and widens the search); false resets the spread.
   bool lost(double best_log_weight) {
     if (best_log_weight <= -1.0) {
@@ -61,8 +62,8 @@ class Recovery {
 
 /// A filter's starting set: n copies of `pose` (clamped into the limits) spread by `sigma`,
 /// from the streams of stage rng_stage(Init, index).
-Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& pose, int n, const Eigen::VectorXd& sigma,
-                                  std::uint64_t seed, std::uint32_t index = 0);
+Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& pose, int n,
+                                  const Eigen::VectorXd& sigma, std::uint64_t seed, std::uint32_t index = 0);
 
 /// Closes a frame from the final particle set (X, w): the weighted mean becomes `estimate`, or,
 /// when `recovery` finds the frame lost, the last estimate is held, the frame flagged and `w`

@@ -115,9 +115,15 @@ class FilterAdapter final : public FilterInterface {
       f();
       return true;
     } catch (const std::exception& e) {
-      try { error = e.what(); } catch (...) {}
+      try {
+        error = e.what();
+      } catch (...) {
+      }
     } catch (...) {
-      try { error = "unknown exception"; } catch (...) {}
+      try {
+        error = "unknown exception";
+      } catch (...) {
+      }
     }
     return false;
   }
@@ -146,24 +152,29 @@ void destroy_filter(void* instance) noexcept {
 }  // namespace detail
 }  // namespace mocap
 
-#define MOCAP_PLUGIN_INFO_(Class, Name, Description)                                                      \
-  static const mocap_plugin_info mocap_plugin_info_instance_ = {                                          \
-      MOCAP_PLUGIN_ABI_VERSION,        sizeof(mocap_plugin_info),         MOCAP_PLUGIN_KIND_FILTER, Name, \
-      MOCAP_BUILD_ID,                  Description,                       &::mocap::detail::create_filter<Class>, \
-      &::mocap::detail::destroy_filter<Class>};
+#define MOCAP_PLUGIN_INFO_(Class, Name, Description)                                                    \
+  static const mocap_plugin_info mocap_plugin_info_instance_ = {MOCAP_PLUGIN_ABI_VERSION,               \
+                                                                sizeof(mocap_plugin_info),              \
+                                                                MOCAP_PLUGIN_KIND_FILTER,               \
+                                                                Name,                                   \
+                                                                MOCAP_BUILD_ID,                         \
+                                                                Description,                            \
+                                                                &::mocap::detail::create_filter<Class>, \
+                                                                &::mocap::detail::destroy_filter<Class>};
 
 #if defined(MOCAP_PLUGIN_MODULE)
-#define MOCAP_EXPORT_FILTER(Class, Name, Description)                                   \
-  namespace {                                                                           \
-  MOCAP_PLUGIN_INFO_(Class, Name, Description)                                          \
-  }                                                                                     \
+#define MOCAP_EXPORT_FILTER(Class, Name, Description)                                                   \
+  namespace {                                                                                           \
+  MOCAP_PLUGIN_INFO_(Class, Name, Description)                                                          \
+  }                                                                                                     \
   extern "C" __attribute__((visibility("default"))) const mocap_plugin_info* mocap_plugin_entry(void) { \
-    return &mocap_plugin_info_instance_;                                                \
+    return &mocap_plugin_info_instance_;                                                                \
   }
 #else
-#define MOCAP_EXPORT_FILTER(Class, Name, Description)                                   \
-  namespace {                                                                           \
-  MOCAP_PLUGIN_INFO_(Class, Name, Description)                                          \
-  [[maybe_unused]] const bool mocap_plugin_registered_ = ::mocap::register_static_plugin(&mocap_plugin_info_instance_); \
+#define MOCAP_EXPORT_FILTER(Class, Name, Description)                \
+  namespace {                                                        \
+  MOCAP_PLUGIN_INFO_(Class, Name, Description)                       \
+  [[maybe_unused]] const bool mocap_plugin_registered_ =             \
+      ::mocap::register_static_plugin(&mocap_plugin_info_instance_); \
   }
 #endif

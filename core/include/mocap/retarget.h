@@ -27,20 +27,20 @@ std::array<int, 15> map_bvh_joints(const BvhMotion& motion);
 JointPositions bvh_joints(const BvhMotion& motion, const std::array<int, 15>& map, int frame);
 
 struct RetargetOptions {
-  int fit_frames = 40;          // frames (evenly spread) used to fit the limb lengths
-  int rounds = 10;              // alternations of scale and angle fits
-  bool fit_lengths = true;      // false: keep the body's own lengths
-  bool centre = true;           // move the motion: the root's extent centred over (0, 0), the lowest BVH point at z = 0
-  bool align = true;            // turn the motion about z so that it travels along +x (when it travels 0.5 m or more)
+  int fit_frames = 40;      // frames (evenly spread) used to fit the limb lengths
+  int rounds = 10;          // alternations of scale and angle fits
+  bool fit_lengths = true;  // false: keep the body's own lengths
+  bool centre = true;       // move the motion: the root's extent centred over (0, 0), the lowest BVH point at z = 0
+  bool align = true;        // turn the motion about z so that it travels along +x (when it travels 0.5 m or more)
 };
 
 struct Retargeting {
-  BodyModel body;                          // the body with fitted limb lengths
-  BodyScales scales;                       // the fitted proportions (on the body given)
-  std::vector<JointPositions> joints;      // the BVH's joints per frame, mocap world (after centring)
-  std::vector<Eigen::VectorXd> poses;      // fitted angles per frame
-  std::array<double, 15> residual_mm{};    // mean over frames of each joint's fit error
-  double mean_residual_mm = 0;             // mean over joints and frames
+  BodyModel body;                        // the body with fitted limb lengths
+  BodyScales scales;                     // the fitted proportions (on the body given)
+  std::vector<JointPositions> joints;    // the BVH's joints per frame, mocap world (after centring)
+  std::vector<Eigen::VectorXd> poses;    // fitted angles per frame
+  std::array<double, 15> residual_mm{};  // mean over frames of each joint's fit error
+  double mean_residual_mm = 0;           // mean over joints and frames
   double max_residual_mm = 0;
   double turn = 0;                                  // radians about z, applied first (align)
   Eigen::Vector3d shift = Eigen::Vector3d::Zero();  // then added to every BVH position (centring)

@@ -16,9 +16,7 @@ namespace mocap {
 
 /// Stage identifiers: a kind of step and its index (layer or level).
 enum class RngStep : std::uint32_t { Resample = 1, Propagate = 2, Crossover = 3, Init = 4, User = 100 };
-constexpr std::uint64_t rng_stage(RngStep step, std::uint32_t index = 0) {
-  return (std::uint64_t(step) << 32) | index;
-}
+constexpr std::uint64_t rng_stage(RngStep step, std::uint32_t index = 0) { return (std::uint64_t(step) << 32) | index; }
 
 class Rng {
  public:

@@ -18,11 +18,11 @@ class Config;
 
 struct ShbmLevel {
   std::string name;
-  std::vector<int> links;     // all links of this model (ascending)
-  std::vector<int> new_links; // the links it adds to the previous model
-  std::vector<int> dofs;      // its variables: DoF indices of the full state (ascending)
-  std::vector<int> new_dofs;  // those it adds
-  std::vector<int> to_next;   // dofs[j] is the next level's dofs[to_next[j]]; empty for the last
+  std::vector<int> links;      // all links of this model (ascending)
+  std::vector<int> new_links;  // the links it adds to the previous model
+  std::vector<int> dofs;       // its variables: DoF indices of the full state (ascending)
+  std::vector<int> new_dofs;   // those it adds
+  std::vector<int> to_next;    // dofs[j] is the next level's dofs[to_next[j]]; empty for the last
 };
 
 class Shbm {

@@ -17,8 +17,8 @@ struct TrcData {
   std::string units;                 // "mm" or "m" as the file says
   std::vector<std::string> markers;  // names in column order
   std::vector<int> frame_numbers;
-  std::vector<double> times;         // seconds
-  Eigen::MatrixXd values;            // frames x (3 * markers): X, Y, Z per marker; NaN where a marker is missing
+  std::vector<double> times;  // seconds
+  Eigen::MatrixXd values;     // frames x (3 * markers): X, Y, Z per marker; NaN where a marker is missing
   int frames() const { return int(values.rows()); }
   int marker_index(const std::string& name) const;  // -1 if absent
   /// The marker's position at a frame, in the file's units and axes.

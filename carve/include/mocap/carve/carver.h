@@ -33,9 +33,9 @@ class Config;
 namespace mocap::carve {
 
 struct CarveOptions {
-  int tolerance = 0;      // cameras that may see background at a kept voxel (masks with holes)
-  int min_views = 2;      // cameras that must see a voxel for it to be kept
-  int threads = 0;        // 0: all cores
+  int tolerance = 0;  // cameras that may see background at a kept voxel (masks with holes)
+  int min_views = 2;  // cameras that must see a voxel for it to be kept
+  int threads = 0;    // 0: all cores
   /// From a [carve] table: tolerance, min_views.
   static CarveOptions from_config(const Config& table);
   void validate(int cameras) const;

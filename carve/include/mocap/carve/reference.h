@@ -14,7 +14,7 @@ void reference_carve(const std::vector<Camera>& cameras, const std::vector<cv::M
 
 /// Voxels whose centre projects within `pixels` of a mask or image boundary in some camera
 /// that sees it: where a polygonal silhouette and a pixel lookup may legitimately differ.
-VoxelGrid boundary_voxels(const std::vector<Camera>& cameras, const std::vector<cv::Mat>& masks, const VoxelGrid& volume,
-                          double pixels);
+VoxelGrid boundary_voxels(const std::vector<Camera>& cameras, const std::vector<cv::Mat>& masks,
+                          const VoxelGrid& volume, double pixels);
 
 }  // namespace mocap::carve

@@ -17,13 +17,13 @@ class Config;
 namespace mocap::carve {
 
 struct SegmentationOptions {
-  int history = 200;              // frames the mixture remembers
-  double var_threshold = 16.0;    // squared Mahalanobis distance that counts as foreground
-  bool suppress_shadows = true;   // MOG2 marks shadows; they are background here
-  double learning_rate = -1.0;    // -1: automatic; 0: freeze the model after training
-  int open_radius = 1;            // pixels: removes speckle
-  int close_radius = 3;           // pixels: fills small holes
-  int min_blob_area = 50;         // pixels: smaller foreground components are dropped
+  int history = 200;             // frames the mixture remembers
+  double var_threshold = 16.0;   // squared Mahalanobis distance that counts as foreground
+  bool suppress_shadows = true;  // MOG2 marks shadows; they are background here
+  double learning_rate = -1.0;   // -1: automatic; 0: freeze the model after training
+  int open_radius = 1;           // pixels: removes speckle
+  int close_radius = 3;          // pixels: fills small holes
+  int min_blob_area = 50;        // pixels: smaller foreground components are dropped
   /// From a [segmentation] table.
   static SegmentationOptions from_config(const Config& table);
   void validate() const;

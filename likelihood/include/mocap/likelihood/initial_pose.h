@@ -17,6 +17,7 @@ namespace mocap::likelihood {
 /// its range either way, translations +-0.3 m), keeping the best, the steps narrowed each
 /// sweep. Scored by the bidirectional likelihood, which also asks that the foreground be
 /// explained (eq. 8 alone cannot tell a raised arm from a hanging one). Deterministic.
-Eigen::VectorXd initial_pose(const BodyModel& body, const Shbm& shbm, const VoxelGrid& grid, const Eigen::Vector2d& ground);
+Eigen::VectorXd initial_pose(const BodyModel& body, const Shbm& shbm, const VoxelGrid& grid,
+                             const Eigen::Vector2d& ground);
 
 }  // namespace mocap::likelihood

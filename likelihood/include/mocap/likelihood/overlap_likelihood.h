@@ -29,8 +29,8 @@ namespace mocap::likelihood {
 
 struct LikelihoodOptions {
   enum class Mode { Eq8, Bidirectional } mode = Mode::Eq8;
-  double lambda = 1.0;  // weight of the unexplained-foreground term (bidirectional)
-  double margin = 0.10; // metres around D's bounding box that count as "near" (bidirectional)
+  double lambda = 1.0;   // weight of the unexplained-foreground term (bidirectional)
+  double margin = 0.10;  // metres around D's bounding box that count as "near" (bidirectional)
   /// From a [likelihood] table: mode = "eq8" | "bidirectional", lambda, margin.
   static LikelihoodOptions from_config(const Config& table);
   void validate() const;

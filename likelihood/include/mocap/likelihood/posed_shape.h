@@ -14,16 +14,14 @@ namespace mocap::likelihood {
 struct PosedShape {
   const SuperEllipsoid* shape = nullptr;
   Eigen::Matrix3d Rt = Eigen::Matrix3d::Identity();  // world -> shape axes (transpose of the link rotation)
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();        // centre in the world
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();       // centre in the world
 
   /// The one way a world point is brought into the shape's frame (all rasterizers use it,
   /// so their inside tests agree bit for bit).
   Eigen::Vector3d to_local(const Eigen::Vector3d& world) const { return Rt * (world - c); }
   bool contains(const Eigen::Vector3d& world) const { return shape->contains(to_local(world)); }
   /// Half extents of the world-axis-aligned box around the shape (it lies in its local box).
-  Eigen::Vector3d half_extent() const {
-    return Rt.transpose().cwiseAbs() * shape->semi_axes;
-  }
+  Eigen::Vector3d half_extent() const { return Rt.transpose().cwiseAbs() * shape->semi_axes; }
 };
 
 /// Poses the shapes of `links` (links without a shape are skipped). `link_poses` is scratch

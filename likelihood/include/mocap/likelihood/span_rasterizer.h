@@ -40,8 +40,8 @@ class SpanRasterizer {
   std::int64_t last_spans() const { return spans_; }
 
  private:
-  std::vector<std::uint64_t> d_;           // D as bits; a row's words are valid when its epoch is this call's
-  std::vector<std::uint32_t> row_epoch_;   // per z-row: the call that last wrote it
+  std::vector<std::uint64_t> d_;          // D as bits; a row's words are valid when its epoch is this call's
+  std::vector<std::uint32_t> row_epoch_;  // per z-row: the call that last wrote it
   std::uint32_t epoch_ = 0;
   std::vector<std::int32_t> line_i0_, line_i1_;  // each line's first and last row
   std::unique_ptr<RowBatch> batch_;

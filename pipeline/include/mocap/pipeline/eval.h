@@ -17,7 +17,7 @@ struct SuiteDataset {
 
 struct SuiteTracker {
   std::string name;
-  std::filesystem::path config;                 // a run config ([filter], [likelihood], ...)
+  std::filesystem::path config;                    // a run config ([filter], [likelihood], ...)
   std::optional<double> paper_mu, paper_mu_theta;  // the paper's figures, shown beside ours
   // A point of a parameter sweep: mocap-run --set "<sweep_key>=<value>" on top of `config`.
   std::string sweep_group, sweep_key;
@@ -30,9 +30,9 @@ struct Suite {
   std::vector<SuiteDataset> datasets;
   std::vector<SuiteTracker> trackers;
   std::vector<std::uint64_t> seeds;
-  int frames = 0;      // 0: all
-  int parallel = 0;    // runs at once (0: the cores / threads per run)
-  int threads = 1;     // threads of each run
+  int frames = 0;    // 0: all
+  int parallel = 0;  // runs at once (0: the cores / threads per run)
+  int threads = 1;   // threads of each run
 
   static Suite load(const std::filesystem::path& file);
 };
@@ -60,7 +60,7 @@ RunOutcome read_run_metrics(const std::filesystem::path& metrics_json);
 
 struct EvalOptions {
   std::filesystem::path out;
-  bool resume = false;            // run only what has no valid result
+  bool resume = false;              // run only what has no valid result
   std::filesystem::path mocap_run;  // the program (default: beside mocap-eval)
   bool quiet = false;
 };

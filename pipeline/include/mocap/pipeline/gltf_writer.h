@@ -14,7 +14,7 @@
 
 namespace mocap::pipeline {
 
-void write_body_gltf(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& poses,
-                     double fps);
+void write_body_gltf(const std::filesystem::path& file, const BodyModel& body,
+                     const std::vector<Eigen::VectorXd>& poses, double fps);
 
 }  // namespace mocap::pipeline

@@ -21,12 +21,12 @@ class Config;
 namespace mocap::pipeline {
 
 struct MaskNoise {
-  double holes_per_mpx = 40;        // holes per million foreground pixels
+  double holes_per_mpx = 40;  // holes per million foreground pixels
   double hole_radius_px = 3;
-  double blobs_per_frame = 2;       // expected spurious blobs per image
+  double blobs_per_frame = 2;  // expected spurious blobs per image
   double blob_radius_px = 6;
   double jitter_px = 1.0;
-  double drop = 0.0;                // probability a frame of a camera is missing
+  double drop = 0.0;  // probability a frame of a camera is missing
   double calib_rotation_deg = 0.1;
   double calib_translation_m = 0.003;
 

@@ -14,8 +14,9 @@
 namespace mocap::pipeline {
 
 /// Elbow and knee flexion (degrees) over time: the estimate, and the ground truth if given.
-void write_angles_plot(const std::filesystem::path& file, const BodyModel& body, const std::vector<Eigen::VectorXd>& estimate,
-                       const std::vector<Eigen::VectorXd>* truth, double fps);
+void write_angles_plot(const std::filesystem::path& file, const BodyModel& body,
+                       const std::vector<Eigen::VectorXd>& estimate, const std::vector<Eigen::VectorXd>* truth,
+                       double fps);
 
 /// The estimated skeleton (the 15 joints and the bones between them) drawn over `image`
 /// (grey or colour) as `camera` sees it.

@@ -21,9 +21,9 @@
 namespace mocap::pipeline {
 
 struct RenderOptions {
-  double noise_sigma = 2.5;   // sensor noise, grey levels
-  int threads = 0;            // 0 = all cores
-  bool room = true;           // render the room (false: a black background, for silhouettes only)
+  double noise_sigma = 2.5;  // sensor noise, grey levels
+  int threads = 0;           // 0 = all cores
+  bool room = true;          // render the room (false: a black background, for silhouettes only)
 };
 
 struct RenderedFrame {

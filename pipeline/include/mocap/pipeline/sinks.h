@@ -34,9 +34,9 @@ struct RunContext {
 /// One frame through the stages.
 struct FrameRecord {
   int frame = 0;
-  const FrameInput& input;     // images and masks per camera
-  const VoxelGrid& grid;       // the carved volume
-  const Estimate& estimate;    // the filter's estimate
+  const FrameInput& input;       // images and masks per camera
+  const VoxelGrid& grid;         // the carved volume
+  const Estimate& estimate;      // the filter's estimate
   const JointPositions& joints;  // the estimate's 15 joints
 };
 

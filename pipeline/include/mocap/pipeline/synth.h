@@ -25,24 +25,24 @@ class Config;
 namespace mocap::pipeline {
 
 struct SynthOptions {
-  std::filesystem::path bvh;          // the motion; empty with `demo`
-  bool demo = false;                  // the built-in procedural walk instead
+  std::filesystem::path bvh;  // the motion; empty with `demo`
+  bool demo = false;          // the built-in procedural walk instead
   std::filesystem::path out;
-  int frames = 0;                     // frames written (0: all the motion has; demo: 100)
-  int first = 0;                      // the first BVH frame used (after a skipped T-pose)
-  double bvh_fps = 0;                 // the BVH's true frame rate (0: its Frame Time)
-  double unit_scale = 0.056444;       // BVH length unit in metres (CMU ASF units by default)
-  double fps = 0;                     // output rate: every round(bvh_fps / fps)-th frame (0: all)
+  int frames = 0;                            // frames written (0: all the motion has; demo: 100)
+  int first = 0;                             // the first BVH frame used (after a skipped T-pose)
+  double bvh_fps = 0;                        // the BVH's true frame rate (0: its Frame Time)
+  double unit_scale = 0.056444;              // BVH length unit in metres (CMU ASF units by default)
+  double fps = 0;                            // output rate: every round(bvh_fps / fps)-th frame (0: all)
   std::optional<std::filesystem::path> rig;  // rig TOML or a dataset folder (default: the room rig)
-  std::filesystem::path body_file;    // the tracker's body model (default configs/body/default.toml)
+  std::filesystem::path body_file;           // the tracker's body model (default configs/body/default.toml)
   std::uint64_t seed = 1;
-  double variation = 0.15;            // subject shapes differ from the model by up to this
-  MaskNoise noise;                    // applied to the masks; calibration error to the written cameras
+  double variation = 0.15;  // subject shapes differ from the model by up to this
+  MaskNoise noise;          // applied to the masks; calibration error to the written cameras
   RenderOptions render;
-  bool images = true;                 // greyscale images besides masks
-  int background_frames = 5;          // empty-room frames per camera
+  bool images = true;         // greyscale images besides masks
+  int background_frames = 5;  // empty-room frames per camera
   double voxel_size = 0.02;
-  bool force = false;                 // replace an existing output folder
+  bool force = false;  // replace an existing output folder
 
   /// From a TOML file: [synth] keys (the fields above) and a [noise] table; paths relative to it.
   static SynthOptions from_config(const Config& c);
