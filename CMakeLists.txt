@@ -34,6 +34,7 @@ if(MOCAP_MPI AND NOT MPI_CXX_FOUND)
   message(FATAL_ERROR "MOCAP_MPI is on but no MPI was found (Debian: libopenmpi-dev openmpi-bin)")
 endif()
 include(MocapPlugin)
+include(MocapLibrary)
 
 # Layout of the build tree mirrors the install tree: bin/, lib/, lib/mocap/plugins/.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")

@@ -1,34 +1,16 @@
 # libmocap_pipeline: the run as a library. Stages (frame source -> segmentation -> carving ->
 # tracking -> sinks), the run config, metrics.json, the outputs, the renderer, the dataset
 # generator and the evaluation harness. The tools in tools/ are thin mains over it.
-add_library(mocap_pipeline SHARED
-  src/eval.cpp
-  src/gltf_writer.cpp
-  src/mask_noise.cpp
-  src/outputs.cpp
-  src/frames.cpp
-  src/pipeline.cpp
-  src/progress.cpp
-  src/session.cpp
-  src/sinks.cpp
-  src/render.cpp
-  src/run_config.cpp
-  src/run_metrics.cpp
-  src/scene.cpp
-  src/synth.cpp
-  src/tool_main.cpp)
-add_library(mocap::pipeline ALIAS mocap_pipeline)
-set_target_properties(mocap_pipeline PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
-  CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF EXPORT_NAME pipeline)
-target_include_directories(mocap_pipeline PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+mocap_add_library(pipeline
+  SOURCES src/eval.cpp src/frames.cpp src/gltf_writer.cpp src/mask_noise.cpp src/outputs.cpp src/pipeline.cpp
+          src/progress.cpp src/render.cpp src/run_config.cpp src/run_metrics.cpp src/scene.cpp src/session.cpp
+          src/sinks.cpp src/synth.cpp src/tool_main.cpp
+  PUBLIC mocap_core mocap_likelihood mocap_carve opencv_core
+  PRIVATE fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF embree TBB::tbb opencv_imgproc opencv_imgcodecs
+          ${CMAKE_DL_LIBS})
 target_compile_definitions(mocap_pipeline PRIVATE
   MOCAP_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
   MOCAP_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/mocap/configs")
-target_link_libraries(mocap_pipeline
-  PUBLIC mocap_core mocap_likelihood mocap_carve opencv_core
-  PRIVATE fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF embree TBB::tbb opencv_imgproc opencv_imgcodecs
-          ${CMAKE_DL_LIBS} mocap_warnings mocap_codegen)
 # mocap-eval across MPI ranks (docs/cluster.md); without MPI, run_suite_mpi() says so.
 if(MOCAP_MPI)
   target_sources(mocap_pipeline PRIVATE src/eval_mpi.cpp)
@@ -36,5 +18,3 @@ if(MOCAP_MPI)
 else()
   target_sources(mocap_pipeline PRIVATE src/eval_nompi.cpp)
 endif()
-install(TARGETS mocap_pipeline EXPORT mocapTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/mocap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")

@@ -206,4 +206,24 @@ Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& X, const Eigen::VectorXd& w
   return body.clamp(m);
 }
 
+Population::Population(const BodyModel& b, const Config& o, std::int64_t default_n, std::uint64_t s)
+    : body(b),
+      seed(s),
+      n(int(o.get_in_range("particles", default_n, 1, 10'000'000))),
+      sigma(default_sigma(b) * o.get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
+      velocity(b, o.get<bool>("root_velocity", false)) {}
+
+void Population::reset(const Eigen::VectorXd& q, const char* who) {
+  body.check_pose(q, std::string(who) + ": initial pose");
+  estimate = body.clamp(q);
+  X = initial_particles(body, estimate, n, sigma, seed);
+  w = Eigen::VectorXd::Constant(n, 1.0 / n);
+  recovery.reset();
+  velocity.reset(estimate);
+}
+
+void Population::require_started() const {
+  if (X.cols() == 0) throw Error("step() before reset()");
+}
+
 }  // namespace mocap

@@ -32,54 +32,37 @@ using namespace mocap;
 class AnnealedParticleFilter final : public Filter {
  public:
   explicit AnnealedParticleFilter(const FilterSetup& s)
-      : body_(*s.body),
-        seed_(s.seed),
-        n_(int(s.options->get_in_range("particles", std::int64_t(250), 1, 10'000'000))),
+      : p_(*s.body, *s.options, 250, s.seed),
         layers_(int(s.options->get_in_range("layers", std::int64_t(4), 1, 100))),
         survival_(s.options->get_in_range("survival", 0.5, 0.01, 1.0)),
-        shrink_(s.options->get_in_range("shrink", 0.5, 0.01, 1.0)),
-        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
-        velocity_(body_, s.options->get<bool>("root_velocity", false)) {}
+        shrink_(s.options->get_in_range("shrink", 0.5, 0.01, 1.0)) {}
 
-  void reset(const Eigen::VectorXd& q) override {
-    body_.check_pose(q, "apf: initial pose");
-    estimate_ = body_.clamp(q);
-    X_ = initial_particles(body_, estimate_, n_, sigma_, seed_);
-    w_ = Eigen::VectorXd::Constant(n_, 1.0 / n_);
-    recovery_.reset();
-    velocity_.reset(estimate_);
-  }
+  void reset(const Eigen::VectorXd& q) override { p_.reset(q, "apf"); }
 
   Estimate step(const FrameContext& f) override {
-    if (X_.cols() == 0) throw Error("step() before reset()");
+    p_.require_started();
     Estimate e;
     Eigen::VectorXd lw;
     for (int m = 0; m < layers_; ++m) {
-      Rng rng(seed_, std::uint64_t(f.frame), rng_stage(RngStep::Resample, std::uint32_t(m)), 0);
-      Eigen::MatrixXd Y = resampled(X_, w_, n_, rng);
-      if (m == 0) velocity_.predict(Y);
-      propagate(Y, sigma_ * (recovery_.factor() * std::pow(shrink_, m)), body_, seed_, std::uint64_t(f.frame),
+      Rng rng(p_.seed, std::uint64_t(f.frame), rng_stage(RngStep::Resample, std::uint32_t(m)), 0);
+      Eigen::MatrixXd Y = resampled(p_.X, p_.w, p_.n, rng);
+      if (m == 0) p_.velocity.predict(Y);
+      propagate(Y, p_.sigma * (p_.recovery.factor() * std::pow(shrink_, m)), p_.body, p_.seed, std::uint64_t(f.frame),
                 rng_stage(RngStep::Propagate, std::uint32_t(m)));
       f.evaluator->evaluate(Y, -1, lw);
-      X_ = std::move(Y);
-      w_ = normalized_weights(lw, beta_for_survival(lw, survival_));
-      e.evaluations += n_;
+      p_.X = std::move(Y);
+      p_.w = normalized_weights(lw, beta_for_survival(lw, survival_));
+      e.evaluations += p_.n;
     }
-    finish_frame(e, lw.maxCoeff(), X_, w_, estimate_, recovery_, body_);
-    velocity_.update(estimate_, e.degenerate);
+    finish_frame(e, lw.maxCoeff(), p_.X, p_.w, p_.estimate, p_.recovery, p_.body);
+    p_.velocity.update(p_.estimate, e.degenerate);
     return e;
   }
 
  private:
-  const BodyModel& body_;
-  std::uint64_t seed_;
-  int n_, layers_;
+  Population p_;
+  int layers_;
   double survival_, shrink_;
-  Eigen::VectorXd sigma_;
-  Eigen::MatrixXd X_;
-  Eigen::VectorXd w_, estimate_;
-  Recovery recovery_;
-  RootVelocity velocity_;
 };
 
 }  // namespace

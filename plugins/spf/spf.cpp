@@ -26,49 +26,31 @@ using namespace mocap;
 class StandardParticleFilter final : public Filter {
  public:
   explicit StandardParticleFilter(const FilterSetup& s)
-      : body_(*s.body),
-        seed_(s.seed),
-        n_(int(s.options->get_in_range("particles", std::int64_t(1000), 1, 10'000'000))),
-        beta_(s.options->get_in_range("beta", 20.0, 1e-3, 1e5)),
-        sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
-        velocity_(body_, s.options->get<bool>("root_velocity", false)) {}
+      : p_(*s.body, *s.options, 1000, s.seed), beta_(s.options->get_in_range("beta", 20.0, 1e-3, 1e5)) {}
 
-  void reset(const Eigen::VectorXd& q) override {
-    body_.check_pose(q, "spf: initial pose");
-    estimate_ = body_.clamp(q);
-    X_ = initial_particles(body_, estimate_, n_, sigma_, seed_);
-    w_ = Eigen::VectorXd::Constant(n_, 1.0 / n_);
-    recovery_.reset();
-    velocity_.reset(estimate_);
-  }
+  void reset(const Eigen::VectorXd& q) override { p_.reset(q, "spf"); }
 
   Estimate step(const FrameContext& f) override {
-    if (X_.cols() == 0) throw Error("step() before reset()");
-    Rng rng(seed_, std::uint64_t(f.frame), rng_stage(RngStep::Resample), 0);
-    Eigen::MatrixXd Y = resampled(X_, w_, n_, rng);
-    velocity_.predict(Y);
-    propagate(Y, sigma_ * recovery_.factor(), body_, seed_, std::uint64_t(f.frame), rng_stage(RngStep::Propagate));
+    p_.require_started();
+    Rng rng(p_.seed, std::uint64_t(f.frame), rng_stage(RngStep::Resample), 0);
+    Eigen::MatrixXd Y = resampled(p_.X, p_.w, p_.n, rng);
+    p_.velocity.predict(Y);
+    propagate(Y, p_.sigma * p_.recovery.factor(), p_.body, p_.seed, std::uint64_t(f.frame),
+              rng_stage(RngStep::Propagate));
     Eigen::VectorXd lw;
     f.evaluator->evaluate(Y, -1, lw);
-    X_ = std::move(Y);
-    w_ = normalized_weights(lw, beta_);
+    p_.X = std::move(Y);
+    p_.w = normalized_weights(lw, beta_);
     Estimate e;
-    e.evaluations = n_;
-    finish_frame(e, lw.maxCoeff(), X_, w_, estimate_, recovery_, body_);
-    velocity_.update(estimate_, e.degenerate);
+    e.evaluations = p_.n;
+    finish_frame(e, lw.maxCoeff(), p_.X, p_.w, p_.estimate, p_.recovery, p_.body);
+    p_.velocity.update(p_.estimate, e.degenerate);
     return e;
   }
 
  private:
-  const BodyModel& body_;
-  std::uint64_t seed_;
-  int n_;
+  Population p_;
   double beta_;
-  Eigen::VectorXd sigma_;
-  Eigen::MatrixXd X_;
-  Eigen::VectorXd w_, estimate_;
-  Recovery recovery_;
-  RootVelocity velocity_;
 };
 
 }  // namespace

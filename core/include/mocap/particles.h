@@ -9,6 +9,7 @@
 #pragma once
 
 #include "mocap/body_model.h"
+#include "mocap/config.h"
 #include "mocap/filter.h"
 #include "mocap/rng.h"
 
@@ -101,5 +102,26 @@ Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& particles, const Eigen::Vec
 
 /// Per-DoF initial spread: half the largest expected motion per frame (the paper's protocol).
 Eigen::VectorXd default_sigma(const BodyModel& body);
+
+/// What a tracker over one population of the whole body keeps between frames (SPF, APF), with
+/// the options every such tracker takes from its [filter] table: `particles` (default
+/// `default_n`), `sigma_scale` (on default_sigma) and `root_velocity`.
+struct Population {
+  Population(const BodyModel& body, const Config& options, std::int64_t default_n, std::uint64_t seed);
+  /// Starts from pose q (checked, clamped into the limits; `who` names the tracker in errors):
+  /// n particles around it, uniform weights, no recovery or velocity yet.
+  void reset(const Eigen::VectorXd& q, const char* who);
+  /// Throws mocap::Error if reset() was never called.
+  void require_started() const;
+
+  const BodyModel& body;
+  std::uint64_t seed;
+  int n;
+  Eigen::VectorXd sigma;
+  Eigen::MatrixXd X;
+  Eigen::VectorXd w, estimate;
+  Recovery recovery;
+  RootVelocity velocity;
+};
 
 }  // namespace mocap
