@@ -1,7 +1,7 @@
 configure_file(include/mocap/version.h.in "${CMAKE_CURRENT_BINARY_DIR}/include/mocap/version.h" @ONLY)
 
 mocap_add_library(core
-  SOURCES src/atomic_file.cpp src/body_model.cpp src/bodytrack.cpp src/bvh.cpp src/bvh_writer.cpp src/camera.cpp
+  SOURCES src/atomic_file.cpp src/body_model.cpp src/bodytrack.cpp src/calibration.cpp src/bvh.cpp src/bvh_writer.cpp src/camera.cpp
           src/camera_io.cpp src/config.cpp src/dataset.cpp src/evaluator.cpp src/log.cpp src/particles.cpp
           src/plugin_loader.cpp src/retarget.cpp src/shbm.cpp src/trc.cpp src/voxel_grid.cpp
   PUBLIC Eigen3::Eigen $<BUILD_INTERFACE:Random123::Random123>

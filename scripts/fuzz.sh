@@ -11,7 +11,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 shared="${MOCAP_SHARED_DATA:-$root/../shared/data}"
 secs="${1:-60}"
 jobs="${2:-$(nproc)}"
-targets="bvh cal opencv_yml opencv_json dataset run_config body joints_csv poses_csv rig trc metrics_json"
+targets="bvh cal opencv_yml opencv_json dataset run_config body joints_csv poses_csv rig trc metrics_json qca calib_toml"
 cmake --preset sanitize > /dev/null
 cmake --build --preset fuzz
 bin="$root/build-sanitize/bin"
@@ -27,6 +27,7 @@ seed() {  # seed TARGET FILES...
 for t in $targets; do seed "$t" "$root"/tests/fuzz/regressions/"$t"/*; done
 seed bvh "$shared"/mocap/cmu/*.bvh
 seed trc "$shared"/mocap/opensim/*.trc
+seed qca "$shared"/mocap/pose2sim/*.qca.txt
 seed cal "$shared"/bodytrack-sequenceB/sequenceB_1/CALIB/*.cal
 seed run_config "$root"/configs/demo.toml "$root"/configs/eval/*.toml "$root"/configs/bodytrack/fit.toml
 seed body "$root"/configs/body/default.toml "$root"/configs/shbm/*.toml

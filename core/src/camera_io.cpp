@@ -1,9 +1,11 @@
 // Calibration file readers: Bouguet .cal (HumanEva-I, PARSEC bodytrack) and OpenCV FileStorage.
 #include "mocap/camera.h"
+#include "mocap/calibration.h"
 #include "mocap/error.h"
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <opencv2/core.hpp>
 
 #include <algorithm>
@@ -216,12 +218,23 @@ void write_opencv_camera(const Camera& c, const std::filesystem::path& file) {
 }
 
 Camera read_camera(const std::filesystem::path& file, double cal_unit_scale) {
+  // A rig's file (Qualisys .qca.txt, Pose2Sim Calib.toml), recognised by its content.
+  if (is_rig_calibration(file)) {
+    auto all = read_rig_calibration(file);
+    if (all.size() == 1) return all[0];
+    std::vector<std::string> names;
+    for (const auto& c : all) names.push_back(c.name);
+    throw Error(fmt::format("{}: holds {} cameras ({}); name the one meant (calibration_camera in dataset.toml)",
+                            file.string(), all.size(), fmt::join(names, ", ")));
+  }
   std::string ext = file.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
   if (ext == ".cal") return read_bouguet_cal(file, cal_unit_scale);
   if (ext == ".yml" || ext == ".yaml" || ext == ".json" || ext == ".xml") return read_opencv_camera(file);
-  throw Error(fmt::format("{}: unknown calibration format '{}' (expected .cal, .yml, .yaml, .json or .xml)",
-                          file.string(), ext));
+  throw Error(
+      fmt::format("{}: unknown calibration format '{}' (expected .cal, .yml, .yaml, .json or .xml, or a Qualisys "
+                  ".qca.txt or Pose2Sim Calib.toml)",
+                  file.string(), ext));
 }
 
 }  // namespace mocap

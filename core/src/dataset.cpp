@@ -2,6 +2,7 @@
 
 #include "mocap/atomic_file.h"
 #include "mocap/bodytrack.h"
+#include "mocap/calibration.h"
 #include "mocap/config.h"
 #include "mocap/error.h"
 
@@ -111,7 +112,18 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
     try {
       dc.calibration = cal;
       dc.cal_unit_scale = cc.get_in_range("cal_unit_scale", 0.001, 1e-6, 1e3);
-      dc.camera = read_camera(cal, dc.cal_unit_scale);
+      // A rig's calibration file (Qualisys, Pose2Sim): the camera of that name, or of
+      // calibration_camera where the names differ.
+      const std::string own = cc.get<std::string>("name", "");
+      dc.calibration_camera = cc.get<std::string>("calibration_camera", "");
+      if (is_rig_calibration(cal)) {
+        const std::string pick = dc.calibration_camera.empty() ? own : dc.calibration_camera;
+        if (pick.empty()) throw Error("a calibration of several cameras: give the camera a name or calibration_camera");
+        dc.camera = read_rig_camera(cal, pick);
+      } else {
+        if (!dc.calibration_camera.empty()) cc.fail("calibration_camera", "the calibration file holds one camera only");
+        dc.camera = read_camera(cal, dc.cal_unit_scale);
+      }
     } catch (const Error& e) {
       cc.fail("calibration", e.what());
     }
@@ -222,6 +234,7 @@ void Dataset::save(const std::filesystem::path& to, const std::string& comment) 
       throw Error(fmt::format("{}: camera '{}' has no calibration file to name", (to / "dataset.toml").string(),
                               c.camera.name));
     t += fmt::format("\n[[camera]]\nname = {}\ncalibration = {}\n", toml_string(c.camera.name), rel(c.calibration));
+    if (!c.calibration_camera.empty()) t += fmt::format("calibration_camera = {}\n", toml_string(c.calibration_camera));
     if (c.cal_unit_scale != 0.001) t += fmt::format("cal_unit_scale = {}\n", toml_float(c.cal_unit_scale));
     if (c.size_given) t += fmt::format("width = {}\nheight = {}\n", c.camera.width, c.camera.height);
     if (c.masks) t += fmt::format("masks = {}\n", toml_string(*c.masks));
@@ -234,6 +247,9 @@ void Dataset::save(const std::filesystem::path& to, const std::string& comment) 
   }
   for (const auto& o : occluders)
     t += fmt::format("\n[[occluder]]\nmesh = {}\nunit_scale = {}\n", rel(o.mesh), toml_float(o.unit_scale));
+  std::error_code ec;
+  std::filesystem::create_directories(to, ec);
+  if (ec) throw Error(fmt::format("{}: cannot create the dataset folder: {}", to.string(), ec.message()));
   write_text_atomically(to / "dataset.toml", t);
 }
 

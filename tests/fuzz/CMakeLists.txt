@@ -1,12 +1,12 @@
 # Fuzz harnesses for every parser a user feeds (docs/errors.md). In every build they are
 # compiled into test_fuzz_regressions, which replays tests/fuzz/regressions/; with
 # -DMOCAP_FUZZ=ON (the fuzz preset, clang) each is also a libFuzzer program fuzz_<name>.
-set(MOCAP_FUZZ_TARGETS bvh cal opencv_yml opencv_json dataset run_config body joints_csv poses_csv rig trc metrics_json)
+set(MOCAP_FUZZ_TARGETS bvh cal opencv_yml opencv_json dataset run_config body joints_csv poses_csv rig trc metrics_json qca calib_toml)
 
 add_library(mocap_fuzz_support STATIC fuzz_support.cpp)
 target_compile_definitions(mocap_fuzz_support PUBLIC MOCAP_FUZZ_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
 target_include_directories(mocap_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mocap_fuzz_support PUBLIC mocap_core mocap_pipeline PRIVATE mocap_warnings mocap_codegen)
+target_link_libraries(mocap_fuzz_support PUBLIC mocap_core mocap_pipeline PRIVATE mocap_warnings mocap_codegen mocap_fuzz_coverage)
 
 set(harnesses)
 foreach(t IN LISTS MOCAP_FUZZ_TARGETS)
@@ -20,7 +20,7 @@ if(MOCAP_FUZZ)
   foreach(t IN LISTS MOCAP_FUZZ_TARGETS)
     add_executable(fuzz_${t} fuzz_${t}.cpp)
     target_compile_definitions(fuzz_${t} PRIVATE MOCAP_FUZZ_MAIN)
-    target_link_libraries(fuzz_${t} PRIVATE mocap_fuzz_support mocap_codegen)
+    target_link_libraries(fuzz_${t} PRIVATE mocap_fuzz_support mocap_codegen mocap_fuzz_coverage)
     target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
     add_dependencies(fuzz_all fuzz_${t})
   endforeach()

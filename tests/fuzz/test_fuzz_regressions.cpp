@@ -23,21 +23,24 @@ MOCAP_FUZZ_DECLARE(poses_csv)
 MOCAP_FUZZ_DECLARE(rig)
 MOCAP_FUZZ_DECLARE(trc)
 MOCAP_FUZZ_DECLARE(metrics_json)
+MOCAP_FUZZ_DECLARE(qca)
+MOCAP_FUZZ_DECLARE(calib_toml)
 
 TEST_CASE("saved fuzz inputs replay cleanly through every harness") {
-  const std::map<std::string, int (*)(const std::uint8_t*, std::size_t)> targets = {
-      {"bvh", fuzz_bvh},
-      {"cal", fuzz_cal},
-      {"opencv_yml", fuzz_opencv_yml},
-      {"opencv_json", fuzz_opencv_json},
-      {"dataset", fuzz_dataset},
-      {"run_config", fuzz_run_config},
-      {"body", fuzz_body},
-      {"joints_csv", fuzz_joints_csv},
-      {"poses_csv", fuzz_poses_csv},
-      {"rig", fuzz_rig},
-      {"trc", fuzz_trc},
-      {"metrics_json", fuzz_metrics_json}};
+  const std::map<std::string, int (*)(const std::uint8_t*, std::size_t)> targets = {{"bvh", fuzz_bvh},
+                                                                                    {"cal", fuzz_cal},
+                                                                                    {"opencv_yml", fuzz_opencv_yml},
+                                                                                    {"opencv_json", fuzz_opencv_json},
+                                                                                    {"dataset", fuzz_dataset},
+                                                                                    {"run_config", fuzz_run_config},
+                                                                                    {"body", fuzz_body},
+                                                                                    {"joints_csv", fuzz_joints_csv},
+                                                                                    {"poses_csv", fuzz_poses_csv},
+                                                                                    {"rig", fuzz_rig},
+                                                                                    {"trc", fuzz_trc},
+                                                                                    {"metrics_json", fuzz_metrics_json},
+                                                                                    {"qca", fuzz_qca},
+                                                                                    {"calib_toml", fuzz_calib_toml}};
   const std::filesystem::path root = MOCAP_FUZZ_REGRESSION_DIR;
   int replayed = 0;
   for (const auto& [name, fn] : targets) {

@@ -1,0 +1,180 @@
+// Rig calibration files (mocap/calibration.h): Qualisys .qca.txt and Pose2Sim/anipose
+// Calib.toml, checked against projections computed by hand from the files' own numbers.
+#include "mocap/calibration.h"
+#include "mocap/dataset.h"
+#include "mocap/error.h"
+#include "support/test_paths.h"
+
+#include <doctest/doctest.h>
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+
+using namespace mocap;
+
+namespace {
+
+void put(const std::filesystem::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+
+// A Qualisys export of one camera: rotation rows r, centre in mm, intrinsics in pixels (the
+// file holds them in 1/64 pixel), the image window left..right x top..bottom.
+std::string qca_camera(const std::string& serial, const double r[9], const double centre_mm[3], double f, double cx,
+                       double cy, double k1, int left = 0, int top = 0) {
+  return fmt::format(
+      "    <camera active=\"1\" serial=\"{}\" model=\"none\">\n"
+      "      <fov_video bottom=\"{}\" left=\"{}\" right=\"{}\" top=\"{}\"/>\n"
+      "      <transform r11=\"{}\" r12=\"{}\" r13=\"{}\" r21=\"{}\" r22=\"{}\" r23=\"{}\" r31=\"{}\" r32=\"{}\" r33=\"{}\" "
+      "x=\"{}\" y=\"{}\" z=\"{}\"/>\n"
+      "      <intrinsic centerPointU=\"{}\" centerPointV=\"{}\" focalLengthU=\"{}\" focalLengthV=\"{}\" "
+      "radialDistortion1=\"{}\" radialDistortion2=\"0\" radialDistortion3=\"0\" skew=\"0\" tangentalDistortion1=\"0\" "
+      "tangentalDistortion2=\"0\"/>\n    </camera>\n",
+      serial, top + 799, left, left + 999, top, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], centre_mm[0],
+      centre_mm[1], centre_mm[2], (cx + left) * 64, (cy + top) * 64, f * 64, f * 64, k1);
+}
+
+std::string qca(const std::string& cameras) {
+  return "<?xml version='1.0' encoding='ASCII'?>\n<calibration type=\"regular\">\n  <cameras>\n" + cameras +
+         "  </cameras>\n</calibration>\n";
+}
+
+}  // namespace
+
+TEST_CASE("Qualisys .qca.txt: centre in mm, axes as rows, y and z flipped, sub-pixel intrinsics") {
+  const auto d = test::scratch_dir("calib-qca");
+  // Camera A 5 m above the origin, its Qualisys axes the world's: it looks straight down.
+  const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, above[3] = {0, 0, 5000};
+  // Camera B at (4, 0, 1) m looking back along -x: its rows (x, y, z axes) in the world are
+  // x = (0, 1, 0), y = (0, 0, 1) (up) and z = (1, 0, 0) (backwards, away from the origin).
+  const double side[9] = {0, 1, 0, 0, 0, 1, 1, 0, 0}, at[3] = {4000, 0, 1000};
+  put(d / "rig.qca.txt", qca(qca_camera("A", eye, above, 1000, 500, 400, 0) +
+                             qca_camera("B", side, at, 800, 480, 390, 0.1, 32, 16)));
+  REQUIRE(is_rig_calibration(d / "rig.qca.txt"));
+  const auto cams = read_rig_calibration(d / "rig.qca.txt");
+  REQUIRE(cams.size() == 2);
+  CHECK(cams[0].name == "A");
+  CHECK(cams[0].width == 1000);
+  CHECK(cams[0].height == 800);
+  CHECK((cams[0].centre() - Eigen::Vector3d(0, 0, 5)).norm() < 1e-12);
+  // A: (0.1, 0.2, 0) is 5 m in front; x_c = (0.1, -0.2, 5): u = 1000 * 0.02 + 500, v = 1000 * -0.04 + 400.
+  const Eigen::Vector2d a = cams[0].project({0.1, 0.2, 0});
+  CHECK(a.x() == doctest::Approx(520).epsilon(1e-12));
+  CHECK(a.y() == doctest::Approx(360).epsilon(1e-12));
+  // B: the world point (0, 0.5, 1.5) is 4 m ahead, 0.5 m right (its x), 0.5 m up (its -y):
+  // x = 0.125, y = -0.125, r^2 = 0.03125, distortion 1 + 0.1 r^2; the window's left/top taken off.
+  const Eigen::Vector2d b = cams[1].project({0, 0.5, 1.5});
+  const double s = 1 + 0.1 * 0.03125;
+  CHECK(b.x() == doctest::Approx(800 * 0.125 * s + 480).epsilon(1e-12));
+  CHECK(b.y() == doctest::Approx(800 * -0.125 * s + 390).epsilon(1e-12));
+  CHECK(read_rig_camera(d / "rig.qca.txt", "B").cx == doctest::Approx(480));
+  CHECK_THROWS_WITH_AS(read_rig_camera(d / "rig.qca.txt", "C"), doctest::Contains("no camera 'C' in it (it has: A, B)"),
+                       Error);
+  // read_camera() picks the format by content, and asks which camera of two is meant.
+  CHECK_THROWS_WITH_AS(read_camera(d / "rig.qca.txt"), doctest::Contains("holds 2 cameras (A, B)"), Error);
+  put(d / "one.xml", qca(qca_camera("solo", eye, above, 1000, 500, 400, 0)));
+  CHECK(read_camera(d / "one.xml").name == "solo");
+}
+
+TEST_CASE("the real Pose2Sim rig (Qualisys export): four cameras that all see the treadmill") {
+  const std::filesystem::path rel = "mocap/pose2sim/Calib.qca.txt";
+  if (!test::have_data(rel)) return;
+  const auto cams = read_rig_calibration(test::data_dir() / rel);
+  REQUIRE(cams.size() == 4);
+  CHECK(cams[0].name == "cam01");
+  CHECK(cams[3].name == "cam04");
+  // cam01's numbers, from the file: focalLengthU 107599.671875 / 64, centerPointU 34110.316406 / 64,
+  // the centre (1460.23, -1909.16, 1896.51) mm, a 1088 x 1920 window (0..1087 x 0..1919).
+  CHECK(cams[0].fx == doctest::Approx(107599.671875 / 64));
+  CHECK(cams[0].cx == doctest::Approx(34110.316406 / 64));
+  CHECK(cams[0].width == 1088);
+  CHECK(cams[0].height == 1920);
+  CHECK((cams[0].centre() - Eigen::Vector3d(1.4602323709212087, -1.9091590482454608, 1.8965058524092062)).norm() < 1e-9);
+  CHECK(cams[0].kc[0] == doctest::Approx(-0.046183));
+  // The person stands near the origin: a point 1 m up lies in front of every camera, in its image.
+  for (const auto& c : cams) {
+    CAPTURE(c.name);
+    CHECK(c.to_camera({0, 0, 1}).z() > 1.0);
+    CHECK(c.in_image(c.project({0, 0, 1})));
+  }
+}
+
+TEST_CASE("Pose2Sim/anipose Calib.toml: Rodrigues rotation and metres, world to camera") {
+  const auto d = test::scratch_dir("calib-toml");
+  // Turned 90 degrees about z: R maps (1, 0, 0) to (0, 1, 0); T puts the origin 4 m ahead.
+  put(d / "Calib.toml", fmt::format("[cam_1]\nname = \"left\"\nsize = [ 640.0, 480.0,]\n"
+                                    "matrix = [ [ 600.0, 0.0, 320.0,], [ 0.0, 610.0, 240.0,], [ 0.0, 0.0, 1.0,],]\n"
+                                    "distortions = [ 0.0, 0.0, 0.0, 0.0,]\nrotation = [ 0.0, 0.0, {},]\n"
+                                    "translation = [ 0.0, 0.0, 4.0,]\nfisheye = false\n\n"
+                                    "[cam_2]\nname = \"right\"\nsize = [ 640, 480,]\n"
+                                    "matrix = [ [ 500.0, 0.0, 300.0,], [ 0.0, 500.0, 200.0,], [ 0.0, 0.0, 1.0,],]\n"
+                                    "distortions = [ -0.2, 0.05, 0.001, 0.002,]\nrotation = [ 0.0, 0.0, 0.0,]\n"
+                                    "translation = [ 0.1, 0.0, 3.0,]\nfisheye = false\n\n"
+                                    "[metadata]\nadjusted = false\nerror = 0.0\n",
+                                    std::numbers::pi / 2));
+  REQUIRE(is_rig_calibration(d / "Calib.toml"));
+  const Camera left = read_rig_camera(d / "Calib.toml", "left");
+  // (1, 0, 0) -> (0, 1, 4): u = 320, v = 610 * 0.25 + 240.
+  const Eigen::Vector2d p = left.project({1, 0, 0});
+  CHECK(p.x() == doctest::Approx(320).epsilon(1e-12));
+  CHECK(p.y() == doctest::Approx(610 * 0.25 + 240).epsilon(1e-12));
+  const Camera right = read_rig_camera(d / "Calib.toml", "right");
+  // (0.2, 0.3, 1) -> (0.3, 0.3, 4): x = y = 0.075, r^2 = 0.01125, OpenCV's k1 k2 p1 p2.
+  const double x = 0.075, y = 0.075, r2 = 2 * x * x, radial = 1 - 0.2 * r2 + 0.05 * r2 * r2;
+  const double xd = x * radial + 2 * 0.001 * x * y + 0.002 * (r2 + 2 * x * x);
+  const double yd = y * radial + 0.001 * (r2 + 2 * y * y) + 2 * 0.002 * x * y;
+  const Eigen::Vector2d q = right.project({0.2, 0.3, 1});
+  CHECK(q.x() == doctest::Approx(500 * xd + 300).epsilon(1e-12));
+  CHECK(q.y() == doctest::Approx(500 * yd + 200).epsilon(1e-12));
+  // What mocap writes, it reads back: every camera of a rig, Rodrigues vectors and all.
+  write_pose2sim_calibration({left, right}, d / "again.toml");
+  const auto back = read_rig_calibration(d / "again.toml");
+  REQUIRE(back.size() == 2);
+  for (const Eigen::Vector3d& w : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.2, 0.3, 1), Eigen::Vector3d(-0.4, 0.1, 0.5)}) {
+    CHECK((back[0].project(w) - left.project(w)).norm() < 1e-9);
+    CHECK((back[1].project(w) - right.project(w)).norm() < 1e-9);
+  }
+}
+
+TEST_CASE("rig calibration files: each error names the file, the camera and what is wrong") {
+  const auto d = test::scratch_dir("calib-errors");
+  const std::string good_cam = "[cam_1]\nname = \"a\"\nsize = [640, 480]\nmatrix = [[600, 0, 320], [0, 600, 240], [0, 0, 1]]\n"
+                               "rotation = [0, 0, 0]\ntranslation = [0, 0, 3]\n";
+  put(d / "fisheye.toml", good_cam + "distortions = [0, 0, 0, 0]\nfisheye = true\n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "fisheye.toml"), doctest::Contains("[cam_1]: fisheye"), Error);
+  put(d / "eight.toml", good_cam + "distortions = [0, 0, 0, 0, 0, 0, 0, 0]\n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "eight.toml"), doctest::Contains("'distortions' must have 4 or 5 terms"),
+                       Error);
+  put(d / "broken.toml", good_cam + "distortions = [0, 0, 0, \n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "broken.toml"), doctest::Contains("broken.toml:"), Error);
+  const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, above[3] = {0, 0, 5000};
+  std::string cam = qca_camera("A", eye, above, 1000, 500, 400, 0);
+  cam.replace(cam.find("r22=\"1\""), 7, "r22=\"x\"");
+  put(d / "bad.qca.txt", qca(cam));
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "bad.qca.txt"), doctest::Contains("camera 'A' <transform>: attribute 'r22' is 'x'"),
+                       Error);
+  put(d / "open.qca.txt", "<?xml version='1.0'?>\n<calibration>\n<cameras>\n<camera serial=\"A\">\n<transform x=\"1\"/>\n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "open.qca.txt"), doctest::Contains("not closed"), Error);
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "absent.toml"), doctest::Contains("absent.toml: cannot open"), Error);
+}
+
+TEST_CASE("a dataset's cameras from one rig file, picked by name or calibration_camera") {
+  const auto d = test::scratch_dir("calib-dataset");
+  const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, above[3] = {0, 0, 5000}, beside[3] = {500, 0, 5000};
+  put(d / "rig.qca.txt", qca(qca_camera("cam01", eye, above, 1000, 500, 400, 0) + qca_camera("cam02", eye, beside, 900, 500, 400, 0)));
+  put(d / "dataset.toml",
+      "name = \"rig\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"cam01\"\ncalibration = \"rig.qca.txt\"\nmasks = \"m/%d.png\"\n"
+      "[[camera]]\nname = \"top\"\ncalibration = \"rig.qca.txt\"\ncalibration_camera = \"cam02\"\nmasks = \"m/%d.png\"\n");
+  const Dataset ds = Dataset::load(d);
+  REQUIRE(ds.cameras.size() == 2);
+  CHECK(ds.cameras[0].camera.fx == doctest::Approx(1000));
+  CHECK(ds.cameras[1].camera.name == "top");
+  CHECK(ds.cameras[1].camera.fx == doctest::Approx(900));
+  // What save() writes keeps the choice (the rig file outside the new folder: by its absolute path).
+  ds.save(d / "copy");
+  CHECK(Dataset::load(d / "copy").cameras[1].camera.fx == doctest::Approx(900));
+  put(d / "dataset.toml", "name = \"rig\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+                          "[[camera]]\nname = \"cam03\"\ncalibration = \"rig.qca.txt\"\nmasks = \"m/%d.png\"\n");
+  CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("no camera 'cam03' in it (it has: cam01, cam02)"), Error);
+}
