@@ -11,6 +11,9 @@ function(mocap_add_library name)
   target_include_directories(${target} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(${target} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE} mocap_warnings mocap_codegen)
+  if(name STREQUAL "core" OR name STREQUAL "pipeline")
+    target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:mocap_fuzz_coverage>)
+  endif()
   install(TARGETS ${target} EXPORT mocapTargets
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -10,7 +10,9 @@ target_compile_definitions(mocap_test_main PUBLIC
   MOCAP_TEST_BAD_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}/plugins"
   MOCAP_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
   MOCAP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
-  MOCAP_TEST_SCRATCH_DIR="${CMAKE_CURRENT_BINARY_DIR}/scratch")
+  MOCAP_TEST_SCRATCH_DIR="${CMAKE_CURRENT_BINARY_DIR}/scratch"
+  # Under the sanitizers every code path still runs, some on smaller inputs (test::kSanitized).
+  $<$<BOOL:${MOCAP_SANITIZE}>:MOCAP_TEST_SANITIZED=1>)
 
 # mocap_test(<module> SOURCES ... LIBRARIES ... [PARTS name...])
 # One executable per module. With PARTS, one CTest entry per source file test_<name>.cpp
@@ -42,6 +44,7 @@ add_dependencies(test_core mocap_plugin_hold test_plugins_bad)
 add_test(NAME install_outoftree
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/outoftree
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/outoftree-work -DGENERATOR=${CMAKE_GENERATOR}
+          -DCOMPILER=${CMAKE_CXX_COMPILER} "-DSANITIZE_FLAGS=$<$<BOOL:${MOCAP_SANITIZE}>:-fsanitize=address,undefined>"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/outoftree/run_test.cmake)
 set_tests_properties(install_outoftree PROPERTIES TIMEOUT 300)
 
@@ -60,8 +63,8 @@ add_library(test_disk_full MODULE support/disk_full.cpp)
 set_target_properties(test_disk_full PROPERTIES PREFIX "" OUTPUT_NAME disk_full LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(test_disk_full PRIVATE ${CMAKE_DL_LIBS})
 
-mocap_test(tools SOURCES tools/test_run.cpp tools/test_outputs.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp
-  LIBRARIES mocap_pipeline opencv_imgcodecs fmt::fmt PARTS run outputs noise synth eval errors)
+mocap_test(tools SOURCES tools/test_run.cpp tools/test_outputs.cpp tools/test_rigs.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp
+  LIBRARIES mocap_pipeline opencv_imgcodecs fmt::fmt PARTS run outputs rigs noise synth eval errors)
 target_compile_definitions(test_tools PRIVATE MOCAP_TEST_DISK_FULL="${CMAKE_CURRENT_BINARY_DIR}/disk_full.so")
 if(MOCAP_MPI AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(test_tools PRIVATE MOCAP_TEST_MPIRUN="${MPIEXEC_EXECUTABLE}")

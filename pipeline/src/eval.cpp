@@ -1,5 +1,7 @@
 #include "mocap/pipeline/eval.h"
 
+#include "mocap/pipeline/progress.h"
+
 #include "mocap/pipeline/outputs.h"
 #include "mocap/pipeline/run_metrics.h"
 #include "mocap/atomic_file.h"
@@ -12,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +29,12 @@
 extern char** environ;
 
 namespace mocap::pipeline {
+
+namespace {
+double since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+}  // namespace
 
 namespace {
 
@@ -279,16 +288,23 @@ RunOutcome run_result(const SuiteRun& r, int rc) {
   return result;
 }
 
-void print_run(const Suite& s, const SuiteRun& r, const RunOutcome& m, int done, int total) {
+void print_run(const Suite& s, const SuiteRun& r, const RunOutcome& m, int done, int total, double elapsed) {
+  // One plain line per finished run (a suite runs for minutes to hours: a log, not a bar),
+  // with the time left estimated from the runs done so far.
   const std::string at = total > 0 ? fmt::format("{}/{}", done, total) : fmt::format("rank {}", done);
-  fmt::print("  [{}] {} / {} / seed {}: {}\n", at, s.datasets[std::size_t(r.dataset)].name,
+  const std::string eta = total > 0 && done > 0 && done < total
+                              ? fmt::format(", ETA {}", format_duration(elapsed / done * (total - done)))
+                              : "";
+  fmt::print("  [{}] {} / {} / seed {}: {}{}\n", at, s.datasets[std::size_t(r.dataset)].name,
              s.trackers[std::size_t(r.tracker)].name, r.seed,
              m.ok ? fmt::format("mu {:.1f} mm, mu_theta {:.2f} deg, {:.0f} frames/s", m.mu, m.mu_theta, m.fps)
-                  : "FAILED: " + m.error);
+                  : "FAILED: " + m.error,
+             eta);
   std::fflush(stdout);
 }
 
 int run_suite(const Suite& s, const EvalOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
   SuitePlan plan = plan_suite(s, o);
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
   const int parallel = s.parallel > 0 ? s.parallel : std::max(1, cores / s.threads);
@@ -306,7 +322,7 @@ int run_suite(const Suite& s, const EvalOptions& o) {
       const int n = ++done;
       if (!o.quiet) {
         std::lock_guard lock(print);
-        print_run(s, plan.runs[i], plan.results[i], n, int(plan.todo.size()));
+        print_run(s, plan.runs[i], plan.results[i], n, int(plan.todo.size()), since(t0));
       }
     }
   };

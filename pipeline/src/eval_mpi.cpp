@@ -23,6 +23,10 @@ bool launched_by_mpi() {
 }
 
 int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv, bool& root) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
   if (MPI_Init(&argc, &argv) != MPI_SUCCESS) throw Error("mocap-eval: MPI_Init failed");
   struct Finalize {
     ~Finalize() { MPI_Finalize(); }
@@ -43,7 +47,7 @@ int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv,
       if (index < 0 || index >= int(runs.size())) break;
       RunOutcome m;
       finish_run(start_run(s, runs[std::size_t(index)], o), runs[std::size_t(index)], true, m);
-      if (!o.quiet) print_run(s, runs[std::size_t(index)], m, rank, 0);
+      if (!o.quiet) print_run(s, runs[std::size_t(index)], m, rank, 0, 0);
       finished[0] = index;
       finished[1] = m.exit_code;
     }
@@ -71,7 +75,7 @@ int run_suite_mpi(const Suite& s, const EvalOptions& o, int& argc, char**& argv,
       }
       if (local_pid >= 0 && finish_run(local_pid, plan.runs[local], false, plan.results[local])) {
         local_pid = -1;
-        if (!o.quiet) print_run(s, plan.runs[local], plan.results[local], ++done, total);
+        if (!o.quiet) print_run(s, plan.runs[local], plan.results[local], ++done, total, since(t0));
         busy = true;
       }
       int flag = 0;

@@ -114,7 +114,8 @@ TEST_CASE("CMU 02_01 retargets with a mean joint residual under 25 mm") {
   BvhReadOptions o;
   o.unit_scale = kCmuUnit;
   o.frame_time = 1.0 / 120;
-  const BvhMotion m = read_bvh(test::data_dir() / "mocap/cmu/02_01.bvh", o);
+  BvhMotion m = read_bvh(test::data_dir() / "mocap/cmu/02_01.bvh", o);
+  if (test::kSanitized) m.values = Eigen::MatrixXd(m.values.topRows(60));  // half a second of the walk
   const Retargeting r = retarget(m, body());
   std::string report;
   for (std::size_t j = 0; j < 15; ++j) report += fmt::format(" {} {:.1f}", kJointNames[j], r.residual_mm[j]);

@@ -105,13 +105,13 @@ void check_against_reference(const BodyModel& body, const VoxelGrid& Z, int pose
 
 TEST_CASE("ellipsoid body: counts equal the reference for 3000 random poses, in and out of the volume") {
   const VoxelGrid Z = noise_grid({-1.0, -1.0, 0.0}, {1.0, 1.0, 2.0}, 0.02, 11);
-  check_against_reference(default_body(), Z, 3000, 1);
+  check_against_reference(default_body(), Z, test::kSanitized ? 300 : 3000, 1);
 }
 
 TEST_CASE("exponents from 0.1 to 2: counts equal the reference for 1500 random poses") {
   const VoxelGrid Z = noise_grid({-1.0, -1.0, 0.0}, {1.0, 1.0, 2.0}, 0.02, 12);
   for (std::uint64_t seed = 1; seed <= 3; ++seed)
-    check_against_reference(body_with_random_exponents(seed), Z, 500, seed + 10);
+    check_against_reference(body_with_random_exponents(seed), Z, test::kSanitized ? 50 : 500, seed + 10);
 }
 
 TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], degenerate cases included") {
@@ -128,7 +128,8 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
   };
   std::vector<SuperEllipsoid> shapes(2);
   int mismatches = 0, nonempty = 0, cases = 0;
-  for (int n = 0; n < 5000; ++n) {
+  const int total = test::kSanitized ? 500 : 5000;  // the same kinds of case, fewer under the sanitizers
+  for (int n = 0; n < total; ++n) {
     std::vector<PosedShape> posed;
     const int parts = n % 5 == 0 ? 2 : 1;
     for (int k = 0; k < parts; ++k) {
@@ -172,7 +173,7 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
                         << " reference " << ref.body << "/" << ref.overlap);
     }
   }
-  CHECK(cases == 5000);
+  CHECK(cases == total);
   CHECK(mismatches == 0);
   CHECK(nonempty > 2500);
 }

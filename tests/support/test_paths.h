@@ -8,6 +8,15 @@
 
 namespace mocap::test {
 
+/// True in the sanitizer build (ASan + UBSan run code 5 to 20 times slower): tests that repeat a
+/// check over many inputs, frames or seeds use fewer there. Every code path still runs; the
+/// Release suite runs them all at full size.
+#ifdef MOCAP_TEST_SANITIZED
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+
 inline std::filesystem::path data_dir() { return MOCAP_TEST_DATA_DIR; }
 inline std::filesystem::path config_dir() { return MOCAP_TEST_CONFIG_DIR; }
 inline std::filesystem::path plugin_dir() { return MOCAP_TEST_PLUGIN_DIR; }

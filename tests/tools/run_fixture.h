@@ -5,6 +5,7 @@
 #include "mocap/bvh.h"
 #include "mocap/camera.h"
 #include "mocap/dataset.h"
+#include "mocap/pipeline/render.h"
 #include "mocap/pipeline/scene.h"
 #include "support/test_paths.h"
 
@@ -30,16 +31,22 @@ constexpr int kFrames = 10;
 // A dataset in mocap's format: 4 cameras, rendered masks, ground truth.
 inline const std::filesystem::path& dataset() {
   static const std::filesystem::path dir = [] {
-    const auto d = test::scratch_dir("run-dataset");
+    // One per CTest entry (each runs in its own working folder), since entries run in parallel.
+    const auto d = test::scratch_dir("run-dataset-" + std::filesystem::current_path().filename().string());
     const auto cams = pipeline::room_rig();
     const BodyModel subject = body().varied(11, 0.08);
     std::vector<JointPositions> joints;
     std::vector<Eigen::VectorXd> truth;
+    // Silhouettes by the Embree renderer (test_synth checks it against the pixel-ray reference).
+    pipeline::RenderOptions ro;
+    ro.room = false;
+    ro.noise_sigma = 0;
+    const pipeline::SubjectRenderer renderer(cams, ro);
     for (int f = 0; f < kFrames; ++f) {
       const Eigen::VectorXd q = pipeline::walking_motion(body(), f);
       truth.push_back(q);
       joints.push_back(subject.joint_positions(q));
-      const auto masks = pipeline::render_masks(subject, q, cams);
+      const auto masks = renderer.render(subject, q, 0, f).masks;
       for (std::size_t c = 0; c < cams.size(); ++c) {
         std::filesystem::create_directories(d / "masks" / cams[c].name);
         cv::imwrite((d / "masks" / cams[c].name / fmt::format("{:04d}.png", f)).string(), masks[c]);

@@ -52,7 +52,8 @@ TEST_CASE("Embree masks agree with the brute-force pixel-ray sampler") {
   ro.noise_sigma = 0;
   const pipeline::SubjectRenderer renderer(cams, ro);
   std::int64_t agree = 0, total = 0, fg_union = 0, fg_both = 0;
-  for (int k = 0; k < 3; ++k) {
+  // Under the sanitizers the last subject only (the widest exponents: every path of both).
+  for (int k = test::kSanitized ? 2 : 0; k < 3; ++k) {
     // Other exponents than the model's (0.85 to 1.15 here, up to 1.4 for one): the general path.
     BodyModel subject = body().varied(std::uint64_t(40 + k), k == 2 ? 0.4 : 0.15, false);
     const Eigen::VectorXd q = pipeline::walking_motion(body(), 7 * k);

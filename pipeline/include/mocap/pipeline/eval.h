@@ -84,7 +84,7 @@ bool finish_run(int pid, const SuiteRun& run, bool block, RunOutcome& result);
 /// The result of a run that ended with `exit_code`, from what it wrote.
 RunOutcome run_result(const SuiteRun& run, int exit_code);
 /// The progress line of a finished run: [done/total], or [rank done] when total is 0.
-void print_run(const Suite& suite, const SuiteRun& run, const RunOutcome& m, int done, int total);
+void print_run(const Suite& suite, const SuiteRun& run, const RunOutcome& m, int done, int total, double elapsed_s);
 
 /// Runs what is needed (all, or with resume the runs without a valid metrics.json), in
 /// parallel, then writes results.json, results.md and the plots into options.out.
