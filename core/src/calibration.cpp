@@ -103,11 +103,13 @@ std::vector<Camera> read_qca(const std::filesystem::path& file, const std::strin
     Eigen::Matrix3d r;
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) r(i, j) = number(t, fmt::format("r{}{}", i + 1, j + 1), where + " <transform>");
-    const Eigen::Vector3d centre(number(t, "x", where) / 1000, number(t, "y", where) / 1000, number(t, "z", where) / 1000);
+    const Eigen::Vector3d centre(number(t, "x", where) / 1000, number(t, "y", where) / 1000,
+                                 number(t, "z", where) / 1000);
     c.R = Eigen::Vector3d(1, -1, -1).asDiagonal() * r;
     c.T = -c.R * centre;
     const double left = number(f, "left", where + " <fov_video>"), top = number(f, "top", where + " <fov_video>");
-    const double right = number(f, "right", where + " <fov_video>"), bottom = number(f, "bottom", where + " <fov_video>");
+    const double right = number(f, "right", where + " <fov_video>"),
+                 bottom = number(f, "bottom", where + " <fov_video>");
     if (!(right > left && bottom > top && right - left < 100000 && bottom - top < 100000))
       throw Error(fmt::format("{} <fov_video>: {}..{} x {}..{} is not an image", where, left, right, top, bottom));
     c.width = int(right - left) + 1;
@@ -118,8 +120,9 @@ std::vector<Camera> read_qca(const std::filesystem::path& file, const std::strin
     c.cx = number(k, "centerPointU", wi) / 64 - left;
     c.cy = number(k, "centerPointV", wi) / 64 - top;
     c.skew = k.count("skew") ? number(k, "skew", wi) / 64 / std::max(c.fx, 1e-300) : 0.0;
-    c.kc = {number(k, "radialDistortion1", wi), number(k, "radialDistortion2", wi), number(k, "tangentalDistortion1", wi),
-            number(k, "tangentalDistortion2", wi), k.count("radialDistortion3") ? number(k, "radialDistortion3", wi) : 0.0};
+    c.kc = {number(k, "radialDistortion1", wi), number(k, "radialDistortion2", wi),
+            number(k, "tangentalDistortion1", wi), number(k, "tangentalDistortion2", wi),
+            k.count("radialDistortion3") ? number(k, "radialDistortion3", wi) : 0.0};
     c.validate(where);
     out.push_back(std::move(c));
   }
@@ -137,7 +140,8 @@ std::vector<double> numbers(const toml::node* n, const std::string& where, std::
     if (const auto* sub = e.as_array()) {
       for (const auto& x : *sub) {
         const auto v = x.value<double>();
-        if (!v || !std::isfinite(*v)) throw Error(fmt::format("{}: '{}' holds a value that is not a number", where, key));
+        if (!v || !std::isfinite(*v))
+          throw Error(fmt::format("{}: '{}' holds a value that is not a number", where, key));
         out.push_back(*v);
       }
     } else {
@@ -162,7 +166,8 @@ std::vector<Camera> read_pose2sim(const std::filesystem::path& file, const std::
     const auto* t = node.as_table();
     if (!t || key.str() == "metadata") continue;
     Camera c;
-    c.name = t->get("name") && t->get("name")->value<std::string>() ? *t->get("name")->value<std::string>() : std::string(key.str());
+    c.name = t->get("name") && t->get("name")->value<std::string>() ? *t->get("name")->value<std::string>()
+                                                                    : std::string(key.str());
     const std::string where = fmt::format("{}: [{}]", file.string(), key.str());
     if (const auto* fe = t->get("fisheye"); fe && fe->value<bool>().value_or(false))
       throw Error(fmt::format("{}: fisheye cameras are not supported yet (fisheye = true)", where));
@@ -200,8 +205,8 @@ enum class Kind { None, Qualisys, Pose2Sim };
 
 Kind kind_of(const std::string& text) {
   const std::size_t start = text.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
-  if (start != std::string::npos && text.compare(start, 1, "<") == 0 && text.find("<calibration") != std::string::npos &&
-      text.find("<camera") != std::string::npos)
+  if (start != std::string::npos && text.compare(start, 1, "<") == 0 &&
+      text.find("<calibration") != std::string::npos && text.find("<camera") != std::string::npos)
     return Kind::Qualisys;
   if (text.find("matrix") != std::string::npos && text.find("rotation") != std::string::npos &&
       text.find("translation") != std::string::npos && text.find("distortions") != std::string::npos &&
@@ -225,12 +230,16 @@ bool is_rig_calibration(const std::filesystem::path& file) {
 std::vector<Camera> read_rig_calibration(const std::filesystem::path& file) {
   const std::string text = slurp(file);
   switch (kind_of(text)) {
-    case Kind::Qualisys: return read_qca(file, text);
-    case Kind::Pose2Sim: return read_pose2sim(file, text);
-    case Kind::None: break;
+    case Kind::Qualisys:
+      return read_qca(file, text);
+    case Kind::Pose2Sim:
+      return read_pose2sim(file, text);
+    case Kind::None:
+      break;
   }
-  throw Error(fmt::format("{}: not a multi-camera calibration mocap knows (Qualisys .qca.txt, Pose2Sim/anipose Calib.toml)",
-                          file.string()));
+  throw Error(
+      fmt::format("{}: not a multi-camera calibration mocap knows (Qualisys .qca.txt, Pose2Sim/anipose Calib.toml)",
+                  file.string()));
 }
 
 Camera read_rig_camera(const std::filesystem::path& file, const std::string& name) {
@@ -240,8 +249,8 @@ Camera read_rig_camera(const std::filesystem::path& file, const std::string& nam
     if (c.name == name) return c;
     names.push_back(c.name);
   }
-  throw Error(fmt::format("{}: no camera '{}' in it (it has: {}); name one with calibration_camera", file.string(), name,
-                          fmt::join(names, ", ")));
+  throw Error(fmt::format("{}: no camera '{}' in it (it has: {}); name one with calibration_camera", file.string(),
+                          name, fmt::join(names, ", ")));
 }
 
 void write_pose2sim_calibration(const std::vector<Camera>& cameras, const std::filesystem::path& file) {

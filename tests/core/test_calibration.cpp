@@ -25,7 +25,8 @@ std::string qca_camera(const std::string& serial, const double r[9], const doubl
   return fmt::format(
       "    <camera active=\"1\" serial=\"{}\" model=\"none\">\n"
       "      <fov_video bottom=\"{}\" left=\"{}\" right=\"{}\" top=\"{}\"/>\n"
-      "      <transform r11=\"{}\" r12=\"{}\" r13=\"{}\" r21=\"{}\" r22=\"{}\" r23=\"{}\" r31=\"{}\" r32=\"{}\" r33=\"{}\" "
+      "      <transform r11=\"{}\" r12=\"{}\" r13=\"{}\" r21=\"{}\" r22=\"{}\" r23=\"{}\" r31=\"{}\" r32=\"{}\" "
+      "r33=\"{}\" "
       "x=\"{}\" y=\"{}\" z=\"{}\"/>\n"
       "      <intrinsic centerPointU=\"{}\" centerPointV=\"{}\" focalLengthU=\"{}\" focalLengthV=\"{}\" "
       "radialDistortion1=\"{}\" radialDistortion2=\"0\" radialDistortion3=\"0\" skew=\"0\" tangentalDistortion1=\"0\" "
@@ -48,8 +49,8 @@ TEST_CASE("Qualisys .qca.txt: centre in mm, axes as rows, y and z flipped, sub-p
   // Camera B at (4, 0, 1) m looking back along -x: its rows (x, y, z axes) in the world are
   // x = (0, 1, 0), y = (0, 0, 1) (up) and z = (1, 0, 0) (backwards, away from the origin).
   const double side[9] = {0, 1, 0, 0, 0, 1, 1, 0, 0}, at[3] = {4000, 0, 1000};
-  put(d / "rig.qca.txt", qca(qca_camera("A", eye, above, 1000, 500, 400, 0) +
-                             qca_camera("B", side, at, 800, 480, 390, 0.1, 32, 16)));
+  put(d / "rig.qca.txt",
+      qca(qca_camera("A", eye, above, 1000, 500, 400, 0) + qca_camera("B", side, at, 800, 480, 390, 0.1, 32, 16)));
   REQUIRE(is_rig_calibration(d / "rig.qca.txt"));
   const auto cams = read_rig_calibration(d / "rig.qca.txt");
   REQUIRE(cams.size() == 2);
@@ -89,7 +90,8 @@ TEST_CASE("the real Pose2Sim rig (Qualisys export): four cameras that all see th
   CHECK(cams[0].cx == doctest::Approx(34110.316406 / 64));
   CHECK(cams[0].width == 1088);
   CHECK(cams[0].height == 1920);
-  CHECK((cams[0].centre() - Eigen::Vector3d(1.4602323709212087, -1.9091590482454608, 1.8965058524092062)).norm() < 1e-9);
+  CHECK((cams[0].centre() - Eigen::Vector3d(1.4602323709212087, -1.9091590482454608, 1.8965058524092062)).norm() <
+        1e-9);
   CHECK(cams[0].kc[0] == doctest::Approx(-0.046183));
   // The person stands near the origin: a point 1 m up lies in front of every camera, in its image.
   for (const auto& c : cams) {
@@ -130,7 +132,8 @@ TEST_CASE("Pose2Sim/anipose Calib.toml: Rodrigues rotation and metres, world to 
   write_pose2sim_calibration({left, right}, d / "again.toml");
   const auto back = read_rig_calibration(d / "again.toml");
   REQUIRE(back.size() == 2);
-  for (const Eigen::Vector3d& w : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.2, 0.3, 1), Eigen::Vector3d(-0.4, 0.1, 0.5)}) {
+  for (const Eigen::Vector3d& w :
+       {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.2, 0.3, 1), Eigen::Vector3d(-0.4, 0.1, 0.5)}) {
     CHECK((back[0].project(w) - left.project(w)).norm() < 1e-9);
     CHECK((back[1].project(w) - right.project(w)).norm() < 1e-9);
   }
@@ -138,22 +141,24 @@ TEST_CASE("Pose2Sim/anipose Calib.toml: Rodrigues rotation and metres, world to 
 
 TEST_CASE("rig calibration files: each error names the file, the camera and what is wrong") {
   const auto d = test::scratch_dir("calib-errors");
-  const std::string good_cam = "[cam_1]\nname = \"a\"\nsize = [640, 480]\nmatrix = [[600, 0, 320], [0, 600, 240], [0, 0, 1]]\n"
-                               "rotation = [0, 0, 0]\ntranslation = [0, 0, 3]\n";
+  const std::string good_cam =
+      "[cam_1]\nname = \"a\"\nsize = [640, 480]\nmatrix = [[600, 0, 320], [0, 600, 240], [0, 0, 1]]\n"
+      "rotation = [0, 0, 0]\ntranslation = [0, 0, 3]\n";
   put(d / "fisheye.toml", good_cam + "distortions = [0, 0, 0, 0]\nfisheye = true\n");
   CHECK_THROWS_WITH_AS(read_rig_calibration(d / "fisheye.toml"), doctest::Contains("[cam_1]: fisheye"), Error);
   put(d / "eight.toml", good_cam + "distortions = [0, 0, 0, 0, 0, 0, 0, 0]\n");
-  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "eight.toml"), doctest::Contains("'distortions' must have 4 or 5 terms"),
-                       Error);
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "eight.toml"),
+                       doctest::Contains("'distortions' must have 4 or 5 terms"), Error);
   put(d / "broken.toml", good_cam + "distortions = [0, 0, 0, \n");
   CHECK_THROWS_WITH_AS(read_rig_calibration(d / "broken.toml"), doctest::Contains("broken.toml:"), Error);
   const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, above[3] = {0, 0, 5000};
   std::string cam = qca_camera("A", eye, above, 1000, 500, 400, 0);
   cam.replace(cam.find("r22=\"1\""), 7, "r22=\"x\"");
   put(d / "bad.qca.txt", qca(cam));
-  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "bad.qca.txt"), doctest::Contains("camera 'A' <transform>: attribute 'r22' is 'x'"),
-                       Error);
-  put(d / "open.qca.txt", "<?xml version='1.0'?>\n<calibration>\n<cameras>\n<camera serial=\"A\">\n<transform x=\"1\"/>\n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "bad.qca.txt"),
+                       doctest::Contains("camera 'A' <transform>: attribute 'r22' is 'x'"), Error);
+  put(d / "open.qca.txt",
+      "<?xml version='1.0'?>\n<calibration>\n<cameras>\n<camera serial=\"A\">\n<transform x=\"1\"/>\n");
   CHECK_THROWS_WITH_AS(read_rig_calibration(d / "open.qca.txt"), doctest::Contains("not closed"), Error);
   CHECK_THROWS_WITH_AS(read_rig_calibration(d / "absent.toml"), doctest::Contains("absent.toml: cannot open"), Error);
 }
@@ -161,11 +166,13 @@ TEST_CASE("rig calibration files: each error names the file, the camera and what
 TEST_CASE("a dataset's cameras from one rig file, picked by name or calibration_camera") {
   const auto d = test::scratch_dir("calib-dataset");
   const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, above[3] = {0, 0, 5000}, beside[3] = {500, 0, 5000};
-  put(d / "rig.qca.txt", qca(qca_camera("cam01", eye, above, 1000, 500, 400, 0) + qca_camera("cam02", eye, beside, 900, 500, 400, 0)));
+  put(d / "rig.qca.txt",
+      qca(qca_camera("cam01", eye, above, 1000, 500, 400, 0) + qca_camera("cam02", eye, beside, 900, 500, 400, 0)));
   put(d / "dataset.toml",
       "name = \"rig\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
       "[[camera]]\nname = \"cam01\"\ncalibration = \"rig.qca.txt\"\nmasks = \"m/%d.png\"\n"
-      "[[camera]]\nname = \"top\"\ncalibration = \"rig.qca.txt\"\ncalibration_camera = \"cam02\"\nmasks = \"m/%d.png\"\n");
+      "[[camera]]\nname = \"top\"\ncalibration = \"rig.qca.txt\"\ncalibration_camera = \"cam02\"\nmasks = "
+      "\"m/%d.png\"\n");
   const Dataset ds = Dataset::load(d);
   REQUIRE(ds.cameras.size() == 2);
   CHECK(ds.cameras[0].camera.fx == doctest::Approx(1000));
@@ -174,7 +181,8 @@ TEST_CASE("a dataset's cameras from one rig file, picked by name or calibration_
   // What save() writes keeps the choice (the rig file outside the new folder: by its absolute path).
   ds.save(d / "copy");
   CHECK(Dataset::load(d / "copy").cameras[1].camera.fx == doctest::Approx(900));
-  put(d / "dataset.toml", "name = \"rig\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
-                          "[[camera]]\nname = \"cam03\"\ncalibration = \"rig.qca.txt\"\nmasks = \"m/%d.png\"\n");
+  put(d / "dataset.toml",
+      "name = \"rig\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"cam03\"\ncalibration = \"rig.qca.txt\"\nmasks = \"m/%d.png\"\n");
   CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("no camera 'cam03' in it (it has: cam01, cam02)"), Error);
 }

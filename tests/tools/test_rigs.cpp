@@ -26,8 +26,8 @@ TEST_CASE("the dataset's cameras as one Pose2Sim Calib.toml track to the same jo
   const Dataset back = Dataset::load(d / "ds");
   REQUIRE(back.cameras.size() == original.cameras.size());
   for (std::size_t k = 0; k < back.cameras.size(); ++k)
-    CHECK((back.cameras[k].camera.project({0.2, -0.1, 1.2}) - original.cameras[k].camera.project({0.2, -0.1, 1.2})).norm() <
-          1e-9);
+    CHECK((back.cameras[k].camera.project({0.2, -0.1, 1.2}) - original.cameras[k].camera.project({0.2, -0.1, 1.2}))
+              .norm() < 1e-9);
   REQUIRE(run(fmt::format("--dataset {} --filter hsapf --seed 3 --threads 2 --out {}", dataset().string(),
                           (d / "a").string())) == 0);
   REQUIRE(run(fmt::format("--dataset {} --filter hsapf --seed 3 --threads 2 --out {}", (d / "ds").string(),
