@@ -130,11 +130,113 @@ cv::Mat read_mat(const cv::FileStorage& fs, const std::string& key, const std::f
   return m;
 }
 
+// OpenCV 4.6's YAML parser can loop for ever on some malformed files (tests/fuzz/known-hangs/).
+// So a YAML calibration reaches it only once every line has one of the shapes OpenCV's own
+// calibration files have: the %YAML header, "---", comments, top-level "key: value" with a
+// number, a plain or quoted word, or "!!opencv-matrix", and a matrix's indented rows, cols, dt
+// and data: [numbers, ...] (continued on indented lines of numbers up to "]").
+void check_yaml_subset(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open the calibration file (missing or unreadable)", file.string()));
+  auto is_key = [](std::string_view k) {
+    if (k.empty() || !(std::isalpha(static_cast<unsigned char>(k[0])) || k[0] == '_')) return false;
+    return std::all_of(k.begin(), k.end(),
+                       [](char ch) { return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_'; });
+  };
+  auto is_number = [](std::string_view t) {
+    if (t.empty()) return false;
+    double v = 0;
+    const char* b = t.data() + (t[0] == '+' ? 1 : 0);
+    const auto r = std::from_chars(b, t.data() + t.size(), v);
+    return r.ec == std::errc() && r.ptr == t.data() + t.size();
+  };
+  auto is_word = [](std::string_view t) {
+    return !t.empty() && std::all_of(t.begin(), t.end(), [](char ch) {
+      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '.' || ch == '-' || ch == '+';
+    });
+  };
+  auto trim = [](std::string_view t) {
+    while (!t.empty() && (t.front() == ' ' || t.front() == '\t')) t.remove_prefix(1);
+    while (!t.empty() && (t.back() == ' ' || t.back() == '\t' || t.back() == '\r')) t.remove_suffix(1);
+    return t;
+  };
+  // The numbers of a data list (between commas), up to an optional closing bracket.
+  auto numbers_until_bracket = [&](std::string_view t, bool& closed) {
+    closed = false;
+    if (const auto b = t.find(']'); b != std::string_view::npos) {
+      if (!trim(t.substr(b + 1)).empty()) return false;
+      t = t.substr(0, b);
+      closed = true;
+    }
+    std::size_t start = 0;
+    while (start <= t.size()) {
+      const std::size_t comma = t.find(',', start);
+      const std::string_view item = trim(t.substr(start, comma == std::string_view::npos ? t.npos : comma - start));
+      if (!item.empty() && !is_number(item)) return false;
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    return true;
+  };
+  std::string line;
+  int n = 0;
+  bool header = false, started = false, in_data = false;
+  while (std::getline(in, line)) {
+    ++n;
+    const std::string_view raw(line);
+    const std::string_view t = trim(raw);
+    const bool indented = !raw.empty() && (raw[0] == ' ' || raw[0] == '\t');
+    bool ok = false;
+    if (in_data) {
+      bool closed = false;
+      ok = indented && numbers_until_bracket(t, closed);
+      in_data = !closed;
+    } else if (t.empty() || t[0] == '#') {
+      ok = true;
+    } else if (!header && !started && (t == "%YAML:1.0" || t == "%YAML 1.0" || t == "%YAML:1.2" || t == "%YAML 1.2")) {
+      ok = header = true;
+    } else if (t == "---" && !started) {
+      ok = started = true;
+    } else if (const auto colon = t.find(':'); colon != std::string_view::npos) {
+      const std::string_view key = trim(t.substr(0, colon)), value = trim(t.substr(colon + 1));
+      started = true;
+      if (indented && (key == "rows" || key == "cols")) {
+        ok = is_number(value);
+      } else if (indented && key == "dt") {
+        ok = value.size() == 1 && std::isalpha(static_cast<unsigned char>(value[0]));
+      } else if (indented && key == "data") {
+        bool closed = false;
+        ok = !value.empty() && value[0] == '[' && numbers_until_bracket(value.substr(1), closed);
+        in_data = !closed;
+      } else if (!indented && is_key(key) && !value.empty() && value[0] == '[') {
+        bool closed = false;  // a plain sequence of numbers: rvec: [ 0., 0., 0. ]
+        ok = numbers_until_bracket(value.substr(1), closed);
+        in_data = !closed;
+      } else if (!indented && is_key(key)) {
+        const bool quoted = value.size() >= 2 && value.front() == '"' && value.back() == '"' &&
+                            value.substr(1, value.size() - 2).find_first_of("\"\\") == std::string_view::npos;
+        ok = value == "!!opencv-matrix" || is_number(value) || is_word(value) || quoted;
+      }
+    }
+    if (!ok)
+      throw Error(
+          fmt::format("{}:{}: '{}' is not a line of an OpenCV calibration file (keys, numbers, "
+                      "[number lists], !!opencv-matrix with rows, cols, dt and data)",
+                      file.string(), n, std::string(t.substr(0, 60))));
+  }
+  if (in_data) throw Error(fmt::format("{}: a matrix's data list is not closed with ']'", file.string()));
+}
+
 }  // namespace
 
 Camera read_opencv_camera(const std::filesystem::path& file) {
   if (!std::filesystem::exists(file))
     throw Error(fmt::format("{}: cannot open the calibration file (missing)", file.string()));
+  {
+    std::string ext = file.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
+    if (ext == ".yml" || ext == ".yaml") check_yaml_subset(file);
+  }
   cv::FileStorage fs;
   try {
     if (!fs.open(file.string(), cv::FileStorage::READ))
