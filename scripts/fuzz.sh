@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer harnesses (in the sanitize build: clang, ASan + UBSan) and runs each for a
+# Builds the libFuzzer harnesses (the fuzz preset: clang, ASan + UBSan) and runs each for a
 # bounded time, from seed corpora made of the real files in ../shared/data, the project's own
 # configs and tests/fuzz/regressions/. A crash, hang or sanitizer report leaves its input in
-# build-sanitize/fuzzing/artifacts/<target>/ and fails the script; save it in tests/fuzz/regressions/<target>/
+# build-fuzz/fuzzing/artifacts/<target>/ and fails the script; save it in tests/fuzz/regressions/<target>/
 # once fixed, so the test suite replays it.
 #
 #   bash scripts/fuzz.sh [SECONDS_PER_TARGET (60)] [TARGETS AT ONCE (the cores)]
@@ -12,10 +12,10 @@ shared="${MOCAP_SHARED_DATA:-$root/../shared/data}"
 secs="${1:-60}"
 jobs="${2:-$(nproc)}"
 targets="bvh cal opencv_yml opencv_json dataset run_config body joints_csv poses_csv rig trc metrics_json qca calib_toml"
-cmake --preset sanitize > /dev/null
+cmake --preset fuzz > /dev/null
 cmake --build --preset fuzz
-bin="$root/build-sanitize/bin"
-work="$root/build-sanitize/fuzzing"
+bin="$root/build-fuzz/bin"
+work="$root/build-fuzz/fuzzing"
 mkdir -p "$work"
 
 seed() {  # seed TARGET FILES...
