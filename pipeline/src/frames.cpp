@@ -35,7 +35,7 @@ cv::Mat read_mask(const std::filesystem::path& file, int width, int height) {
   return m != 0;
 }
 
-DatasetFrames::DatasetFrames(const Dataset& dataset, bool with_images) : ds_(dataset), with_images_(with_images) {}
+DatasetFrames::DatasetFrames(const Dataset& dataset) : ds_(dataset) {}
 
 void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
   in.frame = f;
@@ -43,7 +43,6 @@ void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
   in.masks.assign(ds_.cameras.size(), cv::Mat());
   for (std::size_t c = 0; c < ds_.cameras.size(); ++c) {
     const auto& dc = ds_.cameras[c];
-    const bool want_image = dc.images && (!dc.masks || with_images_);
     const auto path = dc.masks ? ds_.mask_path(int(c), f) : ds_.image_path(int(c), f);
     if (!std::filesystem::exists(path)) {
       log.warn(fmt::format("frame {}: {} is missing; camera {} sits this frame out", f, path.string(), dc.camera.name));
@@ -52,11 +51,7 @@ void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
     const auto t = Clock::now();
     try {
       if (dc.masks) in.masks[c] = read_mask(path, dc.camera.width, dc.camera.height);
-      if (want_image) {
-        const auto image_path = ds_.image_path(int(c), f);
-        if (dc.masks && !std::filesystem::exists(image_path)) continue;  // masks only at this frame: fine
-        in.images[c] = read_image(image_path, dc.camera.width, dc.camera.height);
-      }
+      else in.images[c] = read_image(path, dc.camera.width, dc.camera.height);
     } catch (const Error& e) {
       log.warn(fmt::format("frame {}: {}; camera {} sits this frame out", f, e.what(), dc.camera.name));
       in.masks[c].release();
@@ -66,10 +61,10 @@ void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
   }
 }
 
-cv::Mat DatasetFrames::image(int camera, int frame) const {
-  const auto& dc = ds_.cameras[std::size_t(camera)];
-  if (!dc.images || !std::filesystem::exists(ds_.image_path(camera, frame))) return {};
-  return read_image(ds_.image_path(camera, frame), dc.camera.width, dc.camera.height);
+cv::Mat dataset_image(const Dataset& ds, int camera, int frame) {
+  const auto& dc = ds.cameras[std::size_t(camera)];
+  if (!dc.images || !std::filesystem::exists(ds.image_path(camera, frame))) return {};
+  return read_image(ds.image_path(camera, frame), dc.camera.width, dc.camera.height);
 }
 
 Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& options) {

@@ -91,7 +91,7 @@ Pipeline::Pipeline(const RunConfig& rc, const Dataset& ds, const BodyModel& body
       shbm_(shbm),
       filter_(filter),
       log_(log),
-      source_(std::make_unique<DatasetFrames>(ds, false)) {}
+      source_(std::make_unique<DatasetFrames>(ds)) {}
 
 void Pipeline::set_source(std::unique_ptr<FrameSource> source) {
   if (!source || source->cameras() != int(ds_.cameras.size()))

@@ -29,6 +29,16 @@ std::pair<double, double> mean_sd(const std::vector<double>& v) {
   return {m, std::sqrt(s)};
 }
 
+// Camera k's picture at the frame, in colour to draw on: its image (read with the frame or from
+// the dataset), else its mask dimmed; empty when it has neither.
+cv::Mat colour_picture(const FrameInput& in, const Dataset& ds, std::size_t k) {
+  cv::Mat grey = !in.images[k].empty() ? in.images[k] : dataset_image(ds, int(k), in.frame);
+  if (grey.empty() && !in.masks[k].empty()) grey = in.masks[k] / 2;
+  cv::Mat colour;
+  if (!grey.empty()) cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
+  return colour;
+}
+
 // The estimated trajectory in every file format of docs/outputs.md.
 class TrajectorySink final : public Sink {
  public:
@@ -71,7 +81,6 @@ class OverlaySink final : public Sink {
     renderer_ = std::make_unique<SubjectRenderer>(c.cameras, o);
     iou_sum_.assign(c.cameras.size(), 0.0);
     iou_n_.assign(c.cameras.size(), 0);
-    frames_ = std::make_unique<DatasetFrames>(c.dataset, true);
   }
   void frame(const FrameRecord& r) override {
     if (every_ <= 0 || r.frame % every_ != 0) return;
@@ -79,12 +88,9 @@ class OverlaySink final : public Sink {
     std::filesystem::create_directories(c.out / "overlays");
     const RenderedFrame sil = renderer_->render(c.body, r.estimate.pose, 0, r.frame);
     for (std::size_t k = 0; k < c.cameras.size(); ++k) {
-      cv::Mat picture = !r.input.images[k].empty() ? r.input.images[k] : frames_->image(int(k), r.frame);
       const cv::Mat& mask = r.input.masks[k];
-      if (picture.empty() && !mask.empty()) picture = mask / 2;  // the mask, dimmed
-      if (picture.empty()) continue;
-      cv::Mat colour;
-      cv::cvtColor(picture, colour, cv::COLOR_GRAY2BGR);
+      cv::Mat colour = colour_picture(r.input, c.dataset, k);
+      if (colour.empty()) continue;
       const cv::Mat& model = sil.masks[k];
       std::vector<std::vector<cv::Point>> outline;
       cv::findContours(model.clone(), outline, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
@@ -109,7 +115,6 @@ class OverlaySink final : public Sink {
   std::optional<RunContext> ctx_;
   int every_ = 0;
   std::unique_ptr<SubjectRenderer> renderer_;
-  std::unique_ptr<DatasetFrames> frames_;
   std::vector<double> iou_sum_;
   std::vector<int> iou_n_;
 };
@@ -119,10 +124,7 @@ class OverlaySink final : public Sink {
 // carved, so a run that fails on its first frame still leaves them.
 class DiagnosticsSink final : public Sink {
  public:
-  void begin(const RunContext& c) override {
-    ctx_.emplace(c);
-    frames_ = std::make_unique<DatasetFrames>(c.dataset, true);
-  }
+  void begin(const RunContext& c) override { ctx_.emplace(c); }
   void carved(const FrameInput& in, const VoxelGrid& grid) override {
     const RunContext& c = *ctx_;
     const int every = c.config.diagnostics_every;
@@ -138,11 +140,8 @@ class DiagnosticsSink final : public Sink {
       const Camera& cam = c.cameras[k];
       const auto stem = dir / fmt::format("{:05d}_{}", in.frame, cam.name);
       if (!in.masks[k].empty()) write_png(stem.string() + "_mask.png", in.masks[k]);
-      cv::Mat picture = !in.images[k].empty() ? in.images[k] : frames_->image(int(k), in.frame);
-      if (picture.empty())
-        picture = in.masks[k].empty() ? cv::Mat(cam.height, cam.width, CV_8U, cv::Scalar(0)) : in.masks[k] / 2;
-      cv::Mat colour;
-      cv::cvtColor(picture, colour, cv::COLOR_GRAY2BGR);
+      cv::Mat colour = colour_picture(in, c.dataset, k);
+      if (colour.empty()) colour = cv::Mat(cam.height, cam.width, CV_8UC3, cv::Scalar(0, 0, 0));
       for (const auto& p : hull) {
         const Eigen::Vector2d px = cam.project(p);  // NaN behind the camera
         if (!cam.in_image(px)) continue;
@@ -159,7 +158,6 @@ class DiagnosticsSink final : public Sink {
 
  private:
   std::optional<RunContext> ctx_;
-  std::unique_ptr<DatasetFrames> frames_;
 };
 
 // Errors against the dataset's ground truth, speeds and the IoU: metrics.json (docs/metrics.md).

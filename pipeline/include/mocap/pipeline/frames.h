@@ -20,6 +20,9 @@ cv::Mat read_image(const std::filesystem::path& file, int width = 0, int height 
 /// A mask file: any non-zero pixel is foreground; returned as 0/255.
 cv::Mat read_mask(const std::filesystem::path& file, int width = 0, int height = 0);
 
+/// Camera c's image at frame f (grey), or an empty Mat when the dataset has none there.
+cv::Mat dataset_image(const Dataset& dataset, int camera, int frame);
+
 /// What every camera saw at one frame. A camera with neither image nor mask sits the frame out.
 struct FrameInput {
   int frame = 0;
@@ -40,21 +43,18 @@ class FrameSource {
   virtual double decode_seconds() const = 0;
 };
 
-/// A dataset's image and mask files (docs/dataset-format.md). Masks are read where the
-/// dataset has them, images where it has no masks or `with_images` (for overlays).
+/// A dataset's image and mask files (docs/dataset-format.md): a camera's masks where the dataset
+/// has them, else its images (for the segmentation).
 class DatasetFrames final : public FrameSource {
  public:
-  DatasetFrames(const Dataset& dataset, bool with_images);
+  explicit DatasetFrames(const Dataset& dataset);
   int cameras() const override { return int(ds_.cameras.size()); }
   int frames() const override { return ds_.frames; }
   void read(int f, FrameInput& in, Logger& log) override;
   double decode_seconds() const override { return decode_; }
-  /// Whether frame f of camera c has an image (for overlays on frames without one read).
-  cv::Mat image(int camera, int frame) const;
 
  private:
   const Dataset& ds_;
-  bool with_images_;
   double decode_ = 0;
 };
 
