@@ -18,7 +18,7 @@ string(REPLACE "-O2" "-O3" CMAKE_CXX_FLAGS_RELWITHDEBINFO "${CMAKE_CXX_FLAGS_REL
 option(MOCAP_WERROR "Treat warnings as errors" OFF)
 option(MOCAP_NATIVE "Tune for this machine (-march=native); off by default so builds run on any x86-64" OFF)
 option(MOCAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(MOCAP_FUZZ "Build the libFuzzer harnesses (clang; the fuzz preset)" OFF)
+option(MOCAP_FUZZ "Build the libFuzzer harnesses (clang; the sanitize preset)" OFF)
 option(BUILD_TESTING "Build the test suite" ON)
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")

@@ -6,10 +6,10 @@ target_compile_options(mocap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshado
 add_library(mocap_codegen INTERFACE)
 # Identical floating point everywhere: no FMA contraction that would differ between call sites.
 target_compile_options(mocap_codegen INTERFACE -ffp-contract=off $<$<BOOL:${MOCAP_NATIVE}>:-march=native>)
-# With MOCAP_FUZZ, the libraries that hold the parsers (core, pipeline) and the harnesses are
-# instrumented for libFuzzer's coverage (mocap_fuzz_coverage); the numeric code the tests run
-# hardest (likelihood, carve, plugins, tests) is not, so the sanitized suite that shares the
-# build pays nothing for it. The harnesses link -fsanitize=fuzzer.
+# With MOCAP_FUZZ, the sources that hold the parsers (mocap_add_library's FUZZED) and the
+# harnesses are instrumented for libFuzzer's coverage (mocap_fuzz_coverage); the numeric code the
+# tests run hardest is not, so the sanitized suite that shares the build pays little for it. The
+# harnesses link -fsanitize=fuzzer.
 add_library(mocap_fuzz_coverage INTERFACE)
 if(MOCAP_FUZZ)
   target_compile_options(mocap_fuzz_coverage INTERFACE -fsanitize=fuzzer-no-link)

@@ -4,6 +4,8 @@ mocap_add_library(core
   SOURCES src/atomic_file.cpp src/body_model.cpp src/bodytrack.cpp src/calibration.cpp src/bvh.cpp src/bvh_writer.cpp src/camera.cpp
           src/camera_io.cpp src/config.cpp src/dataset.cpp src/evaluator.cpp src/log.cpp src/particles.cpp
           src/plugin_loader.cpp src/retarget.cpp src/shbm.cpp src/trc.cpp src/voxel_grid.cpp
+  FUZZED src/bodytrack.cpp src/bvh.cpp src/calibration.cpp src/camera_io.cpp src/config.cpp
+         src/dataset.cpp src/trc.cpp
   PUBLIC Eigen3::Eigen $<BUILD_INTERFACE:Random123::Random123>
   PRIVATE TBB::tbb fmt::fmt tomlplusplus::tomlplusplus opencv_core ${CMAKE_DL_LIBS})
 # Public headers need Eigen and the (header-only) Random123; the rest stays private.

@@ -7,7 +7,7 @@ packages=(cmake ninja-build g++ pkg-config libembree-dev libtbb-dev libeigen3-de
           libtinyobjloader-dev nlohmann-json3-dev libtinygltf-dev blender python3-numpy clang libclang-rt-14-dev libopenmpi-dev openmpi-bin
           graphviz clang-format)
 # (blender and python3-numpy, which its glTF importer needs, are the test client for motion.bvh
-# and motion.glb; clang and its runtime build the libFuzzer harnesses: scripts/fuzz.sh, the fuzz preset;
+# and motion.glb; clang and its runtime build the sanitize preset and its libFuzzer harnesses;
 # OpenMPI lets mocap-eval run a suite across machines: docs/cluster.md.)
 missing=()
 for p in "${packages[@]}"; do

@@ -79,3 +79,6 @@ if(MOCAP_CLANG_FORMAT)
   add_test(NAME format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/format.sh --check WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(format PROPERTIES ENVIRONMENT "CLANG_FORMAT=${MOCAP_CLANG_FORMAT}")
 endif()
+
+# The longest entries start first (CTest has no timings of its own on a clean clone).
+set_tests_properties(tools_eval tools_synth core carve tools_run PROPERTIES COST 1000)

@@ -46,7 +46,8 @@ TEST_CASE("link scales: a body with other lengths is recovered by the scale fit"
         doctest::Approx(body().joint_positions(body().zero_pose())[10].z() - 0.043));
   // A BVH-like motion of the other body: write it as BVH, read it back, retarget.
   std::vector<Eigen::VectorXd> poses;
-  for (int f = 0; f < 30; ++f) {
+  const int frames = test::kSanitized ? 12 : 30;  // (Eigen's small products run slowly under the sanitizers)
+  for (int f = 0; f < frames; ++f) {
     Eigen::VectorXd q = other.standing_pose(0.01 * f, 0);
     q[other.dof_index("lhip_flex")] = 30 * std::sin(0.2 * f) * kDeg;
     q[other.dof_index("rhip_flex")] = -30 * std::sin(0.2 * f) * kDeg;
@@ -115,7 +116,7 @@ TEST_CASE("CMU 02_01 retargets with a mean joint residual under 25 mm") {
   o.unit_scale = kCmuUnit;
   o.frame_time = 1.0 / 120;
   BvhMotion m = read_bvh(test::data_dir() / "mocap/cmu/02_01.bvh", o);
-  if (test::kSanitized) m.values = Eigen::MatrixXd(m.values.topRows(60));  // half a second of the walk
+  if (test::kSanitized) m.values = Eigen::MatrixXd(m.values.topRows(20));  // a sixth of a second of the walk
   const Retargeting r = retarget(m, body());
   std::string report;
   for (std::size_t j = 0; j < 15; ++j) report += fmt::format(" {} {:.1f}", kJointNames[j], r.residual_mm[j]);
@@ -123,7 +124,7 @@ TEST_CASE("CMU 02_01 retargets with a mean joint residual under 25 mm") {
                                            << r.max_residual_mm);
   CHECK(r.mean_residual_mm < 25);
   for (std::size_t j = 0; j < 15; ++j) CHECK(r.residual_mm[j] < 25);
-  CHECK(r.poses.size() == 343);
+  CHECK(r.poses.size() == (test::kSanitized ? 20u : 343u));
   for (const auto& q : r.poses) CHECK(r.body.within_limits(q));
   // Mapped to z up, standing on the floor, the walk centred.
   double lowest = 1e9;

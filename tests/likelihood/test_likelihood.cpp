@@ -175,7 +175,7 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
   }
   CHECK(cases == total);
   CHECK(mismatches == 0);
-  CHECK(nonempty > 2500);
+  CHECK(nonempty > total / 2);  // most cases put some body in the grid
 }
 
 TEST_CASE("odd voxel sizes and grid offsets, 1 cm and 3.3 cm") {

@@ -8,7 +8,9 @@
 #include <cstdio>
 #include <cstdlib>
 
-extern "C" std::size_t fwrite(const void* data, std::size_t size, std::size_t n, std::FILE* f) {
+// Exported whatever the build's default visibility (the project builds with -fvisibility=hidden).
+extern "C" __attribute__((visibility("default"))) std::size_t fwrite(const void* data, std::size_t size, std::size_t n,
+                                                                     std::FILE* f) {
   using Fn = std::size_t (*)(const void*, std::size_t, std::size_t, std::FILE*);
   static const Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "fwrite"));
   static const long budget =

@@ -123,7 +123,7 @@ TEST_CASE("MPI: a run killed part-way fails alone; --resume completes the suite 
   const auto d = test::scratch_dir("eval-mpi-kill");
   const auto file = suite(d, false);
   // Slow runs, so that one can be killed while it works.
-  std::ofstream(d / "hsapf.toml", std::ios::app) << "[run]\niterations = 300\n";
+  std::ofstream(d / "hsapf.toml", std::ios::app) << "[run]\niterations = " << (test::kSanitized ? 60 : 300) << "\n";
   REQUIRE(eval(fmt::format("{} --out {}", file.string(), (d / "local").string()), d / "log-local") == 0);
   const auto victim = d / "killed" / "runs" / "walk" / "hs-apf" / "seed-4";
   const std::string cmd = fmt::format(

@@ -231,16 +231,18 @@ TEST_CASE("mocap-synth as a user runs it: demo, help, progress, errors leave no 
 TEST_CASE("CMU 02_01 through mocap-synth: retargeted, rendered, read back") {
   if (!test::have_data("mocap/cmu/02_01.bvh")) return;
   const auto d = test::scratch_dir("synth-cmu");
-  REQUIRE(run(fmt::format("--bvh {} --bvh-fps 120 --fps 60 --frames 12 --out {} --no-images",
-                          (test::data_dir() / "mocap/cmu/02_01.bvh").string(), (d / "walk").string())) == 0);
+  const int frames = test::kSanitized ? 4 : 12;
+  REQUIRE(run(fmt::format("--bvh {} --bvh-fps 120 --fps 60 --frames {} --out {} --no-images",
+                          (test::data_dir() / "mocap/cmu/02_01.bvh").string(), frames, (d / "walk").string())) == 0);
   const std::string log = slurp("synth.log");
   MESSAGE(log);
   CHECK(log.find("mean joint residual") != std::string::npos);
   const Dataset ds = Dataset::load(d / "walk");
-  CHECK(ds.frames == 12);
+  CHECK(ds.frames == frames);
   CHECK(ds.fps == 60);
   // The walk travels along x, centred: the volume holds it and stands on the floor.
   CHECK(ds.volume_min.z() == 0.0);
-  const auto joints = read_joints_csv(*ds.joints, 12);
-  CHECK((joints.back()[0] - joints.front()[0]).head<2>().norm() > 0.15);  // 0.2 s at about 1.2 m/s
+  const auto joints = read_joints_csv(*ds.joints, frames);
+  // At about 1.2 m/s: 0.2 s (12 frames) travel well over 0.15 m.
+  CHECK((joints.back()[0] - joints.front()[0]).head<2>().norm() > 0.15 * (frames - 1) / 11.0);
 }
