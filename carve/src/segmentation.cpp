@@ -17,6 +17,8 @@ SegmentationOptions SegmentationOptions::from_config(const Config& t) {
   o.open_radius = int(t.get_in_range("open_radius", std::int64_t(o.open_radius), 0, 50));
   o.close_radius = int(t.get_in_range("close_radius", std::int64_t(o.close_radius), 0, 50));
   o.min_blob_area = int(t.get_in_range("min_blob_area", std::int64_t(o.min_blob_area), 0, 1000000));
+  o.clip_samples = int(t.get_in_range("clip_samples", std::int64_t(o.clip_samples), 3, 1000));
+  o.clip_threshold = t.get_in_range("clip_threshold", o.clip_threshold, 1.0, 254.0);
   return o;
 }
 
@@ -43,11 +45,45 @@ void Segmenter::train(const std::vector<cv::Mat>& background) {
   }
 }
 
+void Segmenter::train_from_clip(const std::vector<cv::Mat>& samples) {
+  if (samples.empty()) throw Error("segmentation: no frames to learn the background from");
+  median_ = median_image(samples);
+  size_ = median_.size();
+}
+
+cv::Mat median_image(const std::vector<cv::Mat>& images) {
+  const cv::Size size = images.front().size();
+  for (const auto& m : images)
+    if (m.size() != size || m.type() != CV_8UC1) throw Error("segmentation: clip frames differ in size or type");
+  cv::Mat out(size, CV_8UC1);
+  const std::size_t n = images.size();
+  std::vector<const std::uint8_t*> rows(n);
+  for (int y = 0; y < size.height; ++y) {
+    for (std::size_t k = 0; k < n; ++k) rows[k] = images[k].ptr<std::uint8_t>(y);
+    std::uint8_t* o = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      // A histogram of 256 bins is cheaper than sorting for the few dozen samples here.
+      int hist[256] = {};
+      for (std::size_t k = 0; k < n; ++k) ++hist[rows[k][x]];
+      const int half = int((n - 1) / 2) + 1;
+      int v = 0, seen = hist[0];
+      while (seen < half) seen += hist[++v];
+      o[x] = std::uint8_t(v);
+    }
+  }
+  return out;
+}
+
 cv::Mat Segmenter::apply(const cv::Mat& image) {
   if (size_.area() == 0) size_ = image.size();
   if (image.size() != size_)
     throw Error(fmt::format("segmentation: image is {}x{}, the background model {}x{}", image.cols, image.rows,
                             size_.width, size_.height));
+  if (!median_.empty()) {
+    cv::Mat diff;
+    cv::absdiff(image, median_, diff);
+    return clean_mask(diff > options_.clip_threshold, options_);
+  }
   cv::Mat raw;
   model_->apply(image, raw, options_.learning_rate);
   // MOG2 writes 255 for foreground and 127 for shadow.

@@ -144,7 +144,15 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
       dc.masks = cc.require<std::string>("masks");
       check_pattern(cc, "masks", *dc.masks);
     }
-    if (!dc.images && !dc.masks) cc.fail("masks", "a camera needs images or masks (or both)");
+    if (cc.has("video")) {
+      if (dc.images) cc.fail("video", "give a camera images or a video, not both");
+      dc.video = cc.require_path("video");
+      if (!std::filesystem::is_regular_file(*dc.video))
+        cc.fail("video", fmt::format("'{}' not found", dc.video->string()));
+    }
+    dc.frame_offset = int(cc.get_in_range("frame_offset", std::int64_t(0), 0, 100'000'000));
+    if (dc.frame_offset > 0 && !dc.video) cc.fail("frame_offset", "is for a camera with a video");
+    if (!dc.images && !dc.masks && !dc.video) cc.fail("masks", "a camera needs images, a video or masks");
     for (const auto& b : cc.get<std::vector<std::string>>("background", {})) {
       const auto p = dir / b;
       if (!std::filesystem::exists(p))
@@ -239,6 +247,8 @@ void Dataset::save(const std::filesystem::path& to, const std::string& comment) 
     if (c.size_given) t += fmt::format("width = {}\nheight = {}\n", c.camera.width, c.camera.height);
     if (c.masks) t += fmt::format("masks = {}\n", toml_string(*c.masks));
     if (c.images) t += fmt::format("images = {}\n", toml_string(*c.images));
+    if (c.video) t += fmt::format("video = {}\n", rel(*c.video));
+    if (c.frame_offset != 0) t += fmt::format("frame_offset = {}\n", c.frame_offset);
     if (!c.background.empty()) {
       std::vector<std::string> files;
       for (const auto& b : c.background) files.push_back(rel(b));

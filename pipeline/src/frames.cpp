@@ -1,9 +1,16 @@
 #include "mocap/pipeline/frames.h"
 
 #include "mocap/error.h"
+#include "mocap/pipeline/video.h"
+
+#include <tbb/parallel_for.h>
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
 
 #include <chrono>
 
@@ -35,30 +42,51 @@ cv::Mat read_mask(const std::filesystem::path& file, int width, int height) {
   return m != 0;
 }
 
-DatasetFrames::DatasetFrames(const Dataset& dataset) : ds_(dataset) {}
+DatasetFrames::DatasetFrames(const Dataset& dataset) : ds_(dataset) {
+  for (const auto& dc : ds_.cameras)
+    videos_.push_back(dc.video && !dc.masks ? std::make_unique<VideoReader>(*dc.video) : nullptr);
+}
+
+DatasetFrames::~DatasetFrames() = default;
 
 void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
   in.frame = f;
-  in.images.assign(ds_.cameras.size(), cv::Mat());
-  in.masks.assign(ds_.cameras.size(), cv::Mat());
-  for (std::size_t c = 0; c < ds_.cameras.size(); ++c) {
+  const std::size_t n = ds_.cameras.size();
+  in.images.assign(n, cv::Mat());
+  in.masks.assign(n, cv::Mat());
+  std::vector<std::string> warnings(n);
+  const auto t = Clock::now();
+  // One task per camera: each has its own files or decoder.
+  tbb::parallel_for(std::size_t(0), n, [&](std::size_t c) {
     const auto& dc = ds_.cameras[c];
-    const auto path = dc.masks ? ds_.mask_path(int(c), f) : ds_.image_path(int(c), f);
-    if (!std::filesystem::exists(path)) {
-      log.warn(fmt::format("frame {}: {} is missing; camera {} sits this frame out", f, path.string(), dc.camera.name));
-      continue;
-    }
-    const auto t = Clock::now();
     try {
+      if (videos_[c]) {
+        in.images[c] = videos_[c]->read(dc.frame_offset + f);
+        return;
+      }
+      const auto path = dc.masks ? ds_.mask_path(int(c), f) : ds_.image_path(int(c), f);
+      if (!std::filesystem::exists(path)) {
+        warnings[c] =
+            fmt::format("frame {}: {} is missing; camera {} sits this frame out", f, path.string(), dc.camera.name);
+        return;
+      }
       if (dc.masks) in.masks[c] = read_mask(path, dc.camera.width, dc.camera.height);
       else in.images[c] = read_image(path, dc.camera.width, dc.camera.height);
     } catch (const Error& e) {
-      log.warn(fmt::format("frame {}: {}; camera {} sits this frame out", f, e.what(), dc.camera.name));
+      warnings[c] = fmt::format("frame {}: {}; camera {} sits this frame out", f, e.what(), dc.camera.name);
       in.masks[c].release();
       in.images[c].release();
     }
-    decode_ += since(t);
-  }
+  });
+  decode_ += since(t);
+  for (const auto& w : warnings)
+    if (!w.empty()) log.warn(w);
+}
+
+cv::Mat clip_image(const Dataset& ds, int camera, int frame, VideoReader* video) {
+  const auto& dc = ds.cameras[std::size_t(camera)];
+  if (video) return video->read(dc.frame_offset + frame);
+  return dataset_image(ds, camera, frame);
 }
 
 cv::Mat dataset_image(const Dataset& ds, int camera, int frame) {
@@ -67,21 +95,83 @@ cv::Mat dataset_image(const Dataset& ds, int camera, int frame) {
   return read_image(ds.image_path(camera, frame), dc.camera.width, dc.camera.height);
 }
 
-Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& options) {
-  for (const auto& c : ds.cameras) {
+namespace {
+
+// 255 where the capture volume's box projects in camera c (the convex hull of a lattice of
+// points over it, so that lens distortion bends its edges in), 0 elsewhere. A camera that sees
+// part of the box from behind or inside keeps its whole image.
+cv::Mat volume_projection(const Dataset& ds, const Camera& cam) {
+  constexpr int kSteps = 4;
+  std::vector<cv::Point> pts;
+  bool all_in_front = true;
+  for (int i = 0; i <= kSteps; ++i)
+    for (int j = 0; j <= kSteps; ++j)
+      for (int k = 0; k <= kSteps; ++k) {
+        const Eigen::Vector3d t(double(i) / kSteps, double(j) / kSteps, double(k) / kSteps);
+        const Eigen::Vector3d p = ds.volume_min + (ds.volume_max - ds.volume_min).cwiseProduct(t);
+        if (!(cam.to_camera(p).z() > 1e-6)) {
+          all_in_front = false;
+          continue;
+        }
+        const Eigen::Vector2d uv = cam.project(p);
+        if (!uv.allFinite()) {
+          all_in_front = false;
+          continue;
+        }
+        pts.emplace_back(int(std::lround(std::clamp(uv.x(), -1e6, 1e6))),
+                         int(std::lround(std::clamp(uv.y(), -1e6, 1e6))));
+      }
+  cv::Mat m(cam.height, cam.width, CV_8UC1, cv::Scalar(all_in_front ? 0 : 255));
+  if (all_in_front) {
+    std::vector<cv::Point> hull;
+    cv::convexHull(pts, hull);
+    cv::fillConvexPoly(m, hull, cv::Scalar(255));
+  }
+  return m;
+}
+
+}  // namespace
+
+Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& options, Logger& log) {
+  for (std::size_t i = 0; i < ds.cameras.size(); ++i) {
+    const auto& c = ds.cameras[i];
     segmenters_.emplace_back(options);
-    if (!c.masks) {
+    in_volume_.push_back(volume_projection(ds, c.camera));
+    if (c.masks) continue;
+    if (!c.background.empty()) {
       std::vector<cv::Mat> bg;
       for (const auto& b : c.background) bg.push_back(read_image(b, c.camera.width, c.camera.height));
       segmenters_.back().train(bg);
+      continue;
     }
+    // No plates: the background from the clip itself, its frames sampled evenly.
+    std::unique_ptr<VideoReader> video = c.video ? std::make_unique<VideoReader>(*c.video) : nullptr;
+    std::vector<cv::Mat> samples;
+    const int k = std::min(options.clip_samples, ds.frames);
+    for (int s = 0; s < k; ++s) {
+      const int f = k == 1 ? 0 : int(std::lround(double(s) * (ds.frames - 1) / (k - 1)));
+      cv::Mat img = clip_image(ds, int(i), f, video.get());
+      if (!img.empty()) samples.push_back(std::move(img));
+    }
+    if (samples.size() < 3)
+      throw Error(
+          fmt::format("{}: camera {} has no background frames and too few images ({}) to learn the "
+                      "background from the clip",
+                      (ds.dir / "dataset.toml").string(), c.camera.name, samples.size()));
+    segmenters_.back().train_from_clip(samples);
+    log.info(fmt::format("camera {}: no background plates; background from the median of {} frames of the clip",
+                         c.camera.name, samples.size()));
   }
 }
 
 void Segmentation::apply(FrameInput& in) {
   const auto t = Clock::now();
-  for (std::size_t c = 0; c < in.masks.size() && c < segmenters_.size(); ++c)
-    if (in.masks[c].empty() && !in.images[c].empty()) in.masks[c] = segmenters_[c].apply(in.images[c]);
+  tbb::parallel_for(std::size_t(0), std::min(in.masks.size(), segmenters_.size()), [&](std::size_t c) {
+    if (in.masks[c].empty() && !in.images[c].empty()) {
+      in.masks[c] = segmenters_[c].apply(in.images[c]);
+      if (in.masks[c].size() == in_volume_[c].size()) in.masks[c] &= in_volume_[c];
+    }
+  });
   seconds_ += since(t);
 }
 

@@ -144,7 +144,7 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
   co.threads = rc_.threads;
   carve::SilhouetteCarver carver(cams, volume, meshes, co);
   for (const auto& n : carver.notes()) log_.warn(n);
-  Segmentation segmentation(ds_, rc_.segmentation);
+  Segmentation segmentation(ds_, rc_.segmentation, log_);
   Tracking tracking(rc_, ds_, body_, shbm_, filter_);
   const RunContext ctx{ds_, body_, cams, rc_, out, frames};
   for (auto& s : sinks_) s->begin(ctx);

@@ -4,6 +4,8 @@
 #include "mocap/error.h"
 
 #include <fmt/format.h>
+
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -87,13 +89,26 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     throw Error(fmt::format("{}: not valid JSON ({})", source, e.what()));
   }
   RunMetrics m;
+  // A count: a whole number in range (nlohmann's get<int>() of 3e21 would be undefined).
+  auto count = [&](const json& v, const char* key, std::int64_t max) -> std::int64_t {
+    const bool whole =
+        v.is_number_integer() && !(v.is_number_unsigned() && v.get<std::uint64_t>() > std::uint64_t(max));
+    if (!whole || v.get<std::int64_t>() < 0 || v.get<std::int64_t>() > max)
+      throw Error(
+          fmt::format("{}: not a mocap-run metrics file ('{}' must be a whole number from 0 to {})", source, key, max));
+    return v.get<std::int64_t>();
+  };
+  auto count_or = [&](const char* key, std::int64_t max) -> std::int64_t {
+    return j.contains(key) ? count(j[key], key, max) : 0;
+  };
   try {
     m.filter = j.at("filter").get<std::string>();
-    m.frames = j.at("frames").get<int>();
+    m.frames = int(count(j.at("frames"), "frames", std::numeric_limits<int>::max()));
     m.interrupted = j.at("interrupted").get<bool>();
     m.fps = j.at("fps").get<double>();
     m.fps_whole_run = j.at("fps_whole_run").get<double>();
-    m.evaluations_per_frame = j.at("evaluations_per_frame").get<std::int64_t>();
+    m.evaluations_per_frame =
+        count(j.at("evaluations_per_frame"), "evaluations_per_frame", std::numeric_limits<std::int64_t>::max());
     auto opt = [&](const char* key) -> std::optional<double> {
       if (!j.contains(key) || j[key].is_null()) return std::nullopt;
       return j[key].get<double>();
@@ -109,9 +124,9 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
       m.frame_angle_error_deg = j["frame_angle_error_deg"].get<std::vector<double>>();
     if (j.contains("silhouette_iou")) m.silhouette_iou = named_from(j["silhouette_iou"]);
     m.mean_silhouette_iou = opt("mean_silhouette_iou");
-    m.filter_steps = j.value("filter_steps", std::int64_t(0));
+    m.filter_steps = count_or("filter_steps", std::numeric_limits<std::int64_t>::max());
     m.seconds_per_step = j.value("seconds_per_step", 0.0);
-    m.evaluations_per_step = j.value("evaluations_per_step", std::int64_t(0));
+    m.evaluations_per_step = count_or("evaluations_per_step", std::numeric_limits<std::int64_t>::max());
     m.tracker_evaluations_per_s = j.value("tracker_evaluations_per_s", 0.0);
     m.likelihood_share_of_steps = j.value("likelihood_share_of_steps", 0.0);
     if (j.contains("seconds")) {

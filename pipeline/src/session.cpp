@@ -4,6 +4,7 @@
 
 #include "mocap/pipeline/run_metrics.h"
 #include "mocap/pipeline/synth.h"
+#include "mocap/pipeline/video.h"
 
 #include <fmt/format.h>
 #include <fmt/std.h>
@@ -32,6 +33,7 @@ Session::Session(RunConfig rc, std::string config_name, const std::filesystem::p
     rc_.dataset = so.out;
   }
   dataset_ = std::make_unique<Dataset>(Dataset::load(*rc_.dataset));
+  check_dataset_videos(*dataset_, log_);
   // A dataset may carry the subject's proportions (body.toml of mocap-synth, bodytrack's body
   // shape); a run config's [body] file wins over it.
   if (dataset_->body && !rc_.body_given) rc_.body_file = *dataset_->body;

@@ -18,12 +18,14 @@ namespace mocap {
 
 struct DatasetCamera {
   Camera camera;
-  std::filesystem::path calibration;  // the file the camera was read from
-  std::string calibration_camera;     // its camera in a rig's calibration file, where not `name`
-  double cal_unit_scale = 0.001;      // metres per length unit of a .cal calibration
-  bool size_given = false;            // the image size is stated beside the calibration (not in it)
-  std::optional<std::string> images;  // printf-style pattern of image files ("images/C1/%04d.png")
-  std::optional<std::string> masks;   // same for foreground masks
+  std::filesystem::path calibration;           // the file the camera was read from
+  std::string calibration_camera;              // its camera in a rig's calibration file, where not `name`
+  double cal_unit_scale = 0.001;               // metres per length unit of a .cal calibration
+  bool size_given = false;                     // the image size is stated beside the calibration (not in it)
+  std::optional<std::string> images;           // printf-style pattern of image files ("images/C1/%04d.png")
+  std::optional<std::string> masks;            // same for foreground masks
+  std::optional<std::filesystem::path> video;  // a video file instead of `images` (mocap/pipeline/video.h)
+  int frame_offset = 0;                        // the video's frame that is the dataset's frame 0
   std::vector<std::filesystem::path> background;
 };
 

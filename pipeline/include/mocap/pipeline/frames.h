@@ -43,11 +43,15 @@ class FrameSource {
   virtual double decode_seconds() const = 0;
 };
 
-/// A dataset's image and mask files (docs/dataset-format.md): a camera's masks where the dataset
-/// has them, else its images (for the segmentation).
+class VideoReader;
+
+/// A dataset's image, video and mask files (docs/dataset-format.md): a camera's masks where the
+/// dataset has them, else its images or its video's frames (for the segmentation). The cameras
+/// are decoded in parallel; decode_seconds() is the wall time spent doing it.
 class DatasetFrames final : public FrameSource {
  public:
   explicit DatasetFrames(const Dataset& dataset);
+  ~DatasetFrames() override;
   int cameras() const override { return int(ds_.cameras.size()); }
   int frames() const override { return ds_.frames; }
   void read(int f, FrameInput& in, Logger& log) override;
@@ -55,20 +59,29 @@ class DatasetFrames final : public FrameSource {
 
  private:
   const Dataset& ds_;
+  std::vector<std::unique_ptr<VideoReader>> videos_;  // per camera, where it has a video
   double decode_ = 0;
 };
 
+/// Camera c's frame f from its video or image files (grey), for models built from the clip
+/// itself; empty when it has neither at f.
+cv::Mat clip_image(const Dataset& dataset, int camera, int frame, VideoReader* video);
+
 /// Stage 2: background subtraction for the cameras that give images and no masks, each with
-/// its own model trained on the dataset's background plates.
+/// its own model trained on the dataset's background plates. A camera without plates (real
+/// footage) gets its background from the clip itself: the per-pixel median of frames sampled
+/// across it (carve::Segmenter::train_from_clip). Every mask is limited to the projection of
+/// the capture volume.
 class Segmentation {
  public:
-  Segmentation(const Dataset& dataset, const carve::SegmentationOptions& options);
+  Segmentation(const Dataset& dataset, const carve::SegmentationOptions& options, Logger& log);
   /// Fills the masks that `in` lacks from its images.
   void apply(FrameInput& in);
   double seconds() const { return seconds_; }
 
  private:
   std::vector<carve::Segmenter> segmenters_;
+  std::vector<cv::Mat> in_volume_;  // per camera: 255 where the capture volume projects
   double seconds_ = 0;
 };
 
