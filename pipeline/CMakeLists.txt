@@ -2,7 +2,7 @@
 # tracking -> sinks), the run config, metrics.json, the outputs, the renderer, the dataset
 # generator and the evaluation harness. The tools in tools/ are thin mains over it.
 mocap_add_library(pipeline
-  SOURCES src/eval.cpp src/frames.cpp src/gltf_writer.cpp src/mask_noise.cpp src/outputs.cpp src/pipeline.cpp
+  SOURCES src/eval.cpp src/frames.cpp src/import.cpp src/gltf_writer.cpp src/mask_noise.cpp src/outputs.cpp src/pipeline.cpp
           src/progress.cpp src/render.cpp src/run_config.cpp src/run_metrics.cpp src/scene.cpp src/session.cpp
           src/sinks.cpp src/synth.cpp src/tool_main.cpp src/video.cpp
   FUZZED src/run_config.cpp src/run_metrics.cpp src/synth.cpp

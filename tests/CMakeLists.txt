@@ -63,13 +63,13 @@ add_library(test_disk_full MODULE support/disk_full.cpp)
 set_target_properties(test_disk_full PROPERTIES PREFIX "" OUTPUT_NAME disk_full LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(test_disk_full PRIVATE ${CMAKE_DL_LIBS})
 
-mocap_test(tools SOURCES tools/test_run.cpp tools/test_outputs.cpp tools/test_rigs.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp tools/test_video.cpp
-  LIBRARIES mocap_pipeline opencv_imgcodecs opencv_imgproc opencv_videoio fmt::fmt PARTS run outputs rigs noise synth eval errors video)
+mocap_test(tools SOURCES tools/test_run.cpp tools/test_outputs.cpp tools/test_rigs.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp tools/test_video.cpp tools/test_import.cpp
+  LIBRARIES mocap_pipeline opencv_imgcodecs opencv_imgproc opencv_videoio fmt::fmt PARTS run outputs rigs noise synth eval errors video import)
 target_compile_definitions(test_tools PRIVATE MOCAP_TEST_DISK_FULL="${CMAKE_CURRENT_BINARY_DIR}/disk_full.so")
 if(MOCAP_MPI AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(test_tools PRIVATE MOCAP_TEST_MPIRUN="${MPIEXEC_EXECUTABLE}")
 endif()
-add_dependencies(test_tools test_disk_full test_plugins_bad mocap-run mocap-synth mocap-eval mocap-bench mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
+add_dependencies(test_tools test_disk_full test_plugins_bad mocap-run mocap-synth mocap-eval mocap-import mocap-bench mocap_plugin_spf mocap_plugin_apf mocap_plugin_hsapf)
 
 add_subdirectory(fuzz)
 
@@ -81,4 +81,4 @@ if(MOCAP_CLANG_FORMAT)
 endif()
 
 # The longest entries start first (CTest has no timings of its own on a clean clone).
-set_tests_properties(tools_eval tools_synth core carve tools_run PROPERTIES COST 1000)
+set_tests_properties(tools_eval tools_synth core carve tools_run tools_video PROPERTIES COST 1000)
