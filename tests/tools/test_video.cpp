@@ -47,6 +47,21 @@ void encode(const std::filesystem::path& dir, const std::string& pattern, int n,
   }
 }
 
+// The demo walk rendered into `out` (images, masks, `plates` background frames), read back with
+// its masks dropped: the run segments its images.
+Dataset demo_images(const std::filesystem::path& out, int frames, int plates) {
+  pipeline::SynthOptions o;
+  o.demo = true;
+  o.frames = frames;
+  o.out = out;
+  o.background_frames = plates;
+  pipeline::make_dataset(o);
+  Dataset ds = Dataset::load(out);
+  for (auto& c : ds.cameras) c.masks.reset();
+  ds.save(out);
+  return ds;
+}
+
 std::string printf_pattern_to_fmt(std::string p) {
   const auto at = p.find("%04d");
   REQUIRE(at != std::string::npos);
@@ -77,14 +92,7 @@ TEST_CASE("the real Pose2Sim videos: H.264 and VP9 decode, 100 frames at 60 fps,
 
 TEST_CASE("a dataset of FFV1 videos tracks exactly as its image files; frame_offset shifts it") {
   const auto d = test::scratch_dir("video-ffv1");
-  pipeline::SynthOptions o;
-  o.demo = true;
-  o.frames = 4;
-  o.out = d / "images";
-  pipeline::make_dataset(o);
-  Dataset ds = Dataset::load(d / "images");
-  for (auto& c : ds.cameras) c.masks.reset();  // segmented from the images, against the plates
-  ds.save(d / "images");
+  const Dataset ds = demo_images(d / "images", 4, 5);  // segmented from the images, against the plates
   // The same images as one video per camera, two frames of something else in front.
   Dataset vs = ds;
   for (std::size_t k = 0; k < vs.cameras.size(); ++k) {
@@ -117,15 +125,7 @@ TEST_CASE("a dataset of FFV1 videos tracks exactly as its image files; frame_off
 
 TEST_CASE("footage without background plates: the background is the clip's median") {
   const auto d = test::scratch_dir("video-median");
-  pipeline::SynthOptions o;
-  o.demo = true;
-  o.frames = 30;  // 1.2 s of the walk: she moves on, the room stays
-  o.out = d / "ds";
-  o.background_frames = 0;
-  pipeline::make_dataset(o);
-  Dataset ds = Dataset::load(d / "ds");
-  for (auto& c : ds.cameras) c.masks.reset();
-  ds.save(d / "ds");
+  demo_images(d / "ds", 30, 0);  // 1.2 s of the walk: she moves on, the room stays
   REQUIRE(run(fmt::format("--dataset {} --filter apf --seed 2 --frames 4 --out {}", (d / "ds").string(),
                           (d / "out").string())) == 0);
   CHECK(slurp("run.log").find("background from the median of 25 frames") != std::string::npos);
@@ -136,19 +136,12 @@ TEST_CASE("footage without background plates: the background is the clip's media
 
 TEST_CASE("bad videos: a clear message naming the file; a size a codec pads is a warning") {
   const auto d = test::scratch_dir("video-bad");
-  pipeline::SynthOptions o;
-  o.demo = true;
-  o.frames = 3;
-  o.out = d / "ds";
-  o.background_frames = 0;
-  pipeline::make_dataset(o);
-  Dataset ds = Dataset::load(d / "ds");
+  Dataset ds = demo_images(d / "ds", 3, 0);
   auto& c = ds.cameras[0];
   const std::string pattern = printf_pattern_to_fmt(*c.images);
   c.video = d / "ds" / "c1.mkv";
   encode(d / "ds", pattern, 3, ds.fps, *c.video);
   c.images.reset();
-  c.masks.reset();
   QuietLogger log;
   {
     Dataset short_clip = ds;
