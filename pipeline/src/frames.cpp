@@ -83,12 +83,6 @@ void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
     if (!w.empty()) log.warn(w);
 }
 
-cv::Mat clip_image(const Dataset& ds, int camera, int frame, VideoReader* video) {
-  const auto& dc = ds.cameras[std::size_t(camera)];
-  if (video) return video->read(dc.frame_offset + frame);
-  return dataset_image(ds, camera, frame);
-}
-
 cv::Mat dataset_image(const Dataset& ds, int camera, int frame) {
   const auto& dc = ds.cameras[std::size_t(camera)];
   if (!dc.images || !std::filesystem::exists(ds.image_path(camera, frame))) return {};
@@ -96,6 +90,13 @@ cv::Mat dataset_image(const Dataset& ds, int camera, int frame) {
 }
 
 namespace {
+
+// Camera c's frame f from its video or image files (grey), for the background model of a clip
+// without plates; empty when it has neither at f.
+cv::Mat clip_image(const Dataset& ds, int camera, int frame, VideoReader* video) {
+  if (video) return video->read(ds.cameras[std::size_t(camera)].frame_offset + frame);
+  return dataset_image(ds, camera, frame);
+}
 
 // 255 where the capture volume's box projects in camera c (the convex hull of a lattice of
 // points over it, so that lens distortion bends its edges in), 0 elsewhere. A camera that sees

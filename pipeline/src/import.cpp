@@ -199,20 +199,13 @@ ImportSummary import_rig(const ImportOptions& o) {
           throw Error(fmt::format("{} runs at {:g} fps, {} at {:g}: the videos must share one rate", src, ic.fps,
                                   o.videos[0], sum.fps));
       }
-      if (ic.width != cal.width || ic.height != cal.height) {
-        if (std::abs(ic.width - cal.width) > 16 || std::abs(ic.height - cal.height) > 16)
-          throw Error(fmt::format("{} is {}x{} but camera {} of {} is {}x{}", src, ic.width, ic.height, cal.name,
-                                  o.calibration.string(), cal.width, cal.height));
-        sum.warnings.push_back(fmt::format("{} is {}x{}, its calibration {}x{}: taken as its top-left window", src,
-                                           ic.width, ic.height, cal.width, cal.height));
-      }
+      Camera seen = dc.camera;
+      const std::string warning = fit_camera_to_video(seen, ic.width, ic.height, src);
+      if (!warning.empty()) sum.warnings.push_back(warning);
       if (dc.frame_offset >= ic.frames)
         throw Error(fmt::format("{}: frame offset {} is past its {} frames", src, dc.frame_offset, ic.frames));
       frames = std::min(frames, ic.frames - dc.frame_offset);
       longest = std::max(longest, ic.frames - dc.frame_offset);
-      Camera seen = dc.camera;
-      seen.width = ic.width;
-      seen.height = ic.height;
       used.push_back(seen);
       firsts.push_back(first);
       ds.cameras.push_back(std::move(dc));

@@ -64,16 +64,23 @@ cv::Mat VideoReader::read(int index, bool colour) {
     throw Error(fmt::format("{}: cannot decode frame {}: {}", file_.string(), next_, e.msg));
   }
   cv::Mat out;
-  if (last_.channels() == 1) out = colour ? cv::Mat() : last_.clone();
-  if (out.empty()) {
-    if (colour) {
-      if (last_.channels() == 3) out = last_.clone();
-      else cv::cvtColor(last_, out, cv::COLOR_GRAY2BGR);
-    } else {
-      cv::cvtColor(last_, out, last_.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-    }
-  }
+  if (last_.channels() == (colour ? 3 : 1)) out = last_.clone();
+  else if (colour) cv::cvtColor(last_, out, last_.channels() == 4 ? cv::COLOR_BGRA2BGR : cv::COLOR_GRAY2BGR);
+  else cv::cvtColor(last_, out, last_.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
   return out;
+}
+
+std::string fit_camera_to_video(Camera& cam, int width, int height, const std::filesystem::path& video) {
+  if (width == cam.width && height == cam.height) return {};
+  if (std::abs(width - cam.width) > 16 || std::abs(height - cam.height) > 16)
+    throw Error(fmt::format("{} is {}x{} but camera {}'s calibration is {}x{}", video.string(), width, height, cam.name,
+                            cam.width, cam.height));
+  const std::string warning =
+      fmt::format("{} is {}x{}, its calibration {}x{}: taken as the calibrated image's top-left {}x{}", video.string(),
+                  width, height, cam.width, cam.height, width, height);
+  cam.width = width;
+  cam.height = height;
+  return warning;
 }
 
 void check_dataset_videos(Dataset& ds, Logger& log) {
@@ -90,15 +97,11 @@ void check_dataset_videos(Dataset& ds, Logger& log) {
           fmt::format("{}: {} runs at {:g} fps but the dataset at {:g} fps (fps = ...); the cameras' "
                       "videos must share one rate",
                       toml, dc.video->string(), v.fps(), ds.fps));
-    Camera& cam = dc.camera;
-    if (v.width() != cam.width || v.height() != cam.height) {
-      if (std::abs(v.width() - cam.width) > 16 || std::abs(v.height() - cam.height) > 16)
-        throw Error(fmt::format("{}: {} is {}x{} but camera {}'s calibration is {}x{}", toml, dc.video->string(),
-                                v.width(), v.height(), cam.name, cam.width, cam.height));
-      log.warn(fmt::format("{} is {}x{}, its calibration {}x{}: taken as the calibrated image's top-left {}x{}",
-                           dc.video->string(), v.width(), v.height(), cam.width, cam.height, v.width(), v.height()));
-      cam.width = v.width();
-      cam.height = v.height();
+    try {
+      const std::string warning = fit_camera_to_video(dc.camera, v.width(), v.height(), *dc.video);
+      if (!warning.empty()) log.warn(warning);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", toml, e.what()));
     }
   }
 }

@@ -63,10 +63,6 @@ class DatasetFrames final : public FrameSource {
   double decode_ = 0;
 };
 
-/// Camera c's frame f from its video or image files (grey), for models built from the clip
-/// itself; empty when it has neither at f.
-cv::Mat clip_image(const Dataset& dataset, int camera, int frame, VideoReader* video);
-
 /// Stage 2: background subtraction for the cameras that give images and no masks, each with
 /// its own model trained on the dataset's background plates. A camera without plates (real
 /// footage) gets its background from the clip itself: the per-pixel median of frames sampled

@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <string>
 
 namespace cv {
 class VideoCapture;
@@ -45,11 +46,15 @@ class VideoReader {
   cv::Mat last_;  // the frame last decoded (index next_ - 1), as decoded (colour)
 };
 
+/// Fits `camera` to a video of width x height: a size within 16 pixels of its calibration
+/// (codecs pad to their block size) is taken as the calibrated image's top-left window, the
+/// camera resized to it, and the warning to give is returned; the same size returns "". A larger
+/// difference throws mocap::Error naming the video.
+std::string fit_camera_to_video(Camera& camera, int width, int height, const std::filesystem::path& video);
+
 /// Checks the videos of a dataset's cameras against it, before a run: each must decode, hold
-/// frame_offset + frames frames, and run at the dataset's rate. A video whose size differs from
-/// its calibration by up to 16 pixels (codecs pad to their block size) is taken as the top-left
-/// window of the calibrated image: the camera is resized to the video, with a warning on `log`;
-/// larger differences are an error. Errors name the video and dataset.toml.
+/// frame_offset + frames frames, run at the dataset's rate, and fit its camera
+/// (fit_camera_to_video, the warning on `log`). Errors name the video and dataset.toml.
 void check_dataset_videos(Dataset& dataset, Logger& log);
 
 }  // namespace mocap::pipeline
