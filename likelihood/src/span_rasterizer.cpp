@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
-#include <limits>
 
 namespace mocap::likelihood {
 
@@ -18,28 +17,85 @@ struct RowBatch {
   alignas(64) double dx[kSize], dy[kSize];
   alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize];
   std::size_t row[kSize];
-  // Super-ellipsoids: each row's q at k = gz, its inner range, and the centres to screen.
-  static constexpr int kCandidates = 16384;  // at least a grid's nz (checked by the rasterizer)
+  // Super-ellipsoids: each row's q at k = gz, its inner range, probe centre and ends' states.
   alignas(64) double q0x[kSize], q0y[kSize], q0z[kSize];
-  alignas(64) std::int32_t i0[kSize], i1[kSize];
-  alignas(64) double cx[kCandidates], cy[kCandidates], cz[kCandidates];
-  alignas(64) std::int32_t ck[kCandidates], crow[kCandidates], cflag[kCandidates];
+  alignas(64) std::int32_t i0[kSize], i1[kSize], mid[kSize], lo_state[kSize], hi_state[kSize];
 };
 
-// A super-ellipsoid's profile functions at kTable + 1 points (see screen()): they depend on
-// the exponents only, so one set serves every link that shares them.
+// The balls |q| <= c_in inside and |q| <= c_out outside a super-ellipsoid (see rasterize_super_as).
+struct SuperBounds {
+  double c_in, c_out;
+};
+
+// Norm comparisons in n = 2 dimensions: ||v||_p <= k_hi ||v||_2 and ||v||_p >= k_lo ||v||_2.
+inline double norm_hi(double p) { return p >= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); }
+inline double norm_lo(double p) { return p <= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); }
+
+inline SuperBounds super_bounds(double e1, double e2) {
+  const double p = 2.0 / e2, s = 2.0 / e1;
+  // F^(1/s) = ||(rho_p(x, y), z)||_s: bound rho_p by ||(x, y)||_2, then the outer s-norm.
+  const double hi = std::max(norm_hi(p), 1.0) * norm_hi(s), lo = std::min(norm_lo(p), 1.0) * norm_lo(s);
+  return {(1.0 / hi) * (1 - 1e-6), (1.0 / lo) * (1 + 1e-6)};
+}
+
+constexpr int kLevels = 5;   // heights of the inner shapes of a super-ellipsoid
+constexpr int kBoxes = 3;    // inner boxes per height (cross-sections that are not round)
+constexpr int kFacets = 10;  // outer slabs |u . q| <= h(u) beyond the box (not round)
+
+// What depends on a super-ellipsoid's exponents only, made once per exponent pair and thread
+// and shared by every link that has them: its profile functions at kTable + 1 points (see
+// screen()), its inner shapes and its outer slabs (see rasterize_super_as()).
 struct SuperTables {
   static constexpr int kTable = 2048;
   double e1, e2;
-  std::vector<double> W, H;  // W(a) = (1 - a^s)^(1/s), H(u) = (1 + u^p)^(1/p) at i / kTable
-  SuperTables(double e1_, double e2_) : e1(e1_), e2(e2_), W(kTable + 1), H(kTable + 1) {
+  std::vector<double> W, H, V;  // W(a) = (1 - a^s)^(1/s), H(u) = (1 + u^p)^(1/p), V(a^2) = W(a)^2 at i / kTable
+  SuperTables(double e1_, double e2_) : e1(e1_), e2(e2_), W(kTable + 1), H(kTable + 1), V(kTable + 1) {
     const double s = 2.0 / e1, p = 2.0 / e2;
     for (int i = 0; i <= kTable; ++i) {
       const double a = double(i) / kTable;
       W[std::size_t(i)] = i == kTable ? 0.0 : std::pow(1.0 - std::pow(a, s), 1.0 / s);
       H[std::size_t(i)] = std::pow(1.0 + std::pow(a, p), 1.0 / p);
+      V[std::size_t(i)] = i == kTable ? 0.0 : std::pow(1.0 - std::pow(std::sqrt(a), s), 2.0 / s);
+    }
+    // The solid is the unit ball of the norm ||(rho_p(x, y), |z|)||_s, so its support function
+    // is the dual norm h(u) = ||(||(ux, uy)||_p*, |uz|)||_s*, 1/p + 1/p* = 1: |u . q| <= h(u)
+    // inside. Directions: the xy diagonals and eight at 45 degrees to the xy plane (the rims).
+    auto dual = [](double a, double b, double expo) {  // ||(a, b)||_expo* for a, b >= 0
+      if (expo <= 1.0) return std::max(a, b);
+      const double d = expo / (expo - 1.0);
+      return std::pow(std::pow(a, d) + std::pow(b, d), 1.0 / d);
+    };
+    const double c = std::sqrt(0.5);
+    const double dirs[kFacets][3] = {{c, c, 0},  {c, -c, 0},    {c, 0, c},      {c, 0, -c},     {0, c, c},
+                                     {0, c, -c}, {0.5, 0.5, c}, {0.5, -0.5, c}, {0.5, 0.5, -c}, {0.5, -0.5, -c}};
+    for (int f = 0; f < kFacets; ++f) {
+      ux[f] = dirs[f][0];
+      uy[f] = dirs[f][1];
+      uz[f] = dirs[f][2];
+      uh[f] = dual(dual(std::abs(ux[f]), std::abs(uy[f]), p), std::abs(uz[f]), s) * (1 + 1e-6);
+    }
+    // Inner shapes at five heights w: where the cross-section's p-radius R equals the height
+    // (the rim), half of it, halfway to the tip, and two near the tip (for rows along the
+    // axis, which leave by the end caps). At each, the cylinder rho <= R (round) or the boxes
+    // with their corner on the p-circle of radius R: the square and two oblongs.
+    bounds = super_bounds(e1, e2);
+    const double rim = std::pow(0.5, 1.0 / s);
+    const double ws[kLevels] = {0.5 * rim, rim, 0.5 * (1.0 + rim), 0.99, 0.999};
+    for (int l = 0; l < kLevels; ++l) {
+      const double R = std::pow(1.0 - std::pow(ws[l], s), 1.0 / s);
+      w[l] = ws[l] * (1 - 1e-6);
+      r2[l] = R * R * (1 - 2e-6);
+      const double sq = R * std::pow(0.5, 1.0 / p), a = 0.97 * R, b = R * std::pow(1.0 - std::pow(0.97, p), 1.0 / p);
+      const double bxs[kBoxes] = {sq, a, b}, bys[kBoxes] = {sq, b, a};
+      for (int i = 0; i < kBoxes; ++i) {
+        bx[l][i] = bxs[i] * (1 - 1e-6);
+        by[l][i] = bys[i] * (1 - 1e-6);
+      }
     }
   }
+  SuperBounds bounds;  // the inner and outer balls
+  double ux[kFacets], uy[kFacets], uz[kFacets], uh[kFacets];
+  double w[kLevels], r2[kLevels], bx[kLevels][kBoxes], by[kLevels][kBoxes];
 };
 
 namespace {
@@ -258,96 +314,84 @@ struct Quadric {
 // shape's normalised local coordinates, F(q) = rho_p(|qx|, |qy|)^s + |qz|^s, p = 2/e2, s = 2/e1,
 // where rho_p is the p-norm: F^(1/s) is a norm of (rho_p, |qz|), so the solid is convex and
 // meets every row in one interval. Each row's interval is bracketed in closed form:
-//   outside  = the row's chord of the outer ball |q| <= c_out, cut by the box |q_m| <= 1 (for
-//              e2 = 1, by the cylinder rho <= 1 and the slab |qz| <= 1);
-//   inside   = the hull of its chords of the inner ball |q| <= c_in and the inner box
-//              |q_m| <= b_in (for e2 = 1, the inner cylinder): both lie in the solid, so by
-//              convexity does their hull;
-// and only the voxel centres between the two are screened, many rows at a time, by screen()'s
-// exact table bounds. Centres the bounds cannot settle are decided by the inside-outside
-// function itself, so counts equal the reference's exactly.
-struct SuperBounds {
-  double c_in, c_out, b_in;
-};
+//   outside  = the row's chord of the outer ball |q| <= c_out, cut by the box |q_m| <= 1 and
+//              ten slabs |u . q| <= h(u), h the solid's support function (for e2 = 1, by the
+//              cylinder rho <= 1 and the slab |qz| <= 1);
+//   inside   = the hull of its chords of shapes that lie in the solid: the inner ball
+//              |q| <= c_in and, at five heights w, the boxes (e2 = 1: the cylinder) of that
+//              height whose corners (rim) lie on the surface; by convexity the hull lies in
+//              the solid too.
+// Then each end is stepped outwards from its inner end by one centre, a batch of rows at a time
+// (vectorised); screen() settles a centre from exact table bounds, and the rare centre it
+// cannot settle is decided by the inside-outside function itself, so counts equal the
+// reference's exactly. Ends still open after that step finish one row at a time, by bisection
+// between the brackets (a row's inside centres are one interval); a row with no inner chord
+// first probes its centre nearest the shape's, else scans its outer range.
+constexpr double kBig = 1e300;  // an empty chord is [kBig, -kBig]; a slab along a flat axis, 1/n = kBig
 
-// Norm comparisons in n = 2 dimensions: ||v||_p <= k_hi ||v||_2 and ||v||_p >= k_lo ||v||_2.
-inline double norm_hi(double p) { return p >= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); }
-inline double norm_lo(double p) { return p <= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); }
-
-inline SuperBounds super_bounds(const SuperEllipsoid& e) {
-  const double p = 2.0 / e.e2, s = 2.0 / e.e1, r = e.e2 / e.e1;
-  // F^(1/s) = ||(rho_p(x, y), z)||_s: bound rho_p by ||(x, y)||_2, then the outer s-norm.
-  const double hi = std::max(norm_hi(p), 1.0) * norm_hi(s), lo = std::min(norm_lo(p), 1.0) * norm_lo(s);
-  // The box corner (b, b, b) is on the surface when (2^r + 1) b^s = 1.
-  const double b = std::pow(std::pow(2.0, r) + 1.0, -1.0 / s);
-  return {(1.0 / hi) * (1 - 1e-6), (1.0 / lo) * (1 + 1e-6), b * (1 - 1e-6)};
-}
-
-// Per-shape constants of the super-ellipsoid pass 1: along a row, q = q0 + t n (t = k - gz).
+// Per-shape constants: along a row, q = q0 + t n (t = k - gz), q0 = N (dx, dy, 0). Plain
+// doubles only, so that the row passes stay free of branches.
 struct SuperRows {
-  double N00, N01, N10, N11, N20, N21;  // q0 = N (dx, dy, 0)
-  double n0, n1, n2, inv_n0, inv_n1, inv_n2, inv_nn;
-  bool flat0, flat1, flat2;  // n_m == 0: the row's q_m never changes
-  double c_in2, c_out2, b_in, gz, top;
-  // Round cross-sections (e2 = 1): the cylinders rho <= 1 (outer) and rho <= rho_in, |z| <= rho_in
-  // (inner, its rim on the surface) replace the boxes.
-  double inv_nxy, rho_in2, rho_in;
-  bool axial;
+  double N00, N01, N10, N11, N20, N21;
+  double n0, n1, n2;
+  double inv_n0, inv_n1, inv_n2;  // 1 / n_m, or kBig where n_m = 0 (the row's q_m never changes)
+  double inv_nn;                  // 1 / |n|^2
+  double inv_nxy;                 // 1 / (n0^2 + n1^2), or kBig for rows along the local z axis
+  double c_in2, c_out2, gz, top;
+  // Inner shapes, each with a corner or rim on the surface, at kLevels heights |qz| <= w[l]:
+  // round, the cylinders rho <= r[l]; otherwise the boxes |qx| <= bx[l][i], |qy| <= by[l][i].
+  double w[kLevels], r2[kLevels], bx[kLevels][kBoxes], by[kLevels][kBoxes];
+  // Outer slabs: directions u, the support function h(u) of the solid, 1 / (u . n) (or kBig).
+  double ux[kFacets], uy[kFacets], uz[kFacets], uh[kFacets], inv_un[kFacets];
 };
 
-// One row's chord of the ball |q| <= c in t: |q0 + t n|^2 = c^2.
+// One row's chord of the ball |q| <= c: |q0 + t n|^2 = c^2.
 [[gnu::always_inline]] inline void ball_chord(const SuperRows& k, double x, double y, double z, double c2, double& lo,
-                                              double& hi, bool& hit) {
+                                              double& hi) {
   const double B = (x * k.n0 + y * k.n1 + z * k.n2) * k.inv_nn;
   const double C = (x * x + y * y + z * z - c2) * k.inv_nn;
   const double disc = B * B - C;
   const double h = std::sqrt(disc > 0.0 ? disc : 0.0);
-  lo = -B - h;
-  hi = -B + h;
-  hit = disc >= 0.0;
+  lo = disc >= 0.0 ? -B - h : kBig;
+  hi = disc >= 0.0 ? -B + h : -kBig;
 }
 
-// One slab |q0_m + t n_m| <= b narrowing [lo, hi].
-[[gnu::always_inline]] inline void slab(double q, double n, double inv_n, bool flat, double b, double& lo, double& hi,
-                                        bool& ok) {
+// The slab |q_m + t n_m| <= b, intersected into [lo, hi]. Where n_m = 0, 1/n_m = kBig makes it
+// all of the row (|q_m| < b) or none of it.
+[[gnu::always_inline]] inline void slab(double q, double inv_n, double b, double& lo, double& hi) {
   const double a = (-b - q) * inv_n, c = (b - q) * inv_n;
-  lo = flat ? lo : std::max(lo, n > 0.0 ? a : c);
-  hi = flat ? hi : std::min(hi, n > 0.0 ? c : a);
-  ok = ok & (!flat | (std::abs(q) <= b));
+  lo = std::max(lo, std::min(a, c));
+  hi = std::min(hi, std::max(a, c));
 }
 
-// The row's chord of the box |q_m| <= b.
-[[gnu::always_inline]] inline void box_chord(const SuperRows& k, double x, double y, double z, double b, double& lo,
-                                             double& hi, bool& hit) {
-  lo = -1e300;
-  hi = 1e300;
-  bool ok = true;
-  slab(x, k.n0, k.inv_n0, k.flat0, b, lo, hi, ok);
-  slab(y, k.n1, k.inv_n1, k.flat1, b, lo, hi, ok);
-  slab(z, k.n2, k.inv_n2, k.flat2, b, lo, hi, ok);
-  hit = ok & (lo <= hi);
-}
-
-// The row's chord of the round cylinder x^2 + y^2 <= R^2 (|z| unbounded); rows along its axis
-// (n_x = n_y = 0) keep the whole row or nothing.
+// The row's chord of the round cylinder x^2 + y^2 <= R^2 (|z| unbounded). For rows along the
+// axis, 1/(n0^2 + n1^2) = kBig gives the whole row or nothing.
 [[gnu::always_inline]] inline void cylinder_chord(const SuperRows& k, double x, double y, double R2, double& lo,
-                                                  double& hi, bool& hit) {
+                                                  double& hi) {
   const double B = (x * k.n0 + y * k.n1) * k.inv_nxy, C = (x * x + y * y - R2) * k.inv_nxy;
   const double disc = B * B - C;
   const double h = std::sqrt(disc > 0.0 ? disc : 0.0);
-  lo = k.axial ? -1e300 : -B - h;
-  hi = k.axial ? 1e300 : -B + h;
-  hit = k.axial ? x * x + y * y <= R2 : disc >= 0.0;
+  lo = disc >= 0.0 ? -B - h : kBig;
+  hi = disc >= 0.0 ? -B + h : -kBig;
 }
 
-// Pass 1 of a super-ellipsoid, branch-free so that it vectorises: each row's q0, its outer
-// range [k0, k1] of centres (empty: k0 > k1) and its inner range [i0, i1] (empty: i0 > i1).
+// A centre index from a real one, clamped to [lo, hi] first so that kBig never reaches the
+// integer conversion.
+[[gnu::always_inline]] inline std::int32_t clamp_index(double v, double lo, double hi) {
+  return std::int32_t(std::min(std::max(v, lo), hi));
+}
+
+// Pass 1, branch-free so that it vectorises: each row's q0, its outer range [k0, k1] of centres
+// (empty: k0 > k1), its inner range [i0, i1] (empty: i0 > i1; inside it every centre is inside)
+// and a probe centre `mid` (the row's point nearest the shape's centre) for rows with no inner
+// range.
 template <bool Round>
 [[gnu::always_inline]] inline void super_rows(const SuperRows k, const int n, const double* __restrict dx_in,
                                               const double* __restrict dy_in, double* __restrict qx,
                                               double* __restrict qy, double* __restrict qz,
                                               std::int32_t* __restrict k0_out, std::int32_t* __restrict k1_out,
-                                              std::int32_t* __restrict i0_out, std::int32_t* __restrict i1_out) {
+                                              std::int32_t* __restrict i0_out, std::int32_t* __restrict i1_out,
+                                              std::int32_t* __restrict mid_out) {
   constexpr double kG = 1e-6;  // voxel units: slack on the closed-form ends
   for (int r = 0; r < n; ++r) {
     const double dx = dx_in[r], dy = dy_in[r];
@@ -355,92 +399,122 @@ template <bool Round>
     qx[r] = x;
     qy[r] = y;
     qz[r] = z;
-    double olo, ohi, blo, bhi, ilo, ihi, jlo, jhi;
-    bool ohit, bhit, ihit, jhit;
-    ball_chord(k, x, y, z, k.c_out2, olo, ohi, ohit);
+    double olo, ohi;
+    ball_chord(k, x, y, z, k.c_out2, olo, ohi);
     if constexpr (Round) {
-      double clo, chi, zlo = -1e300, zhi = 1e300;
-      bool chit, zok = true;
-      cylinder_chord(k, x, y, 1.0 + 2e-6, clo, chi, chit);
-      slab(z, k.n2, k.inv_n2, k.flat2, 1.0 + 1e-6, zlo, zhi, zok);
-      blo = std::max(clo, zlo);
-      bhi = std::min(chi, zhi);
-      bhit = chit & zok & (blo <= bhi);
+      double clo, chi;
+      cylinder_chord(k, x, y, 1.0 + 2e-6, clo, chi);
+      olo = std::max(olo, clo);
+      ohi = std::min(ohi, chi);
     } else {
-      box_chord(k, x, y, z, 1.0 + 1e-6, blo, bhi, bhit);
+      slab(x, k.inv_n0, 1.0 + 1e-6, olo, ohi);
+      slab(y, k.inv_n1, 1.0 + 1e-6, olo, ohi);
     }
-    ball_chord(k, x, y, z, k.c_in2, ilo, ihi, ihit);
-    if constexpr (Round) {
-      double clo, chi, zlo = -1e300, zhi = 1e300;
-      bool chit, zok = true;
-      cylinder_chord(k, x, y, k.rho_in2, clo, chi, chit);
-      slab(z, k.n2, k.inv_n2, k.flat2, k.rho_in, zlo, zhi, zok);
-      jlo = std::max(clo, zlo);
-      jhi = std::min(chi, zhi);
-      jhit = chit & zok & (jlo <= jhi);
-    } else {
-      box_chord(k, x, y, z, k.b_in, jlo, jhi, jhit);
+    slab(z, k.inv_n2, 1.0 + 1e-6, olo, ohi);
+    if constexpr (!Round) {
+#pragma GCC unroll 16
+      for (int f = 0; f < kFacets; ++f) slab(k.ux[f] * x + k.uy[f] * y + k.uz[f] * z, k.inv_un[f], k.uh[f], olo, ohi);
     }
-    // Outer: the intersection, as centre indices k = t + gz.
-    const double k0o = std::max(std::ceil(std::max(olo, blo) + k.gz - kG), 0.0);
-    const double k1o = std::min(std::floor(std::min(ohi, bhi) + k.gz + kG), k.top);
-    const bool out_hit = ohit & bhit & (k0o <= k1o);
-    // Inner: the hull of the chords that exist.
-    const double lo_i = ((ihit && jhit) ? std::min(ilo, jlo) : (ihit ? ilo : jlo)) + k.gz;
-    const double hi_i = ((ihit && jhit) ? std::max(ihi, jhi) : (ihit ? ihi : jhi)) + k.gz;
-    const double k0i = std::max(std::ceil(lo_i + kG), k0o), k1i = std::min(std::floor(hi_i - kG), k1o);
-    const bool in_hit = out_hit & (ihit | jhit) & (k0i <= k1i);
-    k0_out[r] = out_hit ? std::int32_t(k0o) : 0;
-    k1_out[r] = out_hit ? std::int32_t(k1o) : -1;
-    i0_out[r] = in_hit ? std::int32_t(k0i) : 1;
-    i1_out[r] = in_hit ? std::int32_t(k1i) : 0;
+    double ilo, ihi;
+    ball_chord(k, x, y, z, k.c_in2, ilo, ihi);
+#pragma GCC unroll 16
+    for (int l = 0; l < kLevels; ++l) {
+      double zlo = -kBig, zhi = kBig;
+      slab(z, k.inv_n2, k.w[l], zlo, zhi);
+      if constexpr (Round) {
+        double jlo, jhi;
+        cylinder_chord(k, x, y, k.r2[l], jlo, jhi);
+        jlo = std::max(jlo, zlo);
+        jhi = std::min(jhi, zhi);
+        const bool hit = jlo <= jhi;
+        ilo = hit ? std::min(ilo, jlo) : ilo;
+        ihi = hit ? std::max(ihi, jhi) : ihi;
+      } else {
+#pragma GCC unroll 16
+        for (int i = 0; i < kBoxes; ++i) {
+          double jlo = zlo, jhi = zhi;
+          slab(x, k.inv_n0, k.bx[l][i], jlo, jhi);
+          slab(y, k.inv_n1, k.by[l][i], jlo, jhi);
+          const bool hit = jlo <= jhi;
+          ilo = hit ? std::min(ilo, jlo) : ilo;
+          ihi = hit ? std::max(ihi, jhi) : ihi;
+        }
+      }
+    }
+    // As centre indices k = t + gz. Outer: every centre outside [k0, k1] is outside.
+    const double top = k.top;
+    const std::int32_t k0 = clamp_index(std::ceil(olo + k.gz - kG), 0.0, top + 1);
+    const std::int32_t k1 = clamp_index(std::floor(ohi + k.gz + kG), -1.0, top);
+    // Inner: every centre in [i0, i1] is inside (within the outer range by construction).
+    const std::int32_t i0 = std::max(clamp_index(std::ceil(ilo + k.gz + kG), 0.0, top + 1), k0);
+    const std::int32_t i1 = std::min(clamp_index(std::floor(ihi + k.gz - kG), -1.0, top), k1);
+    const double B = (x * k.n0 + y * k.n1 + z * k.n2) * k.inv_nn;
+    k0_out[r] = k0;
+    k1_out[r] = k1;
+    i0_out[r] = i0;
+    i1_out[r] = i1;
+    mid_out[r] = std::min(std::max(clamp_index(std::round(k.gz - B), -1.0, top + 1), k0), k1);
   }
 }
 
-// Screens n centres given by their normalised local coordinates: flag 1 inside, 0 outside, 2
-// too close to the boundary to tell (decided by the inside-outside function). With
-// rho = ||(x, y)||_p and w = |z|, F = rho^s + w^s <= 1  <=>  max(rho, w) <= W(min(rho, w)),
-// W(a) = (1 - a^s)^(1/s), decreasing; rho = M h(m / M) with M, m the larger and smaller of
-// |x|, |y| and h(u) = (1 + u^p)^(1/p), increasing. Both are tabulated at kTable + 1 points, so
-// each cell of a table bounds the function above and below (monotonicity), and a centre is
-// decided only when both bounds agree, with a relative margin far above rounding.
+// Screens one centre from its normalised local coordinates: 1 inside, 0 outside, 2 too close
+// to the boundary to tell (decided by the inside-outside function). With rho = ||(x, y)||_p and
+// w = |z|, F = rho^s + w^s <= 1  <=>  max(rho, w) <= W(min(rho, w)), W(a) = (1 - a^s)^(1/s),
+// decreasing; rho = M h(m / M) with M, m the larger and smaller of |x|, |y| and
+// h(u) = (1 + u^p)^(1/p), increasing. Both are tabulated at kTable + 1 points, so each cell of a
+// table bounds the function above and below (monotonicity), and a centre is decided only when
+// both bounds agree, with a relative margin far above rounding.
 template <bool P2>
-[[gnu::always_inline]] inline void screen(int n, const double* __restrict cx, const double* __restrict cy,
-                                          const double* __restrict cz, const double* __restrict W,
-                                          const double* __restrict H, std::int32_t* __restrict flag) {
+[[gnu::always_inline]] inline int screen(double qx, double qy, double qz, const double* __restrict W,
+                                         const double* __restrict H) {
   constexpr double T = double(SuperTables::kTable);
-  for (int i = 0; i < n; ++i) {
-    const double x = std::abs(cx[i]), y = std::abs(cy[i]), w = std::abs(cz[i]);
-    double rl, rh;
-    if constexpr (P2) {
-      rl = std::sqrt(x * x + y * y) * (1 - 1e-13);
-      rh = std::sqrt(x * x + y * y) * (1 + 1e-13);
-    } else {
-      const double M = std::max(x, y), m = std::min(x, y);
-      const double u = M > 0.0 ? m / M : 0.0;
-      const int iu = std::min(int(u * T), SuperTables::kTable - 1);
-      rl = M * H[iu] * (1 - 1e-13);
-      rh = M * H[iu + 1] * (1 + 1e-13);
-    }
-    // Inside for sure if even rho_hi is inside: b < W(a) with W(a) >= W[ia + 1].
-    const double ah = std::min(rh, w), bh = std::max(rh, w);
-    const int ih = std::min(int(ah * T), SuperTables::kTable - 1);
-    const bool in = (ah < 1.0) & (bh < W[ih + 1] * (1 - 1e-12));
-    // Outside for sure if even rho_lo is outside: b > W(a) with W(a) <= W[ia].
-    const double al = std::min(rl, w), bl = std::max(rl, w);
+  if constexpr (P2) {
+    // Round (p = 2): the same test on squares, rho^2 = x^2 + y^2 and V(a^2) = W(a)^2, no root.
+    const double r2 = qx * qx + qy * qy, w2 = qz * qz;
+    const double rh = r2 * (1 + 1e-13), rl = r2 * (1 - 1e-13);
+    const double ah = std::min(rh, w2), bh = std::max(rh, w2);
+    const int ih = std::min(int(std::min(ah, 1.0) * T), SuperTables::kTable - 1);
+    const bool in = (ah < 1.0) & (bh < H[ih + 1] * (1 - 1e-12));
+    const double al = std::min(rl, w2), bl = std::max(rl, w2);
     const int il = std::min(int(std::min(al, 1.0) * T), SuperTables::kTable);
-    const bool out = (al >= 1.0) | (bl > W[il] * (1 + 1e-12));
-    flag[i] = in ? 1 : (out ? 0 : 2);
+    const bool out = (al >= 1.0) | (bl > H[il] * (1 + 1e-12));
+    return in ? 1 : (out ? 0 : 2);
   }
+  const double x = std::abs(qx), y = std::abs(qy), w = std::abs(qz);
+  double rl, rh;
+  {
+    const double M = std::max(x, y), m = std::min(x, y);
+    const double u = M > 0.0 ? m / M : 0.0;
+    const int iu = std::min(int(u * T), SuperTables::kTable - 1);
+    rl = M * H[iu] * (1 - 1e-13);
+    rh = M * H[iu + 1] * (1 + 1e-13);
+  }
+  // Inside for sure if even rho_hi is inside: b < W(a) with W(a) >= W[ia + 1].
+  const double ah = std::min(rh, w), bh = std::max(rh, w);
+  const int ih = std::min(int(std::min(ah, 1.0) * T), SuperTables::kTable - 1);
+  const bool in = (ah < 1.0) & (bh < W[ih + 1] * (1 - 1e-12));
+  // Outside for sure if even rho_lo is outside: b > W(a) with W(a) <= W[ia].
+  const double al = std::min(rl, w), bl = std::max(rl, w);
+  const int il = std::min(int(std::min(al, 1.0) * T), SuperTables::kTable);
+  const bool out = (al >= 1.0) | (bl > W[il] * (1 + 1e-12));
+  return in ? 1 : (out ? 0 : 2);
 }
 
-[[gnu::always_inline]] inline void rasterize_super(Target& t, const PosedShape& s) {
+// Where a row's end stands: still stepping, found, or left to the one-row finish (a centre the
+// screen could not settle, or no inner range to step from).
+enum EndState : std::int32_t { kStepping = 0, kFound = 1, kFinish = 2 };
+
+template <bool Round>
+[[gnu::always_inline]] inline void rasterize_super_as(Target& t, const PosedShape& s) {
+  constexpr bool P2 = Round;
+  constexpr int kSteps = 1;  // vectorised steps per end; the rest finish one row at a time
   const VoxelGrid& g = t.Z;
   const SuperEllipsoid& e = *s.shape;
-  const SuperBounds sb = super_bounds(e);
   const double vs = g.voxel_size();
   // q = N (idx - gc), N = diag(vs / a) Rt; along a row, q = q0(i, j) + (k - gz) N.col(2), where
   // q0 is q at k = gz.
+  const SuperTables& tab = t.tables_for(e);
+  const SuperBounds sb = tab.bounds;
   const Eigen::Matrix3d N = (vs * e.semi_axes.cwiseInverse()).asDiagonal() * s.Rt;
   const Eigen::Vector3d gc = (s.c - g.origin()) / vs - Eigen::Vector3d::Constant(0.5);
   const Eigen::Vector3d ext = s.half_extent() / vs;  // the local box's world AABB, index units
@@ -450,101 +524,118 @@ template <bool P2>
   const int j0 = std::max(0, int(std::floor(gc.y() - ext.y())) - 1);
   const int j1 = std::min(ny - 1, int(std::ceil(gc.y() + ext.y())) + 1);
   if (ib0 > ib1 || j0 > j1) return;
-  const double n2[3] = {N(0, 2), N(1, 2), N(2, 2)};
+  const double n0 = N(0, 2), n1 = N(1, 2), n2 = N(2, 2);
   const double gz = gc.z();
-  const bool p_is_2 = e.e2 == 1.0;
-  const SuperTables& tab = t.tables_for(e);
-  // The inner cylinder's rim (rho, |z|) = (r, r) lies on the surface where 2 r^s = 1.
-  const double rho_in = std::pow(0.5, e.e1 / 2.0) * (1 - 1e-6);
-  const SuperRows rows{N(0, 0),
-                       N(0, 1),
-                       N(1, 0),
-                       N(1, 1),
-                       N(2, 0),
-                       N(2, 1),
-                       n2[0],
-                       n2[1],
-                       n2[2],
-                       n2[0] != 0.0 ? 1.0 / n2[0] : 0.0,
-                       n2[1] != 0.0 ? 1.0 / n2[1] : 0.0,
-                       n2[2] != 0.0 ? 1.0 / n2[2] : 0.0,
-                       1.0 / (n2[0] * n2[0] + n2[1] * n2[1] + n2[2] * n2[2]),
-                       n2[0] == 0.0,
-                       n2[1] == 0.0,
-                       n2[2] == 0.0,
-                       sb.c_in * sb.c_in,
-                       sb.c_out * sb.c_out,
-                       sb.b_in,
-                       gz,
-                       double(nz - 1),
-                       n2[0] * n2[0] + n2[1] * n2[1] > 0.0 ? 1.0 / (n2[0] * n2[0] + n2[1] * n2[1]) : 0.0,
-                       rho_in * rho_in,
-                       rho_in,
-                       !(n2[0] * n2[0] + n2[1] * n2[1] > 0.0)};
+  const double* __restrict W = tab.W.data();
+  const double* __restrict H = Round ? tab.V.data() : tab.H.data();  // screen<true> takes V here
+  SuperRows rows{};
+  rows.N00 = N(0, 0);
+  rows.N01 = N(0, 1);
+  rows.N10 = N(1, 0);
+  rows.N11 = N(1, 1);
+  rows.N20 = N(2, 0);
+  rows.N21 = N(2, 1);
+  rows.n0 = n0;
+  rows.n1 = n1;
+  rows.n2 = n2;
+  rows.inv_n0 = n0 != 0.0 ? 1.0 / n0 : kBig;
+  rows.inv_n1 = n1 != 0.0 ? 1.0 / n1 : kBig;
+  rows.inv_n2 = n2 != 0.0 ? 1.0 / n2 : kBig;
+  rows.inv_nn = 1.0 / (n0 * n0 + n1 * n1 + n2 * n2);
+  rows.inv_nxy = n0 * n0 + n1 * n1 > 0.0 ? 1.0 / (n0 * n0 + n1 * n1) : kBig;
+  rows.c_in2 = sb.c_in * sb.c_in;
+  rows.c_out2 = sb.c_out * sb.c_out;
+  rows.gz = gz;
+  rows.top = double(nz - 1);
+  for (int f = 0; f < kFacets; ++f) {
+    const double un = tab.ux[f] * n0 + tab.uy[f] * n1 + tab.uz[f] * n2;
+    rows.ux[f] = tab.ux[f];
+    rows.uy[f] = tab.uy[f];
+    rows.uz[f] = tab.uz[f];
+    rows.uh[f] = tab.uh[f];
+    rows.inv_un[f] = un != 0.0 ? 1.0 / un : kBig;
+  }
+  std::copy_n(tab.w, kLevels, rows.w);
+  std::copy_n(tab.r2, kLevels, rows.r2);
+  std::copy_n(&tab.bx[0][0], kLevels * kBoxes, &rows.bx[0][0]);
+  std::copy_n(&tab.by[0][0], kLevels * kBoxes, &rows.by[0][0]);
   Tally c;
   RowBatch& b = *t.batch;
   auto flush = [&]() __attribute__((always_inline)) {
     const int n = b.n;
-    if (p_is_2) super_rows<true>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.k0, b.k1, b.i0, b.i1);
-    else super_rows<false>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.k0, b.k1, b.i0, b.i1);
-    // Pass 2: the centres between the brackets, gathered; pass 3 screens them (vectorised);
-    // pass 4 turns each row's screened centres and inner range into its span.
-    int first_row = 0;
-    int nc = 0;
-    auto resolve = [&](int row_end) __attribute__((always_inline)) {
-      {
-        if (p_is_2) screen<true>(nc, b.cx, b.cy, b.cz, tab.W.data(), tab.H.data(), b.cflag);
-        else screen<false>(nc, b.cx, b.cy, b.cz, tab.W.data(), tab.H.data(), b.cflag);
-      }
-      int ci = 0;
-      for (int rr = first_row; rr < row_end; ++rr) {
-        int lo = b.i0[rr], hi = b.i1[rr];
-        if (lo > hi) {
-          lo = std::numeric_limits<int>::max();
-          hi = std::numeric_limits<int>::min();
-        }
-        const std::size_t row_index = b.row[rr];
-        for (; ci < nc && b.crow[ci] == rr; ++ci) {
-          const int k = b.ck[ci];
-          bool in = b.cflag[ci] == 1;
-          if (b.cflag[ci] == 2) {
-            const int i = int(row_index % std::size_t(nx)), j = int(row_index / std::size_t(nx));
-            in = inside(t, s, i, j, k);
-          }
-          if (in) {
-            lo = std::min(lo, k);
-            hi = std::max(hi, k);
-          }
-        }
-        if (lo <= hi) add_span(t, c, row_index, lo, hi);
-      }
-      first_row = row_end;
-      nc = 0;
-    };
-    for (int rr = 0; rr < n; ++rr) {
-      const int k0 = b.k0[rr], k1 = b.k1[rr];
-      if (k0 > k1) continue;
-      const int i0 = b.i0[rr], i1 = b.i1[rr];
-      const int need = i0 <= i1 ? (i0 - k0) + (k1 - i1) : (k1 - k0 + 1);
-      if (nc + need > RowBatch::kCandidates) resolve(rr);
-      const double q0x = b.q0x[rr], q0y = b.q0y[rr], q0z = b.q0z[rr];
-      auto push = [&](int k) {
-        const double tt = double(k) - gz;
-        b.cx[nc] = q0x + tt * n2[0];
-        b.cy[nc] = q0y + tt * n2[1];
-        b.cz[nc] = q0z + tt * n2[2];
-        b.ck[nc] = k;
-        b.crow[nc] = rr;
-        ++nc;
-      };
-      if (i0 <= i1) {
-        for (int k = k0; k < i0; ++k) push(k);
-        for (int k = i1 + 1; k <= k1; ++k) push(k);
-      } else {
-        for (int k = k0; k <= k1; ++k) push(k);
+    super_rows<Round>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.k0, b.k1, b.i0, b.i1, b.mid);
+    const double* __restrict qx = b.q0x;
+    const double* __restrict qy = b.q0y;
+    const double* __restrict qz = b.q0z;
+    std::int32_t* __restrict k0 = b.k0;
+    std::int32_t* __restrict k1 = b.k1;
+    std::int32_t* __restrict lo = b.i0;  // the lowest centre known inside
+    std::int32_t* __restrict hi = b.i1;  // the highest
+    std::int32_t* __restrict lo_state = b.lo_state;
+    std::int32_t* __restrict hi_state = b.hi_state;
+    const std::int32_t* __restrict mid = b.mid;
+    // Pass 2: rows with no inner range probe their middle centre; inside, it is their inner range.
+    for (int r = 0; r < n; ++r) {
+      const int m = std::max(mid[r], 0);
+      const double tt = double(m) - gz;
+      const int f = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
+      const bool outer = k0[r] <= k1[r], inner = lo[r] <= hi[r];
+      const bool probed = outer & !inner & (f == 1);
+      lo[r] = probed ? m : lo[r];
+      hi[r] = probed ? m : hi[r];
+      const std::int32_t st = (outer & (inner | probed)) ? kStepping : kFinish;
+      lo_state[r] = st == kStepping && lo[r] == k0[r] ? kFound : st;
+      hi_state[r] = st == kStepping && hi[r] == k1[r] ? kFound : st;
+    }
+    // Pass 3: step each end outwards from its inner end, a centre per step.
+    for (int step = 0; step < kSteps; ++step) {
+      for (int r = 0; r < n; ++r) {
+        const int kl = lo[r] - 1, kh = hi[r] + 1;
+        const double tl = double(std::max(kl, 0)) - gz, th = double(kh) - gz;
+        const int fl = screen<P2>(qx[r] + tl * n0, qy[r] + tl * n1, qz[r] + tl * n2, W, H);
+        const int fh = screen<P2>(qx[r] + th * n0, qy[r] + th * n1, qz[r] + th * n2, W, H);
+        const bool al = lo_state[r] == kStepping, ah = hi_state[r] == kStepping;
+        const bool el = kl<k0[r], eh = kh> k1[r];  // stepped past the outer bracket
+        lo[r] = (al & !el & (fl == 1)) ? kl : lo[r];
+        hi[r] = (ah & !eh & (fh == 1)) ? kh : hi[r];
+        lo_state[r] = al ? ((el | (fl == 0)) ? kFound : (fl == 2 ? kFinish : kStepping)) : lo_state[r];
+        hi_state[r] = ah ? ((eh | (fh == 0)) ? kFound : (fh == 2 ? kFinish : kStepping)) : hi_state[r];
       }
     }
-    resolve(n);
+    // Pass 4: spans; ends still open are finished here, row by row.
+    for (int r = 0; r < n; ++r) {
+      if (k0[r] > k1[r]) continue;
+      int l = lo[r], h = hi[r];
+      if (lo_state[r] != kFound || hi_state[r] != kFound) [[unlikely]] {
+        const std::size_t row_index = b.row[r];
+        const int i = int(row_index % std::size_t(nx)), j = int(row_index / std::size_t(nx));
+        auto in = [&](int k) {
+          const double tt = double(k) - gz;
+          const int f = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
+          return f == 2 ? inside(t, s, i, j, k) : f == 1;
+        };
+        if (l > h) {  // no inner range: the first and last centres inside, if any
+          l = k0[r];
+          while (l <= k1[r] && !in(l)) ++l;
+          if (l > k1[r]) continue;
+          h = k1[r];
+          while (h > l && !in(h)) --h;
+        } else {
+          // l is inside and k0 - 1 outside: bisect for the lowest inside centre; likewise h.
+          if (lo_state[r] != kFound)
+            for (int a = k0[r] - 1; l - a > 1;) {
+              const int m = a + (l - a) / 2;
+              (in(m) ? l : a) = m;
+            }
+          if (hi_state[r] != kFound)
+            for (int z = k1[r] + 1; z - h > 1;) {
+              const int m = h + (z - h) / 2;
+              (in(m) ? h : z) = m;
+            }
+        }
+      }
+      add_span(t, c, b.row[r], l, h);
+    }
     b.n = 0;
   };
   // Rows of the footprint of the outer ball (closed form per line, as for an ellipsoid: the
@@ -553,6 +644,11 @@ template <bool P2>
   line_footprints(t, N.transpose() * N / (sb.c_out * sb.c_out), gc, j0, j1, double(ib0), double(ib1), 1e-6);
   gather_rows(t, gc, j0, j1, flush);
   commit(t, c);
+}
+
+[[gnu::always_inline]] inline void rasterize_super(Target& t, const PosedShape& s) {
+  if (s.shape->e2 == 1.0) rasterize_super_as<true>(t, s);
+  else rasterize_super_as<false>(t, s);
 }
 
 // One body of code, compiled for baseline x86-64 and for x86-64-v3 (popcnt, AVX2), chosen at
@@ -581,8 +677,6 @@ SpanRasterizer::SpanRasterizer(SpanRasterizer&&) noexcept = default;
 OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedShape> shapes) {
   if (Z.nx() > RowBatch::kSize)
     throw Error(fmt::format("span rasterizer: grids wider than {} voxels are not supported", RowBatch::kSize));
-  if (Z.nz() > RowBatch::kCandidates)
-    throw Error(fmt::format("span rasterizer: grids taller than {} voxels are not supported", RowBatch::kCandidates));
   if (Z.words().size() != d_.size())
     throw Error(fmt::format("span rasterizer: grid of {} words, scratch made for {}", Z.words().size(), d_.size()));
 

@@ -4,10 +4,12 @@
 // inside (convex shapes meet a line in one interval). For ellipsoids (exponents 1, 1) it is
 // found in closed form: a quadratic per row, the footprint of rows from the projected ellipse.
 // For other super-ellipsoids each row's interval is bracketed in closed form between chords of
-// shapes known to lie inside it (an inscribed ball, box or cylinder) and outside it (a
-// circumscribed ball cut by the bounding box or cylinder); only the voxel centres between the
-// brackets are screened, with exact monotone bounds from tabulated profile functions, and the
-// rare centres the bounds cannot settle go to the inside-outside function (docs/likelihood.md). Intervals are
+// shapes known to lie inside it (an inscribed ball, and boxes or cylinders at five heights with
+// corners on the surface) and outside it (a circumscribed ball cut by the bounding box or
+// cylinder and by support-function slabs); each end is then found from its inner bracket
+// outwards, screening centres with exact monotone bounds from tabulated profile functions, and
+// the rare centres the bounds cannot settle go to the inside-outside function
+// (docs/likelihood.md). Intervals are
 // OR-ed into a per-thread bit grid shaped like Z, so a voxel inside two shapes counts once,
 // and only the bits new to D are counted against Z (a row's first span in a call simply
 // overwrites its words, so the bit grid is never cleared). Voxel centres within 1e-6 voxel of an
