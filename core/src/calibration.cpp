@@ -169,8 +169,11 @@ std::vector<Camera> read_pose2sim(const std::filesystem::path& file, const std::
     c.name = t->get("name") && t->get("name")->value<std::string>() ? *t->get("name")->value<std::string>()
                                                                     : std::string(key.str());
     const std::string where = fmt::format("{}: [{}]", file.string(), key.str());
-    if (const auto* fe = t->get("fisheye"); fe && fe->value<bool>().value_or(false))
-      throw Error(fmt::format("{}: fisheye cameras are not supported yet (fisheye = true)", where));
+    c.fisheye = false;
+    if (const auto* fe = t->get("fisheye")) {
+      if (!fe->is_boolean()) throw Error(fmt::format("{}: 'fisheye' must be true or false", where));
+      c.fisheye = fe->value<bool>().value_or(false);
+    }
     const auto size = numbers(t->get("size"), where, "size");
     const auto m = numbers(t->get("matrix"), where, "matrix");
     const auto d = numbers(t->get("distortions"), where, "distortions");
@@ -179,8 +182,14 @@ std::vector<Camera> read_pose2sim(const std::filesystem::path& file, const std::
     if (size.size() != 2 || !(size[0] >= 1 && size[1] >= 1 && size[0] < 100000 && size[1] < 100000))
       throw Error(fmt::format("{}: 'size' must be [width, height] in pixels", where));
     if (m.size() != 9) throw Error(fmt::format("{}: 'matrix' must be 3x3, has {} numbers", where, m.size()));
-    if (d.size() != 4 && d.size() != 5)
-      throw Error(fmt::format("{}: 'distortions' must have 4 or 5 terms (k1 k2 p1 p2 [k3]), has {}", where, d.size()));
+    if (c.fisheye && d.size() != 4)
+      throw Error(
+          fmt::format("{}: a fisheye camera's 'distortions' must have 4 terms (k1 k2 k3 k4), has {}", where, d.size()));
+    if (d.size() != 4 && d.size() != 5 && d.size() != 8 && d.size() != 12 && d.size() != 14)
+      throw Error(
+          fmt::format("{}: 'distortions' must have 4, 5, 8, 12 or 14 terms (OpenCV's k1 k2 p1 p2 [k3 [k4 k5 "
+                      "k6 [s1 s2 s3 s4 [tx ty]]]]), has {}",
+                      where, d.size()));
     if (rv.size() != 3) throw Error(fmt::format("{}: 'rotation' must be a Rodrigues vector of 3 numbers", where));
     if (tv.size() != 3) throw Error(fmt::format("{}: 'translation' must have 3 numbers (metres)", where));
     c.width = int(std::lround(size[0]));
@@ -190,7 +199,8 @@ std::vector<Camera> read_pose2sim(const std::filesystem::path& file, const std::
     c.cx = m[2];
     c.cy = m[5];
     c.skew = m[0] != 0 ? m[1] / m[0] : 0;
-    c.kc = {d[0], d[1], d[2], d[3], d.size() == 5 ? d[4] : 0.0};
+    c.kc = {};
+    for (std::size_t i = 0; i < d.size(); ++i) c.kc[i] = d[i];
     const Eigen::Vector3d w(rv[0], rv[1], rv[2]);
     c.R = w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() : Eigen::Matrix3d::Identity();
     c.T = Eigen::Vector3d(tv[0], tv[1], tv[2]);
@@ -253,6 +263,18 @@ Camera read_rig_camera(const std::filesystem::path& file, const std::string& nam
                           name, fmt::join(names, ", ")));
 }
 
+namespace {
+
+// The camera's distortion terms as Pose2Sim writes them: 4 for fisheye, else at least 5.
+toml::array distortions(const Camera& c) {
+  toml::array a;
+  const int terms = c.fisheye ? 4 : std::max(5, c.distortion_terms());
+  for (int i = 0; i < terms; ++i) a.push_back(c.kc[std::size_t(i)]);
+  return a;
+}
+
+}  // namespace
+
 void write_pose2sim_calibration(const std::vector<Camera>& cameras, const std::filesystem::path& file) {
   toml::table root;
   int k = 0;
@@ -263,10 +285,10 @@ void write_pose2sim_calibration(const std::vector<Camera>& cameras, const std::f
                   {"size", toml::array{c.width, c.height}},
                   {"matrix", toml::array{toml::array{c.fx, c.fx * c.skew, c.cx}, toml::array{0.0, c.fy, c.cy},
                                          toml::array{0.0, 0.0, 1.0}}},
-                  {"distortions", toml::array{c.kc[0], c.kc[1], c.kc[2], c.kc[3], c.kc[4]}},
+                  {"distortions", distortions(c)},
                   {"rotation", toml::array{w.x(), w.y(), w.z()}},
                   {"translation", toml::array{c.T.x(), c.T.y(), c.T.z()}},
-                  {"fisheye", false}};
+                  {"fisheye", c.fisheye}};
     root.insert(fmt::format("cam_{}", ++k), std::move(t));
   }
   root.insert("metadata", toml::table{{"adjusted", false}, {"error", 0.0}});

@@ -265,11 +265,29 @@ Camera read_opencv_camera(const std::filesystem::path& file) {
   c.cy = K.at<double>(1, 2);
   c.skew = c.fx != 0 ? K.at<double>(0, 1) / c.fx : 0;
   cv::Mat D = read_mat(fs, "distortion_coefficients", file);
+  std::string model;
+  try {
+    if (!fs["distortion_model"].empty()) model = static_cast<std::string>(fs["distortion_model"]);
+  } catch (const cv::Exception& e) {
+    throw Error(fmt::format("{}: distortion_model: {}", file.string(), e.msg));
+  }
+  if (model == "fisheye" || model == "equidistant") c.fisheye = true;
+  else if (!model.empty() && model != "pinhole" && model != "plumb_bob" && model != "rational_polynomial")
+    throw Error(
+        fmt::format("{}: distortion_model '{}' is not one of pinhole, plumb_bob, rational_polynomial, "
+                    "fisheye, equidistant",
+                    file.string(), model));
   if (!D.empty()) {
     const int n = static_cast<int>(D.total());
-    if (n != 4 && n != 5)
+    if (c.fisheye && n != 4)
       throw Error(
-          fmt::format("{}: key 'distortion_coefficients' must hold 4 or 5 numbers (k1 k2 p1 p2 [k3]), it holds {}",
+          fmt::format("{}: a fisheye camera's 'distortion_coefficients' must hold 4 numbers (k1 k2 k3 k4), "
+                      "it holds {}",
+                      file.string(), n));
+    if (n != 4 && n != 5 && n != 8 && n != 12 && n != 14)
+      throw Error(
+          fmt::format("{}: key 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 numbers (OpenCV's "
+                      "k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3 s4 [tx ty]]]]), it holds {}",
                       file.string(), n));
     for (int i = 0; i < n; ++i) c.kc[static_cast<std::size_t>(i)] = D.at<double>(i);
   }
@@ -302,7 +320,10 @@ void write_opencv_camera(const Camera& c, const std::filesystem::path& file) {
     fs << "image_width" << c.width << "image_height" << c.height;
     cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, c.skew * c.fx, c.cx, 0, c.fy, c.cy, 0, 0, 1);
     fs << "camera_matrix" << K;
-    cv::Mat D = (cv::Mat_<double>(1, 5) << c.kc[0], c.kc[1], c.kc[2], c.kc[3], c.kc[4]);
+    const int terms = c.fisheye ? 4 : std::max(5, c.distortion_terms());
+    cv::Mat D(1, terms, CV_64F);
+    for (int i = 0; i < terms; ++i) D.at<double>(i) = c.kc[static_cast<std::size_t>(i)];
+    fs << "distortion_model" << (c.fisheye ? "fisheye" : "pinhole");
     fs << "distortion_coefficients" << D;
     cv::Mat R(3, 3, CV_64F);
     for (int i = 0; i < 3; ++i)

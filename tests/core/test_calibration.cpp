@@ -6,7 +6,9 @@
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
+#include <Eigen/Geometry>
 #include <fmt/format.h>
+#include <opencv2/calib3d.hpp>
 
 #include <cmath>
 #include <fstream>
@@ -139,16 +141,65 @@ TEST_CASE("Pose2Sim/anipose Calib.toml: Rodrigues rotation and metres, world to 
   }
 }
 
+TEST_CASE("Calib.toml with anipose's fisheye cameras and OpenCV's 8-term model, against OpenCV's projections") {
+  const auto d = test::scratch_dir("calib-models");
+  put(d / "Calib.toml",
+      "[cam_1]\nname = \"fish\"\nsize = [1280, 960]\nmatrix = [[420, 0, 640], [0, 421, 480], [0, 0, 1]]\n"
+      "distortions = [0.05, -0.01, 0.003, -0.0004]\nrotation = [0.1, -0.2, 0.05]\ntranslation = [0.2, 0.1, 2.5]\n"
+      "fisheye = true\n\n"
+      "[cam_2]\nname = \"wide\"\nsize = [1920, 1080]\nmatrix = [[900, 0, 960], [0, 905, 540], [0, 0, 1]]\n"
+      "distortions = [-0.3, 0.09, 0.001, -0.002, -0.01, 0.02, 0.004, 0.001]\nrotation = [0.0, 0.3, 0.0]\n"
+      "translation = [-0.5, 0.0, 3.0]\nfisheye = false\n");
+  const auto cams = read_rig_calibration(d / "Calib.toml");
+  REQUIRE(cams.size() == 2);
+  CHECK(cams[0].fisheye);
+  CHECK_FALSE(cams[1].fisheye);
+  const std::vector<cv::Point3d> X = {{0, 0, 0}, {0.4, -0.3, 0.2}, {-0.6, 0.5, -0.4}, {0.9, 0.8, 0.1}};
+  for (const auto& c : cams) {
+    const cv::Matx33d K(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+    const Eigen::AngleAxisd aa(c.R);
+    const cv::Vec3d rvec(aa.angle() * aa.axis().x(), aa.angle() * aa.axis().y(), aa.angle() * aa.axis().z());
+    const cv::Vec3d tvec(c.T.x(), c.T.y(), c.T.z());
+    std::vector<cv::Point2d> ref;
+    if (c.fisheye) {
+      cv::fisheye::projectPoints(X, ref, rvec, tvec, K, cv::Vec4d(c.kc[0], c.kc[1], c.kc[2], c.kc[3]));
+    } else {
+      std::vector<double> D(c.kc.begin(), c.kc.begin() + 8);
+      cv::projectPoints(X, rvec, tvec, K, D, ref);
+    }
+    for (std::size_t i = 0; i < X.size(); ++i) {
+      const Eigen::Vector2d p = c.project({X[i].x, X[i].y, X[i].z});
+      CHECK(p.x() == doctest::Approx(ref[i].x).epsilon(1e-9));
+      CHECK(p.y() == doctest::Approx(ref[i].y).epsilon(1e-9));
+    }
+  }
+  // Written back and read again: the same models and terms.
+  write_pose2sim_calibration(cams, d / "again.toml");
+  const auto back = read_rig_calibration(d / "again.toml");
+  REQUIRE(back.size() == 2);
+  CHECK(back[0].fisheye);
+  CHECK(back[1].kc == cams[1].kc);
+  for (const auto& x : X) {
+    const Eigen::Vector3d w(x.x, x.y, x.z);
+    CHECK((back[0].project(w) - cams[0].project(w)).norm() < 1e-9);
+    CHECK((back[1].project(w) - cams[1].project(w)).norm() < 1e-9);
+  }
+}
+
 TEST_CASE("rig calibration files: each error names the file, the camera and what is wrong") {
   const auto d = test::scratch_dir("calib-errors");
   const std::string good_cam =
       "[cam_1]\nname = \"a\"\nsize = [640, 480]\nmatrix = [[600, 0, 320], [0, 600, 240], [0, 0, 1]]\n"
       "rotation = [0, 0, 0]\ntranslation = [0, 0, 3]\n";
-  put(d / "fisheye.toml", good_cam + "distortions = [0, 0, 0, 0]\nfisheye = true\n");
-  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "fisheye.toml"), doctest::Contains("[cam_1]: fisheye"), Error);
-  put(d / "eight.toml", good_cam + "distortions = [0, 0, 0, 0, 0, 0, 0, 0]\n");
-  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "eight.toml"),
-                       doctest::Contains("'distortions' must have 4 or 5 terms"), Error);
+  put(d / "fisheye.toml", good_cam + "distortions = [0, 0, 0, 0, 0]\nfisheye = true\n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "fisheye.toml"),
+                       doctest::Contains("[cam_1]: a fisheye camera's 'distortions' must have 4 terms"), Error);
+  put(d / "fisheye-word.toml", good_cam + "distortions = [0, 0, 0, 0]\nfisheye = \"yes\"\n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "fisheye-word.toml"),
+                       doctest::Contains("'fisheye' must be true or false"), Error);
+  put(d / "six.toml", good_cam + "distortions = [0, 0, 0, 0, 0, 0]\n");
+  CHECK_THROWS_WITH_AS(read_rig_calibration(d / "six.toml"),
+                       doctest::Contains("'distortions' must have 4, 5, 8, 12 or 14 terms"), Error);
   put(d / "broken.toml", good_cam + "distortions = [0, 0, 0, \n");
   CHECK_THROWS_WITH_AS(read_rig_calibration(d / "broken.toml"), doctest::Contains("broken.toml:"), Error);
   const double eye[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, above[3] = {0, 0, 5000};

@@ -6,6 +6,7 @@
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
+#include <fmt/format.h>
 #include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
 
@@ -143,6 +144,103 @@ TEST_CASE("HumanEva-I .cal (22 numbers) and bad .cal files") {
   const auto badfocal = dir / "badfocal.cal";
   std::ofstream(badfocal) << "-5 1001 320 240 0 0 0 0 0 0 1 0 0 0 1 0 0 0 1 0 0 5000\n";
   CHECK_THROWS_WITH_AS(mocap::read_bouguet_cal(badfocal), doctest::Contains("focal length"), mocap::Error);
+}
+
+namespace {
+
+// A camera with every lens model's terms set to values a real lens has, seen from 3-5 m.
+Camera model_camera(int terms, bool fisheye) {
+  Camera c;
+  c.width = 1920;
+  c.height = 1080;
+  c.fx = 1100;
+  c.fy = 1105;
+  c.cx = 955;
+  c.cy = 545;
+  c.fisheye = fisheye;
+  const double all[14] = {-0.08,   0.01,   0.0012,  -0.0009, -0.002,  0.01,  0.002,
+                          -0.0005, 0.0015, -0.0004, 0.0011,  -0.0003, 0.004, -0.006};
+  const double fish[4] = {0.04, -0.012, 0.002, -0.0003};
+  for (int i = 0; i < terms; ++i) c.kc[std::size_t(i)] = fisheye ? fish[i] : all[i];
+  c.R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, -0.9, 0.4).normalized()).toRotationMatrix();
+  c.T = Eigen::Vector3d(0.3, -0.1, 4.0);
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("OpenCV's 8-, 12- and 14-term models and cv::fisheye: projectPoints agrees, rays round-trip") {
+  for (const auto& [terms, fisheye] : {std::pair{8, false}, {12, false}, {14, false}, {4, true}}) {
+    CAPTURE(terms);
+    CAPTURE(fisheye);
+    Camera c = model_camera(terms, fisheye);
+    CHECK(c.distortion_terms() == terms);
+    const Eigen::AngleAxisd aa(c.R);
+    const cv::Vec3d rvec(aa.angle() * aa.axis().x(), aa.angle() * aa.axis().y(), aa.angle() * aa.axis().z());
+    const cv::Vec3d tvec(c.T.x(), c.T.y(), c.T.z());
+    std::vector<cv::Point3d> X;
+    for (int i = 0; i < 60; ++i)  // a cloud filling most of the image
+      X.emplace_back(std::sin(i * 1.7) * 1.4, std::cos(i * 2.3) * 0.8, std::sin(i * 0.9) * 0.9);
+    std::vector<cv::Point2d> ref;
+    const cv::Matx33d K(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+    if (fisheye) {
+      cv::fisheye::projectPoints(X, ref, rvec, tvec, K, cv::Vec4d(c.kc[0], c.kc[1], c.kc[2], c.kc[3]));
+    } else {
+      std::vector<double> D(c.kc.begin(), c.kc.begin() + terms);
+      cv::projectPoints(X, rvec, tvec, K, D, ref);
+    }
+    double worst = 0;
+    int seen = 0;
+    for (std::size_t i = 0; i < X.size(); ++i) {
+      const Eigen::Vector2d p = c.project({X[i].x, X[i].y, X[i].z});
+      worst = std::max(worst, (p - Eigen::Vector2d(ref[i].x, ref[i].y)).norm());
+      seen += c.in_image(p);
+    }
+    CHECK(seen > 40);
+    CHECK(worst < 1e-7);
+    // pixel -> ray -> pixel, over the whole image, with skew too.
+    c.skew = fisheye ? 0.001 : 0.0;
+    double back = 0;
+    for (int v = 0; v < c.height; v += 67)
+      for (int u = 0; u < c.width; u += 91) {
+        const Eigen::Vector2d px(u + 0.3, v + 0.6);
+        const mocap::Ray ray = c.pixel_ray(px);
+        back = std::max(back, (c.project(ray.origin + 2.5 * ray.direction) - px).norm());
+      }
+    CHECK(back < 1e-8);
+  }
+}
+
+TEST_CASE("OpenCV FileStorage: 8, 12 and 14 terms and fisheye written and read back; wrong counts refused") {
+  const auto dir = mocap::test::scratch_dir("opencv-models");
+  for (const auto& [terms, fisheye] : {std::pair{8, false}, {12, false}, {14, false}, {4, true}}) {
+    CAPTURE(terms);
+    const Camera c = model_camera(terms, fisheye);
+    const auto file = dir / fmt::format("cam{}{}.yml", terms, fisheye ? "f" : "");
+    mocap::write_opencv_camera(c, file);
+    const Camera r = mocap::read_camera(file);
+    CHECK(r.fisheye == fisheye);
+    CHECK(r.kc == c.kc);
+    const Eigen::Vector3d X(0.3, 0.2, 0.1);
+    CHECK((r.project(X) - c.project(X)).norm() < 1e-9);
+  }
+  const std::string head =
+      "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n"
+      "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"
+      "rvec: [ 0., 0., 0. ]\nT: [ 0., 0., 2. ]\n";
+  std::ofstream(dir / "six.yml") << head << "distortion_coefficients: [ 0., 0., 0., 0., 0., 0. ]\n";
+  CHECK_THROWS_WITH_AS(mocap::read_camera(dir / "six.yml"), doctest::Contains("must hold 4, 5, 8, 12 or 14 numbers"),
+                       mocap::Error);
+  std::ofstream(dir / "fish5.yml") << head << "distortion_model: fisheye\n"
+                                   << "distortion_coefficients: [ 0., 0., 0., 0., 0. ]\n";
+  CHECK_THROWS_WITH_AS(mocap::read_camera(dir / "fish5.yml"), doctest::Contains("fisheye camera"), mocap::Error);
+  std::ofstream(dir / "model.yml") << head << "distortion_model: kannala\n";
+  CHECK_THROWS_WITH_AS(mocap::read_camera(dir / "model.yml"), doctest::Contains("distortion_model 'kannala'"),
+                       mocap::Error);
+  // ROS camera_info's name for the fisheye model.
+  std::ofstream(dir / "equi.yml") << head << "distortion_model: equidistant\n"
+                                  << "distortion_coefficients: [ 0.01, 0., 0., 0. ]\n";
+  CHECK(mocap::read_camera(dir / "equi.yml").fisheye);
 }
 
 TEST_CASE("OpenCV FileStorage YAML and JSON: write, read back, refuse bad files") {

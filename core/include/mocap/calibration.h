@@ -7,8 +7,9 @@
 //     tangentalDistortion1..2 (OpenCV's k1, k2, k3, p1, p2 of normalised coordinates), and
 //     <fov_video> left..right, top..bottom (the image: right - left + 1 pixels wide).
 //   - Pose2Sim's and anipose's Calib.toml: a table per camera with name, size [w, h], matrix
-//     (3x3, pixels), distortions [k1, k2, p1, p2(, k3)], rotation (a Rodrigues vector) and
-//     translation (metres), world to camera, and fisheye = false; [metadata] is ignored.
+//     (3x3, pixels), distortions (OpenCV's 4, 5, 8, 12 or 14 terms, or with fisheye = true
+//     cv::fisheye's 4), rotation (a Rodrigues vector) and translation (metres), world to
+//     camera; [metadata] is ignored.
 // Each is recognised by its content, whatever the file is called.
 #pragma once
 

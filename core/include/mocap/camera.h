@@ -1,12 +1,21 @@
-// Pinhole camera with Bouguet/OpenCV lens distortion (k1 k2 p1 p2 k3) and skew.
+// Pinhole camera with OpenCV's lens distortion models and skew.
 //
 //   X_c = R X_w + T                          world -> camera (metres inside mocap)
 //   x = X_c/Z_c, y = Y_c/Z_c, r^2 = x^2 + y^2
-//   x_d = x (1 + k1 r^2 + k2 r^4 + k3 r^6) + 2 p1 x y + p2 (r^2 + 2 x^2)
-//   y_d = y (1 + k1 r^2 + k2 r^4 + k3 r^6) + p1 (r^2 + 2 y^2) + 2 p2 x y
+// OpenCV's pinhole model, kc = (k1 k2 p1 p2 k3 k4 k5 k6 s1 s2 s3 s4 tx ty); a file's 4, 5, 8, 12
+// or 14 terms fill it from the front, the rest are 0 (and 5 terms are Bouguet's model):
+//   radial = (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6)
+//   x_d = x radial + 2 p1 x y + p2 (r^2 + 2 x^2) + s1 r^2 + s2 r^4
+//   y_d = y radial + p1 (r^2 + 2 y^2) + 2 p2 x y + s3 r^2 + s4 r^4
+//   then the tilted sensor (tx, ty): (x_d, y_d) <- the projection of OpenCV's
+//   computeTiltProjectionMatrix(tx, ty) applied to (x_d, y_d, 1).
+// The fisheye model (`fisheye`, OpenCV's cv::fisheye, kc = k1 k2 k3 k4, the rest 0):
+//   theta = atan(r), theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8),
+//   (x_d, y_d) = (theta_d / r) (x, y).
+// Both:
 //   u = fx (x_d + skew y_d) + cx,  v = fy y_d + cy      (pixel (0,0) = centre of top-left pixel)
 //
-// `skew` is Bouguet's alpha_c (OpenCV's K(0,1) = fx * alpha_c).
+// `skew` is Bouguet's alpha_c (OpenCV's K(0,1) = fx * alpha_c; cv::fisheye's alpha).
 #pragma once
 
 #include <Eigen/Core>
@@ -26,7 +35,8 @@ struct Camera {
   std::string name;
   int width = 0, height = 0;  // image size in pixels (0 = not known yet)
   double fx = 0, fy = 0, cx = 0, cy = 0, skew = 0;
-  std::array<double, 5> kc{};  // k1, k2, p1, p2, k3
+  std::array<double, 14> kc{};  // k1 k2 p1 p2 k3 k4 k5 k6 s1 s2 s3 s4 tx ty, or fisheye k1..k4
+  bool fisheye = false;         // cv::fisheye's equidistant model instead of the pinhole one
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d T = Eigen::Vector3d::Zero();
 
@@ -46,6 +56,9 @@ struct Camera {
     return pixel.x() >= -0.5 && pixel.y() >= -0.5 && pixel.x() < width - 0.5 && pixel.y() < height - 0.5;
   }
   bool has_distortion() const;
+  /// How many distortion terms a file must hold to keep every non-zero one: 4 for fisheye,
+  /// else the smallest of OpenCV's 4, 5, 8, 12 and 14.
+  int distortion_terms() const;
 
   /// Throws mocap::Error naming `source` if the parameters are unusable
   /// (non-positive focal length, non-rotation R, non-finite numbers, bad size).
@@ -63,8 +76,9 @@ Camera look_at(std::string name, const Eigen::Vector3d& centre, const Eigen::Vec
 Camera read_bouguet_cal(const std::filesystem::path& file, double unit_scale = 0.001, int width = 0, int height = 0);
 
 /// OpenCV FileStorage (.yml/.yaml/.json/.xml) with keys image_width, image_height,
-/// camera_matrix (3x3), distortion_coefficients (5, or 4 = k1 k2 p1 p2), and either R (3x3)
-/// or rvec (3), and T (3). T in metres unless `translation_unit_m` says otherwise.
+/// camera_matrix (3x3), distortion_coefficients (4, 5, 8, 12 or 14; 4 with
+/// distortion_model: fisheye or equidistant), and either R (3x3) or rvec (3), and T (3).
+/// T in metres unless `translation_unit_m` says otherwise.
 Camera read_opencv_camera(const std::filesystem::path& file);
 /// Writes the same keys atomically (temporary file, then rename).
 void write_opencv_camera(const Camera& camera, const std::filesystem::path& file);
