@@ -211,7 +211,14 @@ std::vector<Camera> read_pose2sim(const std::filesystem::path& file, const std::
   return out;
 }
 
-enum class Kind { None, Qualisys, Pose2Sim };
+enum class Kind { None, Qualisys, Pose2Sim, EasyMocapIntri, EasyMocapExtri };
+
+// A top-level YAML key of the form `prefix<name>:` at the start of a line.
+bool has_yaml_key(const std::string& text, const std::string& prefix) {
+  for (std::size_t at = text.find(prefix); at != std::string::npos; at = text.find(prefix, at + 1))
+    if (at == 0 || text[at - 1] == '\n') return true;
+  return false;
+}
 
 Kind kind_of(const std::string& text) {
   const std::size_t start = text.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
@@ -222,6 +229,11 @@ Kind kind_of(const std::string& text) {
       text.find("translation") != std::string::npos && text.find("distortions") != std::string::npos &&
       text.find('[') != std::string::npos && text.find('<') == std::string::npos)
     return Kind::Pose2Sim;
+  if (text.rfind("%YAML", 0) == 0 && has_yaml_key(text, "names:")) {
+    if (has_yaml_key(text, "K_") && has_yaml_key(text, "dist_")) return Kind::EasyMocapIntri;
+    if (has_yaml_key(text, "T_") && (has_yaml_key(text, "Rot_") || has_yaml_key(text, "R_")))
+      return Kind::EasyMocapExtri;
+  }
   return Kind::None;
 }
 
@@ -244,11 +256,28 @@ std::vector<Camera> read_rig_calibration(const std::filesystem::path& file) {
       return read_qca(file, text);
     case Kind::Pose2Sim:
       return read_pose2sim(file, text);
+    case Kind::EasyMocapIntri:
+    case Kind::EasyMocapExtri: {
+      // The other file of the pair is beside this one: intri <-> extri in its name.
+      const bool intri = kind_of(text) == Kind::EasyMocapIntri;
+      std::string other = file.filename().string();
+      const std::string from = intri ? "intri" : "extri", to = intri ? "extri" : "intri";
+      const std::size_t at = other.find(from);
+      if (at == std::string::npos)
+        throw Error(fmt::format("{}: an EasyMocap {}.yml, but its name has no '{}' to find its {}.yml by",
+                                file.string(), from, from, to));
+      other.replace(at, from.size(), to);
+      const auto pair = file.parent_path() / other;
+      if (!std::filesystem::exists(pair))
+        throw Error(fmt::format("{}: its EasyMocap partner {} is missing", file.string(), pair.string()));
+      return intri ? read_easymocap_calibration(file, pair) : read_easymocap_calibration(pair, file);
+    }
     case Kind::None:
       break;
   }
   throw Error(
-      fmt::format("{}: not a multi-camera calibration mocap knows (Qualisys .qca.txt, Pose2Sim/anipose Calib.toml)",
+      fmt::format("{}: not a multi-camera calibration mocap knows (Qualisys .qca.txt, Pose2Sim/anipose Calib.toml, "
+                  "EasyMocap intri.yml/extri.yml)",
                   file.string()));
 }
 

@@ -134,7 +134,8 @@ cv::Mat read_mat(const cv::FileStorage& fs, const std::string& key, const std::f
 // So a YAML calibration reaches it only once every line has one of the shapes OpenCV's own
 // calibration files have: the %YAML header, "---", comments, top-level "key: value" with a
 // number, a plain or quoted word, or "!!opencv-matrix", and a matrix's indented rows, cols, dt
-// and data: [numbers, ...] (continued on indented lines of numbers up to "]").
+// and data: [numbers, ...] (continued on indented lines of numbers up to "]"), and a top-level
+// "key:" followed by indented "- item" lines of numbers or words (EasyMocap's camera names).
 void check_yaml_subset(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw Error(fmt::format("{}: cannot open the calibration file (missing or unreadable)", file.string()));
@@ -180,14 +181,21 @@ void check_yaml_subset(const std::filesystem::path& file) {
   };
   std::string line;
   int n = 0;
-  bool header = false, started = false, in_data = false;
+  bool header = false, started = false, in_data = false, in_list = false;
   while (std::getline(in, line)) {
     ++n;
     const std::string_view raw(line);
     const std::string_view t = trim(raw);
     const bool indented = !raw.empty() && (raw[0] == ' ' || raw[0] == '\t');
     bool ok = false;
-    if (in_data) {
+    auto scalar = [&](std::string_view v) {
+      const bool quoted = v.size() >= 2 && v.front() == '"' && v.back() == '"' &&
+                          v.substr(1, v.size() - 2).find_first_of("\"\\") == std::string_view::npos;
+      return is_number(v) || is_word(v) || quoted;
+    };
+    if (in_list && indented && t.size() >= 2 && t[0] == '-' && t[1] == ' ') {
+      ok = scalar(trim(t.substr(2)));
+    } else if (in_data) {
       bool closed = false;
       ok = indented && numbers_until_bracket(t, closed);
       in_data = !closed;
@@ -200,7 +208,10 @@ void check_yaml_subset(const std::filesystem::path& file) {
     } else if (const auto colon = t.find(':'); colon != std::string_view::npos) {
       const std::string_view key = trim(t.substr(0, colon)), value = trim(t.substr(colon + 1));
       started = true;
-      if (indented && (key == "rows" || key == "cols")) {
+      in_list = false;
+      if (!indented && is_key(key) && value.empty()) {
+        ok = in_list = true;  // a list of scalars follows
+      } else if (indented && (key == "rows" || key == "cols")) {
         ok = is_number(value);
       } else if (indented && key == "dt") {
         ok = value.size() == 1 && std::isalpha(static_cast<unsigned char>(value[0]));
@@ -213,9 +224,7 @@ void check_yaml_subset(const std::filesystem::path& file) {
         ok = numbers_until_bracket(value.substr(1), closed);
         in_data = !closed;
       } else if (!indented && is_key(key)) {
-        const bool quoted = value.size() >= 2 && value.front() == '"' && value.back() == '"' &&
-                            value.substr(1, value.size() - 2).find_first_of("\"\\") == std::string_view::npos;
-        ok = value == "!!opencv-matrix" || is_number(value) || is_word(value) || quoted;
+        ok = value == "!!opencv-matrix" || scalar(value);
       }
     }
     if (!ok)
@@ -338,6 +347,91 @@ void write_opencv_camera(const Camera& c, const std::filesystem::path& file) {
   std::error_code ec;
   std::filesystem::rename(tmp, file, ec);
   if (ec) throw Error(fmt::format("{}: cannot move the finished file into place: {}", file.string(), ec.message()));
+}
+
+namespace {
+
+cv::FileStorage open_storage(const std::filesystem::path& file) {
+  if (!std::filesystem::exists(file))
+    throw Error(fmt::format("{}: cannot open the calibration file (missing)", file.string()));
+  check_yaml_subset(file);
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(file.string(), cv::FileStorage::READ))
+      throw Error(fmt::format("{}: cannot open the calibration file (unreadable)", file.string()));
+  } catch (const cv::Exception& e) {
+    throw Error(fmt::format("{}: not a valid OpenCV calibration file: {}", file.string(), e.msg));
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: not a valid OpenCV calibration file ({})", file.string(), e.what()));
+  }
+  return fs;
+}
+
+std::vector<std::string> storage_names(const cv::FileStorage& fs, const std::filesystem::path& file) {
+  std::vector<std::string> names;
+  const cv::FileNode n = fs["names"];
+  if (!n.isSeq() || n.size() == 0)
+    throw Error(fmt::format("{}: needs 'names', the list of the rig's cameras", file.string()));
+  for (const auto& item : n) {
+    if (item.isString()) names.push_back(static_cast<std::string>(item));
+    else if (item.isInt()) names.push_back(std::to_string(static_cast<int>(item)));
+    else throw Error(fmt::format("{}: 'names' must list words or numbers", file.string()));
+  }
+  return names;
+}
+
+}  // namespace
+
+std::vector<Camera> read_easymocap_calibration(const std::filesystem::path& intri, const std::filesystem::path& extri) {
+  cv::FileStorage in = open_storage(intri), ex = open_storage(extri);
+  const std::vector<std::string> names = storage_names(in, intri);
+  std::vector<Camera> out;
+  for (const auto& name : names) {
+    Camera c;
+    c.name = name;
+    const std::string where = fmt::format("{} and {}: camera '{}'", intri.string(), extri.string(), name);
+    const cv::Mat K = read_mat(in, "K_" + name, intri);
+    if (K.rows != 3 || K.cols != 3)
+      throw Error(fmt::format("{}: camera '{}' needs 'K_{}', a 3x3 matrix", intri.string(), name, name));
+    c.fx = K.at<double>(0, 0);
+    c.fy = K.at<double>(1, 1);
+    c.cx = K.at<double>(0, 2);
+    c.cy = K.at<double>(1, 2);
+    c.skew = c.fx != 0 ? K.at<double>(0, 1) / c.fx : 0;
+    const cv::Mat D = read_mat(in, "dist_" + name, intri);
+    const int n = static_cast<int>(D.total());
+    if (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14)
+      throw Error(fmt::format("{}: camera '{}': 'dist_{}' must hold 4, 5, 8, 12 or 14 numbers, it holds {}",
+                              intri.string(), name, name, n));
+    for (int i = 0; i < n; ++i) c.kc[static_cast<std::size_t>(i)] = D.at<double>(i);
+    try {
+      if (!in["W_" + name].empty()) c.width = static_cast<int>(in["W_" + name]);
+      if (!in["H_" + name].empty()) c.height = static_cast<int>(in["H_" + name]);
+    } catch (const cv::Exception& e) {
+      throw Error(fmt::format("{}: camera '{}': W_/H_: {}", intri.string(), name, e.msg));
+    }
+    const cv::Mat Rot = read_mat(ex, "Rot_" + name, extri), Rv = read_mat(ex, "R_" + name, extri);
+    if (Rot.rows == 3 && Rot.cols == 3) {
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) c.R(i, j) = Rot.at<double>(i, j);
+    } else if (Rv.total() == 3) {
+      const Eigen::Vector3d om(Rv.at<double>(0), Rv.at<double>(1), Rv.at<double>(2));
+      const double a = om.norm();
+      c.R = a > 0 ? Eigen::AngleAxisd(a, om / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    } else {
+      throw Error(fmt::format("{}: camera '{}' needs 'Rot_{}' (3x3) or 'R_{}' (a Rodrigues vector)", extri.string(),
+                              name, name, name));
+    }
+    const cv::Mat T = read_mat(ex, "T_" + name, extri);
+    if (T.total() != 3)
+      throw Error(fmt::format("{}: camera '{}' needs 'T_{}', 3 numbers in metres", extri.string(), name, name));
+    c.T = Eigen::Vector3d(T.at<double>(0), T.at<double>(1), T.at<double>(2));
+    c.validate(where);
+    out.push_back(std::move(c));
+  }
+  return out;
 }
 
 Camera read_camera(const std::filesystem::path& file, double cal_unit_scale) {

@@ -186,6 +186,70 @@ TEST_CASE("Calib.toml with anipose's fisheye cameras and OpenCV's 8-term model, 
   }
 }
 
+namespace {
+
+std::string cv_matrix(int rows, int cols, const std::vector<double>& v) {
+  std::string data;
+  for (std::size_t i = 0; i < v.size(); ++i) data += fmt::format("{}{:.17g}", i ? ", " : "", v[i]);
+  return fmt::format("!!opencv-matrix\n   rows: {}\n   cols: {}\n   dt: d\n   data: [ {} ]\n", rows, cols, data);
+}
+
+}  // namespace
+
+TEST_CASE("EasyMocap intri.yml + extri.yml: either file finds the other; projections by hand") {
+  const auto d = test::scratch_dir("calib-easymocap");
+  // As EasyMocap's write_intri / write_extri lay them out (cv2.FileStorage): names as a list,
+  // then per camera K_, dist_ (1x5) and R_ (Rodrigues, 3x1), Rot_ (3x3), T_ (3x1, metres).
+  const double a = 0.3;  // camera "02" is turned by 0.3 rad about y
+  std::string intri = "%YAML:1.0\n---\nnames:\n   - \"01\"\n   - \"02\"\n";
+  intri += "K_01: " + cv_matrix(3, 3, {1000, 0, 640, 0, 1010, 360, 0, 0, 1});
+  intri += "dist_01: " + cv_matrix(1, 5, {-0.1, 0.02, 0, 0, 0});
+  intri += "K_02: " + cv_matrix(3, 3, {800, 0, 600, 0, 800, 340, 0, 0, 1});
+  intri += "dist_02: " + cv_matrix(1, 5, {0, 0, 0, 0, 0});
+  std::string extri = "%YAML:1.0\n---\nnames:\n   - \"01\"\n   - \"02\"\n";
+  extri += "R_01: " + cv_matrix(3, 1, {0, 0, 0});
+  extri += "Rot_01: " + cv_matrix(3, 3, {1, 0, 0, 0, 1, 0, 0, 0, 1});
+  extri += "T_01: " + cv_matrix(3, 1, {0.1, -0.2, 3});
+  extri += "R_02: " + cv_matrix(3, 1, {0, a, 0});
+  extri += "T_02: " + cv_matrix(3, 1, {0, 0, 4});
+  put(d / "intri.yml", intri);
+  put(d / "extri.yml", extri);
+  REQUIRE(is_rig_calibration(d / "intri.yml"));
+  REQUIRE(is_rig_calibration(d / "extri.yml"));
+  for (const char* which : {"intri.yml", "extri.yml"}) {
+    const auto cams = read_rig_calibration(d / which);
+    REQUIRE(cams.size() == 2);
+    CHECK(cams[0].name == "01");
+    // (0.2, 0.1, 1) -> camera 01: (0.3, -0.1, 4), x = 0.075, y = -0.025, k1 = -0.1, k2 = 0.02.
+    const double x = 0.075, y = -0.025, r2 = x * x + y * y, rad = 1 - 0.1 * r2 + 0.02 * r2 * r2;
+    const Eigen::Vector2d p = cams[0].project({0.2, 0.1, 1});
+    CHECK(p.x() == doctest::Approx(1000 * x * rad + 640).epsilon(1e-12));
+    CHECK(p.y() == doctest::Approx(1010 * y * rad + 360).epsilon(1e-12));
+    // (1, 0, 0) -> camera 02: R_y(0.3) (1, 0, 0) + (0, 0, 4) = (cos a, 0, 4 - sin a).
+    const Eigen::Vector2d q = cams[1].project({1, 0, 0});
+    CHECK(q.x() == doctest::Approx(800 * std::cos(a) / (4 - std::sin(a)) + 600).epsilon(1e-12));
+    CHECK(q.y() == doctest::Approx(340).epsilon(1e-12));
+  }
+  // A dataset camera names the pair by either file and picks its camera by name.
+  CHECK(read_rig_camera(d / "intri.yml", "02").fx == 800);
+  // Errors name the file and the camera.
+  std::string no_k = intri;
+  no_k.replace(no_k.find("K_02"), 4, "K_2x");
+  const auto bad = test::scratch_dir("calib-easymocap-bad");
+  put(bad / "intri.yml", no_k);
+  put(bad / "extri.yml", extri);
+  CHECK_THROWS_WITH_AS(read_rig_calibration(bad / "intri.yml"), doctest::Contains("camera '02' needs 'K_02'"), Error);
+  const auto alone = test::scratch_dir("calib-easymocap-alone");
+  put(alone / "intri.yml", intri);
+  CHECK_THROWS_WITH_AS(read_rig_calibration(alone / "intri.yml"), doctest::Contains("EasyMocap partner"), Error);
+  std::string no_t = extri;
+  no_t.replace(no_t.find("T_02"), 4, "X_02");
+  const auto bad_t = test::scratch_dir("calib-easymocap-bad-t");
+  put(bad_t / "intri.yml", intri);
+  put(bad_t / "extri.yml", no_t);
+  CHECK_THROWS_WITH_AS(read_rig_calibration(bad_t / "extri.yml"), doctest::Contains("needs 'T_02'"), Error);
+}
+
 TEST_CASE("rig calibration files: each error names the file, the camera and what is wrong") {
   const auto d = test::scratch_dir("calib-errors");
   const std::string good_cam =

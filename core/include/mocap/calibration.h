@@ -10,6 +10,10 @@
 //     (3x3, pixels), distortions (OpenCV's 4, 5, 8, 12 or 14 terms, or with fisheye = true
 //     cv::fisheye's 4), rotation (a Rodrigues vector) and translation (metres), world to
 //     camera; [metadata] is ignored.
+//   - EasyMocap's intri.yml + extri.yml (OpenCV FileStorage): names (the cameras), and per
+//     camera K_<name> (3x3), dist_<name> (OpenCV's terms), optionally W_<name>, H_<name>; and
+//     in extri.yml Rot_<name> (3x3) or R_<name> (Rodrigues) and T_<name> (metres), world to
+//     camera. Either file may be named; the other is found beside it (intri <-> extri).
 // Each is recognised by its content, whatever the file is called.
 #pragma once
 
@@ -30,6 +34,9 @@ std::vector<Camera> read_rig_calibration(const std::filesystem::path& file);
 
 /// The camera called `name` in the file; an error lists the names it has when none matches.
 Camera read_rig_camera(const std::filesystem::path& file, const std::string& name);
+
+/// EasyMocap's pair of files (see above), cameras in the order of intri.yml's names.
+std::vector<Camera> read_easymocap_calibration(const std::filesystem::path& intri, const std::filesystem::path& extri);
 
 /// Writes the cameras as a Pose2Sim Calib.toml (atomically): [cam_1], [cam_2], ...
 void write_pose2sim_calibration(const std::vector<Camera>& cameras, const std::filesystem::path& file);
