@@ -170,7 +170,9 @@ Camera model_camera(int terms, bool fisheye) {
 }  // namespace
 
 TEST_CASE("OpenCV's 8-, 12- and 14-term models and cv::fisheye: projectPoints agrees, rays round-trip") {
-  for (const auto& [terms, fisheye] : {std::pair{8, false}, {12, false}, {14, false}, {4, true}}) {
+  for (const auto& model : {std::pair{8, false}, {12, false}, {14, false}, {4, true}}) {
+    const int terms = model.first;
+    const bool fisheye = model.second;
     CAPTURE(terms);
     CAPTURE(fisheye);
     Camera c = model_camera(terms, fisheye);
@@ -213,7 +215,9 @@ TEST_CASE("OpenCV's 8-, 12- and 14-term models and cv::fisheye: projectPoints ag
 
 TEST_CASE("OpenCV FileStorage: 8, 12 and 14 terms and fisheye written and read back; wrong counts refused") {
   const auto dir = mocap::test::scratch_dir("opencv-models");
-  for (const auto& [terms, fisheye] : {std::pair{8, false}, {12, false}, {14, false}, {4, true}}) {
+  for (const auto& model : {std::pair{8, false}, {12, false}, {14, false}, {4, true}}) {
+    const int terms = model.first;
+    const bool fisheye = model.second;
     CAPTURE(terms);
     const Camera c = model_camera(terms, fisheye);
     const auto file = dir / fmt::format("cam{}{}.yml", terms, fisheye ? "f" : "");
