@@ -236,16 +236,13 @@ void check_yaml_subset(const std::filesystem::path& file) {
   if (in_data) throw Error(fmt::format("{}: a matrix's data list is not closed with ']'", file.string()));
 }
 
-}  // namespace
-
-Camera read_opencv_camera(const std::filesystem::path& file) {
+// Opens an OpenCV FileStorage file; YAML only after check_yaml_subset().
+cv::FileStorage open_storage(const std::filesystem::path& file) {
   if (!std::filesystem::exists(file))
     throw Error(fmt::format("{}: cannot open the calibration file (missing)", file.string()));
-  {
-    std::string ext = file.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
-    if (ext == ".yml" || ext == ".yaml") check_yaml_subset(file);
-  }
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  if (ext == ".yml" || ext == ".yaml") check_yaml_subset(file);
   cv::FileStorage fs;
   try {
     if (!fs.open(file.string(), cv::FileStorage::READ))
@@ -257,6 +254,22 @@ Camera read_opencv_camera(const std::filesystem::path& file) {
   } catch (const std::exception& e) {  // OpenCV's parser lets some errors out as std::length_error (found by fuzzing)
     throw Error(fmt::format("{}: not a valid OpenCV calibration file ({})", file.string(), e.what()));
   }
+  return fs;
+}
+
+// fx, fy, cx, cy and skew from a 3x3 camera matrix.
+void set_intrinsics(Camera& c, const cv::Mat& K) {
+  c.fx = K.at<double>(0, 0);
+  c.fy = K.at<double>(1, 1);
+  c.cx = K.at<double>(0, 2);
+  c.cy = K.at<double>(1, 2);
+  c.skew = c.fx != 0 ? K.at<double>(0, 1) / c.fx : 0;
+}
+
+}  // namespace
+
+Camera read_opencv_camera(const std::filesystem::path& file) {
+  cv::FileStorage fs = open_storage(file);
   Camera c;
   c.name = file.stem().string();
   try {
@@ -268,11 +281,7 @@ Camera read_opencv_camera(const std::filesystem::path& file) {
   cv::Mat K = read_mat(fs, "camera_matrix", file);
   if (K.rows != 3 || K.cols != 3)
     throw Error(fmt::format("{}: key 'camera_matrix' must be a 3x3 matrix", file.string()));
-  c.fx = K.at<double>(0, 0);
-  c.fy = K.at<double>(1, 1);
-  c.cx = K.at<double>(0, 2);
-  c.cy = K.at<double>(1, 2);
-  c.skew = c.fx != 0 ? K.at<double>(0, 1) / c.fx : 0;
+  set_intrinsics(c, K);
   cv::Mat D = read_mat(fs, "distortion_coefficients", file);
   std::string model;
   try {
@@ -351,24 +360,6 @@ void write_opencv_camera(const Camera& c, const std::filesystem::path& file) {
 
 namespace {
 
-cv::FileStorage open_storage(const std::filesystem::path& file) {
-  if (!std::filesystem::exists(file))
-    throw Error(fmt::format("{}: cannot open the calibration file (missing)", file.string()));
-  check_yaml_subset(file);
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(file.string(), cv::FileStorage::READ))
-      throw Error(fmt::format("{}: cannot open the calibration file (unreadable)", file.string()));
-  } catch (const cv::Exception& e) {
-    throw Error(fmt::format("{}: not a valid OpenCV calibration file: {}", file.string(), e.msg));
-  } catch (const Error&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw Error(fmt::format("{}: not a valid OpenCV calibration file ({})", file.string(), e.what()));
-  }
-  return fs;
-}
-
 std::vector<std::string> storage_names(const cv::FileStorage& fs, const std::filesystem::path& file) {
   std::vector<std::string> names;
   const cv::FileNode n = fs["names"];
@@ -395,11 +386,7 @@ std::vector<Camera> read_easymocap_calibration(const std::filesystem::path& intr
     const cv::Mat K = read_mat(in, "K_" + name, intri);
     if (K.rows != 3 || K.cols != 3)
       throw Error(fmt::format("{}: camera '{}' needs 'K_{}', a 3x3 matrix", intri.string(), name, name));
-    c.fx = K.at<double>(0, 0);
-    c.fy = K.at<double>(1, 1);
-    c.cx = K.at<double>(0, 2);
-    c.cy = K.at<double>(1, 2);
-    c.skew = c.fx != 0 ? K.at<double>(0, 1) / c.fx : 0;
+    set_intrinsics(c, K);
     const cv::Mat D = read_mat(in, "dist_" + name, intri);
     const int n = static_cast<int>(D.total());
     if (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14)
