@@ -5,6 +5,10 @@
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 
 namespace mocap::carve {
 
@@ -19,6 +23,8 @@ SegmentationOptions SegmentationOptions::from_config(const Config& t) {
   o.min_blob_area = int(t.get_in_range("min_blob_area", std::int64_t(o.min_blob_area), 0, 1000000));
   o.clip_samples = int(t.get_in_range("clip_samples", std::int64_t(o.clip_samples), 3, 1000));
   o.clip_threshold = t.get_in_range("clip_threshold", o.clip_threshold, 1.0, 254.0);
+  o.clip_low_threshold = t.get_in_range("clip_low_threshold", o.clip_low_threshold, 1.0, 254.0);
+  o.fill_holes = int(t.get_in_range("fill_holes", std::int64_t(o.fill_holes), 0, 100000000));
   return o;
 }
 
@@ -29,6 +35,10 @@ void SegmentationOptions::validate() const {
     throw Error("segmentation: learning_rate must be -1 (automatic) or lie in [0, 1]");
   if (open_radius < 0 || close_radius < 0 || min_blob_area < 0)
     throw Error("segmentation: radii and areas must be >= 0");
+  if (!(clip_low_threshold <= clip_threshold))
+    throw Error(fmt::format("segmentation: clip_low_threshold ({}) must not exceed clip_threshold ({})",
+                            clip_low_threshold, clip_threshold));
+  if (fill_holes < 0) throw Error("segmentation: fill_holes must be >= 0");
 }
 
 Segmenter::Segmenter(SegmentationOptions options) : options_(options) {
@@ -51,27 +61,126 @@ void Segmenter::train_from_clip(const std::vector<cv::Mat>& samples) {
   size_ = median_.size();
 }
 
-cv::Mat median_image(const std::vector<cv::Mat>& images) {
+namespace {
+
+cv::Mat median_grey(const std::vector<cv::Mat>& images) {
   const cv::Size size = images.front().size();
-  for (const auto& m : images)
-    if (m.size() != size || m.type() != CV_8UC1) throw Error("segmentation: clip frames differ in size or type");
   cv::Mat out(size, CV_8UC1);
   const std::size_t n = images.size();
-  std::vector<const std::uint8_t*> rows(n);
-  for (int y = 0; y < size.height; ++y) {
-    for (std::size_t k = 0; k < n; ++k) rows[k] = images[k].ptr<std::uint8_t>(y);
-    std::uint8_t* o = out.ptr<std::uint8_t>(y);
-    for (int x = 0; x < size.width; ++x) {
-      // A histogram of 256 bins is cheaper than sorting for the few dozen samples here.
-      int hist[256] = {};
-      for (std::size_t k = 0; k < n; ++k) ++hist[rows[k][x]];
-      const int half = int((n - 1) / 2) + 1;
-      int v = 0, seen = hist[0];
-      while (seen < half) seen += hist[++v];
-      o[x] = std::uint8_t(v);
+  const std::size_t lower_middle = (n - 1) / 2;
+  tbb::parallel_for(tbb::blocked_range<int>(0, size.height), [&](const tbb::blocked_range<int>& r) {
+    std::vector<const std::uint8_t*> rows(n);
+    std::vector<std::uint8_t> v(n);
+    for (int y = r.begin(); y < r.end(); ++y) {
+      for (std::size_t k = 0; k < n; ++k) rows[k] = images[k].ptr<std::uint8_t>(y);
+      std::uint8_t* o = out.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) {
+        for (std::size_t k = 0; k < n; ++k) v[k] = rows[k][x];
+        std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(lower_middle), v.end());
+        o[x] = v[lower_middle];
+      }
     }
+  });
+  return out;
+}
+
+}  // namespace
+
+cv::Mat median_image(const std::vector<cv::Mat>& images) {
+  if (images.empty()) throw Error("segmentation: no frames to take the median of");
+  const cv::Size size = images.front().size();
+  const int type = images.front().type();
+  if (type != CV_8UC1 && type != CV_8UC3) throw Error("segmentation: clip frames must be 8-bit grey or colour");
+  for (const auto& m : images)
+    if (m.size() != size || m.type() != type) throw Error("segmentation: clip frames differ in size or type");
+  if (type == CV_8UC1) return median_grey(images);
+  std::vector<cv::Mat> channel[3];
+  for (const auto& m : images) {
+    std::vector<cv::Mat> split;
+    cv::split(m, split);
+    for (int c = 0; c < 3; ++c) channel[c].push_back(std::move(split[std::size_t(c)]));
+  }
+  std::vector<cv::Mat> med;
+  for (auto& c : channel) med.push_back(median_grey(c));
+  cv::Mat out;
+  cv::merge(med, out);
+  return out;
+}
+
+cv::Mat clip_foreground(const cv::Mat& image, const cv::Mat& background, const SegmentationOptions& o) {
+  if (image.size() != background.size() || image.type() != background.type())
+    throw Error(fmt::format("segmentation: image is {}x{} with {} channel(s), the clip's background {}x{} with {}",
+                            image.cols, image.rows, image.channels(), background.cols, background.rows,
+                            background.channels()));
+  const int ch = image.channels();
+  // The largest channel difference, then 2: a seed (strong difference), 1: foreground if
+  // connected to a seed, 0: background.
+  cv::Mat diff, d;
+  cv::absdiff(image, background, diff);
+  if (ch == 1) d = diff;
+  else {
+    std::vector<cv::Mat> c;
+    cv::split(diff, c);
+    cv::max(c[0], c[1], d);
+    cv::max(d, c[2], d);
+  }
+  cv::Mat level = (d > o.clip_low_threshold) / 255 + (d > o.clip_threshold) / 255;
+  if (ch == 3 && o.suppress_shadows)
+    for (int y = 0; y < image.rows; ++y) {
+      const std::uint8_t* a = image.ptr<std::uint8_t>(y);
+      const std::uint8_t* b = background.ptr<std::uint8_t>(y);
+      std::uint8_t* l = level.ptr<std::uint8_t>(y);
+      for (int x = 0; x < image.cols; ++x) {
+        if (!l[x]) continue;
+        // A shadow: the background darkened, its chromaticity kept.
+        const std::uint8_t* p = a + 3 * x;
+        const std::uint8_t* q = b + 3 * x;
+        const double sa = double(p[0]) + p[1] + p[2] + 1.0, sb = double(q[0]) + q[1] + q[2] + 1.0;
+        const double ratio = sa / sb;
+        if (!(ratio > 0.45 && ratio < 0.95)) continue;
+        double chroma = 0;
+        for (int c = 0; c < 3; ++c) chroma = std::max(chroma, std::abs(p[c] / sa - q[c] / sb));
+        if (chroma < 0.02) l[x] = 0;
+      }
+    }
+  cv::Mat labels;
+  const int n = cv::connectedComponents(level > 0, labels, 8, CV_32S);
+  std::vector<std::uint8_t> seeded(std::size_t(n), 0);
+  for (int y = 0; y < image.rows; ++y) {
+    const std::uint8_t* l = level.ptr<std::uint8_t>(y);
+    const int* lab = labels.ptr<int>(y);
+    for (int x = 0; x < image.cols; ++x)
+      if (l[x] == 2) seeded[std::size_t(lab[x])] = 1;
+  }
+  seeded[0] = 0;
+  cv::Mat out(image.size(), CV_8UC1);
+  for (int y = 0; y < image.rows; ++y) {
+    const int* lab = labels.ptr<int>(y);
+    std::uint8_t* m = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < image.cols; ++x) m[x] = seeded[std::size_t(lab[x])] ? 255 : 0;
   }
   return out;
+}
+
+cv::Mat fill_small_holes(const cv::Mat& mask, int max_area) {
+  cv::Mat m = mask != 0;
+  if (max_area <= 0) return m;
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(m == 0, labels, stats, centroids, 4, CV_32S);
+  std::vector<std::uint8_t> fill(std::size_t(n), 0);
+  for (int l = 1; l < n; ++l) {
+    const int x = stats.at<int>(l, cv::CC_STAT_LEFT), y = stats.at<int>(l, cv::CC_STAT_TOP);
+    const int w = stats.at<int>(l, cv::CC_STAT_WIDTH), h = stats.at<int>(l, cv::CC_STAT_HEIGHT);
+    const bool border = x == 0 || y == 0 || x + w == m.cols || y + h == m.rows;
+    fill[std::size_t(l)] = !border && stats.at<int>(l, cv::CC_STAT_AREA) < max_area;
+  }
+  for (int y = 0; y < m.rows; ++y) {
+    const int* lab = labels.ptr<int>(y);
+    std::uint8_t* p = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < m.cols; ++x)
+      if (fill[std::size_t(lab[x])]) p[x] = 255;
+  }
+  return m;
 }
 
 cv::Mat Segmenter::apply(const cv::Mat& image) {
@@ -79,11 +188,8 @@ cv::Mat Segmenter::apply(const cv::Mat& image) {
   if (image.size() != size_)
     throw Error(fmt::format("segmentation: image is {}x{}, the background model {}x{}", image.cols, image.rows,
                             size_.width, size_.height));
-  if (!median_.empty()) {
-    cv::Mat diff;
-    cv::absdiff(image, median_, diff);
-    return clean_mask(diff > options_.clip_threshold, options_);
-  }
+  if (!median_.empty())
+    return fill_small_holes(clean_mask(clip_foreground(image, median_, options_), options_), options_.fill_holes);
   cv::Mat raw;
   model_->apply(image, raw, options_.learning_rate);
   // MOG2 writes 255 for foreground and 127 for shadow.
@@ -102,8 +208,16 @@ cv::Mat clean_mask(const cv::Mat& mask, const SegmentationOptions& o) {
   if (o.min_blob_area > 0) {
     cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(m, labels, stats, centroids, 8, CV_32S);
-    for (int l = 1; l < n; ++l)
-      if (stats.at<int>(l, cv::CC_STAT_AREA) < o.min_blob_area) m.setTo(0, labels == l);
+    std::vector<std::uint8_t> drop(std::size_t(n), 0);
+    bool any = false;
+    for (int l = 1; l < n; ++l) any |= drop[std::size_t(l)] = stats.at<int>(l, cv::CC_STAT_AREA) < o.min_blob_area;
+    if (any)
+      for (int y = 0; y < m.rows; ++y) {
+        const int* lab = labels.ptr<int>(y);
+        std::uint8_t* p = m.ptr<std::uint8_t>(y);
+        for (int x = 0; x < m.cols; ++x)
+          if (drop[std::size_t(lab[x])]) p[x] = 0;
+      }
   }
   return m;
 }

@@ -60,8 +60,10 @@ void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
   tbb::parallel_for(std::size_t(0), n, [&](std::size_t c) {
     const auto& dc = ds_.cameras[c];
     try {
+      // A camera segmented against its clip's median is read in colour (docs/carving.md).
+      const bool colour = segmented_from_clip(dc);
       if (videos_[c]) {
-        in.images[c] = videos_[c]->read(dc.frame_offset + f);
+        in.images[c] = videos_[c]->read(dc.frame_offset + f, colour);
         return;
       }
       const auto path = dc.masks ? ds_.mask_path(int(c), f) : ds_.image_path(int(c), f);
@@ -71,7 +73,7 @@ void DatasetFrames::read(int f, FrameInput& in, Logger& log) {
         return;
       }
       if (dc.masks) in.masks[c] = read_mask(path, dc.camera.width, dc.camera.height);
-      else in.images[c] = read_image(path, dc.camera.width, dc.camera.height);
+      else in.images[c] = read_image(path, dc.camera.width, dc.camera.height, colour);
     } catch (const Error& e) {
       warnings[c] = fmt::format("frame {}: {}; camera {} sits this frame out", f, e.what(), dc.camera.name);
       in.masks[c].release();
@@ -91,11 +93,13 @@ cv::Mat dataset_image(const Dataset& ds, int camera, int frame) {
 
 namespace {
 
-// Camera c's frame f from its video or image files (grey), for the background model of a clip
-// without plates; empty when it has neither at f.
+// Camera c's frame f from its video or image files (colour), for the background model of a
+// clip without plates; empty when it has neither at f.
 cv::Mat clip_image(const Dataset& ds, int camera, int frame, VideoReader* video) {
-  if (video) return video->read(ds.cameras[std::size_t(camera)].frame_offset + frame);
-  return dataset_image(ds, camera, frame);
+  const auto& dc = ds.cameras[std::size_t(camera)];
+  if (video) return video->read(dc.frame_offset + frame, true);
+  if (!dc.images || !std::filesystem::exists(ds.image_path(camera, frame))) return {};
+  return read_image(ds.image_path(camera, frame), dc.camera.width, dc.camera.height, true);
 }
 
 // 255 where the capture volume's box projects in camera c (the convex hull of a lattice of

@@ -68,6 +68,10 @@ std::string RunMetrics::to_json() const {
     j["silhouette_iou"] = named(silhouette_iou, r4);
     j["mean_silhouette_iou"] = r4(*mean_silhouette_iou);
   }
+  if (mean_hull_iou) {
+    j["hull_iou"] = named(hull_iou, r4);
+    j["mean_hull_iou"] = r4(*mean_hull_iou);
+  }
   j["filter_steps"] = filter_steps;
   j["seconds_per_step"] = round_to(seconds_per_step, 6);
   j["evaluations_per_step"] = evaluations_per_step;
@@ -124,6 +128,8 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
       m.frame_angle_error_deg = j["frame_angle_error_deg"].get<std::vector<double>>();
     if (j.contains("silhouette_iou")) m.silhouette_iou = named_from(j["silhouette_iou"]);
     m.mean_silhouette_iou = opt("mean_silhouette_iou");
+    if (j.contains("hull_iou")) m.hull_iou = named_from(j["hull_iou"]);
+    m.mean_hull_iou = opt("mean_hull_iou");
     m.filter_steps = count_or("filter_steps", std::numeric_limits<std::int64_t>::max());
     m.seconds_per_step = j.value("seconds_per_step", 0.0);
     m.evaluations_per_step = count_or("evaluations_per_step", std::numeric_limits<std::int64_t>::max());

@@ -104,7 +104,11 @@ std::string Session::summary(const PipelineResult& r) const {
       s += fmt::format(", mean joint-angle error {:.2f} deg (sd {:.2f})", *m.mean_angle_error_deg,
                        m.std_angle_error_deg.value_or(0));
     if (m.mean_joint_error_mm) s += "\n";
-    if (m.mean_silhouette_iou) s += fmt::format("silhouette IoU with the masks {:.3f}\n", *m.mean_silhouette_iou);
+    if (m.mean_silhouette_iou) {
+      s += fmt::format("silhouette IoU with the masks {:.3f}", *m.mean_silhouette_iou);
+      if (m.mean_hull_iou) s += fmt::format(" (the carved hull's {:.3f})", *m.mean_hull_iou);
+      s += "\n";
+    }
   }
   return s;
 }

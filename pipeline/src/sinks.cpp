@@ -1,6 +1,7 @@
 #include "mocap/pipeline/sinks.h"
 
 #include "mocap/bvh.h"
+#include "mocap/carve/reprojection.h"
 #include "mocap/error.h"
 #include "mocap/pipeline/gltf_writer.h"
 #include "mocap/pipeline/outputs.h"
@@ -32,10 +33,11 @@ std::pair<double, double> mean_sd(const std::vector<double>& v) {
 // Camera k's picture at the frame, in colour to draw on: its image (read with the frame or from
 // the dataset), else its mask dimmed; empty when it has neither.
 cv::Mat colour_picture(const FrameInput& in, const Dataset& ds, std::size_t k) {
-  cv::Mat grey = !in.images[k].empty() ? in.images[k] : dataset_image(ds, int(k), in.frame);
-  if (grey.empty() && !in.masks[k].empty()) grey = in.masks[k] / 2;
+  cv::Mat image = !in.images[k].empty() ? in.images[k] : dataset_image(ds, int(k), in.frame);
+  if (image.empty() && !in.masks[k].empty()) image = in.masks[k] / 2;
   cv::Mat colour;
-  if (!grey.empty()) cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
+  if (image.channels() == 3) colour = image.clone();
+  else if (!image.empty()) cv::cvtColor(image, colour, cv::COLOR_GRAY2BGR);
   return colour;
 }
 
@@ -81,6 +83,8 @@ class OverlaySink final : public Sink {
     renderer_ = std::make_unique<SubjectRenderer>(c.cameras, o);
     iou_sum_.assign(c.cameras.size(), 0.0);
     iou_n_.assign(c.cameras.size(), 0);
+    hull_sum_.assign(c.cameras.size(), 0.0);
+    hull_n_.assign(c.cameras.size(), 0);
   }
   void frame(const FrameRecord& r) override {
     if (every_ <= 0 || r.frame % every_ != 0) return;
@@ -96,10 +100,13 @@ class OverlaySink final : public Sink {
       cv::findContours(model.clone(), outline, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
       cv::drawContours(colour, outline, -1, {40, 220, 40}, 1, cv::LINE_AA);
       if (!mask.empty()) {
-        const double both = cv::countNonZero(model & mask), either = cv::countNonZero(model | mask);
-        if (either > 0) {
-          iou_sum_[k] += both / either;
+        if (const auto iou = carve::mask_iou(model, mask)) {
+          iou_sum_[k] += *iou;
           ++iou_n_[k];
+        }
+        if (const auto iou = carve::mask_iou(carve::hull_silhouette(r.grid, c.cameras[k]), mask)) {
+          hull_sum_[k] += *iou;
+          ++hull_n_[k];
         }
       }
       write_overlay(c.out / "overlays" / fmt::format("{:05d}_{}.png", r.frame, c.cameras[k].name), colour, c.cameras[k],
@@ -109,14 +116,16 @@ class OverlaySink final : public Sink {
   void finish(RunSummary& s) override {
     for (std::size_t k = 0; k < iou_n_.size(); ++k)
       if (iou_n_[k] > 0) s.silhouette_iou.emplace_back(ctx_->cameras[k].name, iou_sum_[k] / iou_n_[k]);
+    for (std::size_t k = 0; k < hull_n_.size(); ++k)
+      if (hull_n_[k] > 0) s.hull_iou.emplace_back(ctx_->cameras[k].name, hull_sum_[k] / hull_n_[k]);
   }
 
  private:
   std::optional<RunContext> ctx_;
   int every_ = 0;
   std::unique_ptr<SubjectRenderer> renderer_;
-  std::vector<double> iou_sum_;
-  std::vector<int> iou_n_;
+  std::vector<double> iou_sum_, hull_sum_;
+  std::vector<int> iou_n_, hull_n_;
 };
 
 // What carving worked from: each camera's mask, and the carved hull (every occupied voxel's
@@ -221,6 +230,12 @@ class MetricsSink final : public Sink {
       double sum = 0;
       for (const auto& [name, v] : s.silhouette_iou) sum += v;
       m.mean_silhouette_iou = sum / double(s.silhouette_iou.size());
+    }
+    m.hull_iou = s.hull_iou;
+    if (!s.hull_iou.empty()) {
+      double sum = 0;
+      for (const auto& [name, v] : s.hull_iou) sum += v;
+      m.mean_hull_iou = sum / double(s.hull_iou.size());
     }
     // The filter steps alone (initialisation aside): what a step costs, and how much of it the
     // likelihood (posing and scoring) takes; the rest is the tracker's own work.

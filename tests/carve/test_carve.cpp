@@ -7,6 +7,7 @@
 #include "mocap/carve/components.h"
 #include "mocap/carve/mesh.h"
 #include "mocap/carve/reference.h"
+#include "mocap/carve/reprojection.h"
 #include "mocap/carve/segmentation.h"
 #include "mocap/error.h"
 #include "mocap/rng.h"
@@ -365,4 +366,146 @@ TEST_CASE("segmentation: MOG2 finds a person against a noisy background and drop
   CHECK(inter / uni > 0.9);
   CHECK(cv::countNonZero(m(cv::Rect(180, 170, 60, 30))) < 60);
   CHECK_THROWS_AS(seg.apply(cv::Mat::zeros(10, 10, CV_8U)), Error);
+}
+
+TEST_CASE("the hull's reprojection: the pixels whose rays meet an occupied voxel, up to the boundary pixels") {
+  // Blobs of voxels (three overlapping balls and a stray voxel) and two cameras, one with
+  // distortion; the reference casts every pixel's ray against every occupied voxel's cube.
+  VoxelGrid g = VoxelGrid::covering({-0.5, -0.5, 0.0}, {0.5, 0.5, 1.0}, 0.05);
+  const std::vector<std::pair<Eigen::Vector3d, double>> balls = {
+      {{0.0, 0.0, 0.5}, 0.25}, {{0.2, 0.1, 0.7}, 0.15}, {{-0.2, -0.1, 0.3}, 0.12}};
+  for (int z = 0; z < g.nz(); ++z)
+    for (int y = 0; y < g.ny(); ++y)
+      for (int x = 0; x < g.nx(); ++x)
+        for (const auto& [c, r] : balls)
+          if ((g.centre(x, y, z) - c).norm() <= r) g.set(x, y, z);
+  g.set(1, 1, 18);
+  Camera a = look_at("a", {2.5, -1.0, 1.2}, {0, 0, 0.5}, 500, 400, 360);
+  Camera b = look_at("b", {-0.8, 2.6, 0.4}, {0, 0, 0.5}, 420, 360, 400);
+  b.kc[0] = -0.12;
+  b.kc[1] = 0.03;
+  const double h = g.voxel_size() / 2;
+  std::vector<Eigen::Vector3d> centres;
+  for (int z = 0; z < g.nz(); ++z)
+    for (int y = 0; y < g.ny(); ++y)
+      for (int x = 0; x < g.nx(); ++x)
+        if (g.get(x, y, z)) centres.push_back(g.centre(x, y, z));
+  for (const Camera& cam : {a, b}) {
+    CAPTURE(cam.name);
+    const cv::Mat fast = hull_silhouette(g, cam);
+    REQUIRE(fast.size() == cv::Size(cam.width, cam.height));
+    cv::Mat ref(cam.height, cam.width, CV_8U, cv::Scalar(0));
+    for (int v = 0; v < cam.height; ++v)
+      for (int u = 0; u < cam.width; ++u) {
+        const Ray ray = cam.pixel_ray({double(u), double(v)});
+        bool hit = false;
+        for (std::size_t i = 0; i < centres.size() && !hit; ++i)
+          hit = ray_hits_box(ray.origin, ray.direction, centres[i] - Eigen::Vector3d::Constant(h),
+                             centres[i] + Eigen::Vector3d::Constant(h));
+        if (hit) ref.at<std::uint8_t>(v, u) = 255;
+      }
+    const auto iou = mask_iou(fast, ref);
+    REQUIRE(iou.has_value());
+    // A mismatch may only sit on the reference's boundary (a pixel with a neighbour of the other value).
+    cv::Mat dil, ero;
+    cv::dilate(ref, dil, cv::Mat());
+    cv::erode(ref, ero, cv::Mat());
+    const cv::Mat boundary = dil != ero;
+    const cv::Mat wrong = fast != ref;
+    const int off_boundary = cv::countNonZero(wrong & ~boundary);
+    MESSAGE(cam.name << ": IoU " << *iou << ", " << cv::countNonZero(ref) << " hull pixels, "
+                     << cv::countNonZero(fast & ~ref) << " extra, " << cv::countNonZero(ref & ~fast) << " missing, "
+                     << off_boundary << " of them off the boundary");
+    CHECK(*iou > 0.995);
+    CHECK(off_boundary == 0);
+  }
+  CHECK_FALSE(mask_iou(cv::Mat::zeros(4, 4, CV_8U), cv::Mat::zeros(4, 4, CV_8U)).has_value());
+  CHECK(*mask_iou(cv::Mat(4, 4, CV_8U, cv::Scalar(255)), cv::Mat::zeros(4, 4, CV_8U)) == 0.0);
+  CHECK_THROWS_AS(mask_iou(cv::Mat::zeros(4, 4, CV_8U), cv::Mat::zeros(5, 4, CV_8U)), Error);
+}
+
+TEST_CASE("segmentation without plates: the clip's colour median, hysteresis, shadows and holes") {
+  // A textured colour room; a person who walks across it (so every pixel shows the room in most
+  // frames) and whose colour differs from the room in hue only (the same grey level), with a
+  // faint arm joined to the body, a small hole, and a shadow cast beside her; and a faint blob
+  // on its own.
+  Rng rng(3, 0, 0, 0);
+  const int W = 320, H = 240;
+  auto room = [&](int u, int v) {
+    const double t = 100 + 40 * std::sin(u * 0.05) * std::cos(v * 0.07);
+    return cv::Vec3d(t, t + 10, t - 10);  // B, G, R
+  };
+  struct Scene {
+    cv::Mat image, truth;
+  };
+  auto frame = [&](int left, bool extras) {
+    Scene s{cv::Mat(H, W, CV_8UC3), cv::Mat::zeros(H, W, CV_8U)};
+    for (int v = 0; v < H; ++v)
+      for (int u = 0; u < W; ++u) {
+        cv::Vec3d c = room(u, v);
+        const bool body = u >= left && u < left + 40 && v >= 50 && v < 200 &&
+                          !(u >= left + 15 && u < left + 24 && v >= 100 && v < 109);
+        const bool arm = extras && u >= left + 40 && u < left + 80 && v >= 80 && v < 90;
+        if (body) {
+          const double g = 0.299 * c[2] + 0.587 * c[1] + 0.114 * c[0];  // keep the grey level, change the hue
+          c = cv::Vec3d(g + 45, g - 20, g + 5);
+        } else if (arm) {
+          c += cv::Vec3d(16, -16, 16);  // under the strong threshold, over the weak one
+        } else if (extras && u >= 200 && u < 240 && v >= 180 && v < 220) {
+          c *= 0.6;  // a shadow: the room darkened
+        } else if (extras && u >= 280 && u < 300 && v >= 20 && v < 40) {
+          c += cv::Vec3d(16, -16, 16);  // faint, and touching no seed
+        }
+        for (int k = 0; k < 3; ++k)
+          s.image.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<std::uint8_t>(c[k] + 2 * rng.normal());
+        if (body || arm) s.truth.at<std::uint8_t>(v, u) = 255;
+      }
+    return s;
+  };
+  std::vector<cv::Mat> clip, grey_clip;
+  for (int i = 0; i < 15; ++i) {
+    clip.push_back(frame(10 + 20 * i, false).image);
+    cv::Mat g;
+    cv::cvtColor(clip.back(), g, cv::COLOR_BGR2GRAY);
+    grey_clip.push_back(g);
+  }
+  const Scene test = frame(120, true);
+  SegmentationOptions o;
+  o.fill_holes = 200;
+  Segmenter seg(o);
+  seg.train_from_clip(clip);
+  REQUIRE(seg.clip_background().type() == CV_8UC3);
+  const cv::Mat m = seg.apply(test.image);
+  const double iou = *mask_iou(m, test.truth);
+  const int shadow = cv::countNonZero(m(cv::Rect(200, 180, 40, 40)));
+  const int lone = cv::countNonZero(m(cv::Rect(280, 20, 20, 20)));
+  const int arm = cv::countNonZero(m(cv::Rect(160, 80, 40, 10)));
+  const int hole = cv::countNonZero(m(cv::Rect(135, 100, 9, 9)));
+  MESSAGE("colour: IoU " << iou << ", shadow " << shadow << ", lone blob " << lone << ", arm " << arm << "/400, hole "
+                         << hole << "/81");
+  CHECK(iou > 0.95);
+  CHECK(shadow < 40);
+  CHECK(lone == 0);
+  CHECK(arm > 360);
+  CHECK(hole == 81);
+  // The hole stays open when it is larger than fill_holes; the shadow shows when not suppressed.
+  o.fill_holes = 50;
+  o.suppress_shadows = false;
+  Segmenter plain(o);
+  plain.train_from_clip(clip);
+  const cv::Mat p = plain.apply(test.image);
+  CHECK(cv::countNonZero(p(cv::Rect(135, 100, 9, 9))) < 40);  // the closing rounds its corners
+  CHECK(cv::countNonZero(p(cv::Rect(200, 180, 40, 40))) > 1500);
+  // Grey frames lose a person who differs from the room in hue alone.
+  Segmenter grey(SegmentationOptions{});
+  grey.train_from_clip(grey_clip);
+  cv::Mat g;
+  cv::cvtColor(test.image, g, cv::COLOR_BGR2GRAY);
+  const double grey_iou = *mask_iou(grey.apply(g), test.truth);
+  MESSAGE("grey: IoU " << grey_iou);
+  CHECK(grey_iou < 0.5);
+  // A colour image against a grey background is refused.
+  CHECK_THROWS_AS(grey.apply(test.image), Error);
+  o.clip_low_threshold = 30;
+  CHECK_THROWS_AS(o.validate(), Error);
 }

@@ -25,8 +25,10 @@ struct SegmentationOptions {
   int close_radius = 3;          // pixels: fills small holes
   int min_blob_area = 50;        // pixels: smaller foreground components are dropped
   // Footage without background plates: the background is the clip's per-pixel median.
-  int clip_samples = 25;         // frames sampled evenly across the clip for the median
-  double clip_threshold = 25.0;  // grey levels from the median that count as foreground
+  int clip_samples = 25;             // frames sampled evenly across the clip for the median
+  double clip_threshold = 25.0;      // levels from the median (the largest channel's) that seed foreground
+  double clip_low_threshold = 12.0;  // levels that count as foreground where connected to a seed
+  int fill_holes = 2000;             // pixels: background holes smaller than this inside the person are filled
   /// From a [segmentation] table.
   static SegmentationOptions from_config(const Config& table);
   void validate() const;
@@ -37,9 +39,14 @@ class Segmenter {
   explicit Segmenter(SegmentationOptions options = {});
   /// Learns the background from frames without the person (the dataset's background frames).
   void train(const std::vector<cv::Mat>& background);
-  /// For footage without background plates: the background is the per-pixel median of frames
-  /// sampled across the clip (the person moves, the room does not), and a pixel is foreground
-  /// where it differs from it by more than clip_threshold. Replaces the mixture model.
+  /// For footage without background plates: the background is the per-pixel (per-channel)
+  /// median of frames sampled across the clip (the person moves, the room does not). Grey or
+  /// colour frames; apply() then takes the same kind. A pixel is foreground where its largest
+  /// channel difference from the median exceeds clip_threshold, or exceeds clip_low_threshold
+  /// and is connected to such a pixel (hysteresis). With suppress_shadows, a colour pixel that
+  /// is the median darkened (0.45 to 0.95 of its brightness, the same chromaticity) is
+  /// background. Background holes under fill_holes pixels inside foreground are filled.
+  /// Replaces the mixture model.
   void train_from_clip(const std::vector<cv::Mat>& samples);
   /// The median background of train_from_clip (empty before).
   const cv::Mat& clip_background() const { return median_; }
@@ -50,12 +57,21 @@ class Segmenter {
  private:
   SegmentationOptions options_;
   cv::Ptr<cv::BackgroundSubtractorMOG2> model_;
-  cv::Mat median_;  // CV_8U: the clip's median background, when trained from the clip
+  cv::Mat median_;  // CV_8UC1 or CV_8UC3: the clip's median background, when trained from the clip
   cv::Size size_;
 };
 
-/// The per-pixel median of equally sized 8-bit grey images (the lower middle for an even count).
+/// The per-pixel median of equally sized 8-bit images, grey or colour (each channel on its own;
+/// the lower middle for an even count).
 cv::Mat median_image(const std::vector<cv::Mat>& images);
+
+/// The clip-median foreground of `image` against `background` (both CV_8UC1 or both CV_8UC3),
+/// before clean-up: hysteresis on the largest channel difference, colour shadows removed.
+cv::Mat clip_foreground(const cv::Mat& image, const cv::Mat& background, const SegmentationOptions& options);
+
+/// Fills the holes (background components not touching the image border) smaller than
+/// `max_area` pixels of a 0/255 mask.
+cv::Mat fill_small_holes(const cv::Mat& mask, int max_area);
 
 /// The morphological clean-up alone (open, close, drop small blobs) of a 0/255 mask.
 cv::Mat clean_mask(const cv::Mat& mask, const SegmentationOptions& options);

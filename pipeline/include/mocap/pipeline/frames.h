@@ -20,13 +20,17 @@ cv::Mat read_image(const std::filesystem::path& file, int width = 0, int height 
 /// A mask file: any non-zero pixel is foreground; returned as 0/255.
 cv::Mat read_mask(const std::filesystem::path& file, int width = 0, int height = 0);
 
+/// Whether a camera's masks come from its clip's median (it has neither masks nor background
+/// plates); its images are then read in colour.
+inline bool segmented_from_clip(const DatasetCamera& camera) { return !camera.masks && camera.background.empty(); }
+
 /// Camera c's image at frame f (grey), or an empty Mat when the dataset has none there.
 cv::Mat dataset_image(const Dataset& dataset, int camera, int frame);
 
 /// What every camera saw at one frame. A camera with neither image nor mask sits the frame out.
 struct FrameInput {
   int frame = 0;
-  std::vector<cv::Mat> images;  // per camera: CV_8U grey, or empty
+  std::vector<cv::Mat> images;  // per camera: CV_8U grey (colour where segmented_from_clip), or empty
   std::vector<cv::Mat> masks;   // per camera: CV_8U 0/255, or empty (the segmentation fills it)
 };
 

@@ -26,6 +26,10 @@ struct RunMetrics {
   // The model's silhouette against each camera's mask, on the frames with overlays.
   std::vector<std::pair<std::string, double>> silhouette_iou;
   std::optional<double> mean_silhouette_iou;
+  // The carved hull's reprojection against the same masks on the same frames: how far the
+  // masks agree with each other (a ceiling on what the model can reach).
+  std::vector<std::pair<std::string, double>> hull_iou;
+  std::optional<double> mean_hull_iou;
   // The filter steps alone.
   std::int64_t filter_steps = 0, evaluations_per_step = 0;
   double seconds_per_step = 0, tracker_evaluations_per_s = 0, likelihood_share_of_steps = 0;

@@ -50,6 +50,8 @@ struct RunSummary {
   double step_seconds = 0, step_likelihood_seconds = 0;
   /// The model's silhouette against each camera's mask (the overlay sink fills it).
   std::vector<std::pair<std::string, double>> silhouette_iou;
+  /// The carved hull's reprojection against each camera's mask, on the same frames.
+  std::vector<std::pair<std::string, double>> hull_iou;
   /// The one speed of a run: frames per second over the whole frame loop (decoding,
   /// segmentation, carving, tracking and the sinks' per-frame work).
   double frames_per_second() const { return frames / std::max(total, 1e-9); }
@@ -69,7 +71,7 @@ class Sink {
 /// poses.csv, joints.csv, motion.bvh, joints.trc, motion.glb and angles.png.
 std::unique_ptr<Sink> make_trajectory_sink();
 /// Overlays of the model on each camera's image every [output] overlay_every frames, and the
-/// model's silhouette IoU with the masks on those frames.
+/// model's silhouette IoU with the masks on those frames, beside the carved hull's.
 std::unique_ptr<Sink> make_overlay_sink();
 /// [output] diagnostics_every: each camera's mask, and the carved hull over its image.
 std::unique_ptr<Sink> make_diagnostics_sink();
