@@ -268,7 +268,44 @@ void set_intrinsics(Camera& c, const cv::Mat& K) {
 
 }  // namespace
 
-Camera read_opencv_camera(const std::filesystem::path& file) {
+namespace {
+
+// The pose keys of an OpenCV FileStorage: R (3x3) or rvec (3, Rodrigues), and T or tvec (3),
+// times translation_unit_m. With `required` false, a file with none of them leaves `c` alone
+// and returns false.
+bool read_opencv_pose(cv::FileStorage& fs, const std::filesystem::path& file, Camera& c, bool required) {
+  cv::Mat R = read_mat(fs, "R", file);
+  cv::Mat rvec = read_mat(fs, "rvec", file);
+  cv::Mat T = read_mat(fs, "T", file);
+  if (T.empty()) T = read_mat(fs, "tvec", file);
+  if (!required && R.empty() && rvec.empty() && T.empty()) return false;
+  if (R.rows == 3 && R.cols == 3) {
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) c.R(i, j) = R.at<double>(i, j);
+  } else if (rvec.total() == 3) {
+    Eigen::Vector3d om(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
+    const double a = om.norm();
+    c.R = a > 0 ? Eigen::AngleAxisd(a, om / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+  } else {
+    throw Error(fmt::format("{}: needs 'R' (3x3) or 'rvec' (3 numbers){}", file.string(),
+                            required ? "" : ", and 'T' or 'tvec' (3 numbers)"));
+  }
+  if (T.total() != 3) throw Error(fmt::format("{}: key 'T' (or 'tvec') must hold 3 numbers", file.string()));
+  double unit = 1.0;
+  try {
+    if (!fs["translation_unit_m"].empty()) unit = static_cast<double>(fs["translation_unit_m"]);
+  } catch (const cv::Exception& e) {
+    throw Error(fmt::format("{}: translation_unit_m: {}", file.string(), e.msg));
+  }
+  if (!(unit > 0) || !std::isfinite(unit))
+    throw Error(fmt::format("{}: translation_unit_m must be a positive number", file.string()));
+  c.T = Eigen::Vector3d(T.at<double>(0), T.at<double>(1), T.at<double>(2)) * unit;
+  return true;
+}
+
+}  // namespace
+
+Camera read_opencv_camera(const std::filesystem::path& file, const std::filesystem::path& extrinsics) {
   cv::FileStorage fs = open_storage(file);
   Camera c;
   c.name = file.stem().string();
@@ -309,22 +346,16 @@ Camera read_opencv_camera(const std::filesystem::path& file) {
                       file.string(), n));
     for (int i = 0; i < n; ++i) c.kc[static_cast<std::size_t>(i)] = D.at<double>(i);
   }
-  cv::Mat R = read_mat(fs, "R", file);
-  cv::Mat rvec = read_mat(fs, "rvec", file);
-  if (R.rows == 3 && R.cols == 3) {
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) c.R(i, j) = R.at<double>(i, j);
-  } else if (rvec.total() == 3) {
-    Eigen::Vector3d om(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
-    const double a = om.norm();
-    c.R = a > 0 ? Eigen::AngleAxisd(a, om / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+  if (extrinsics.empty()) {
+    read_opencv_pose(fs, file, c, true);
   } else {
-    throw Error(fmt::format("{}: needs 'R' (3x3) or 'rvec' (3 numbers)", file.string()));
+    // calibrateCamera's intrinsics, the pose in its own file (solvePnP's rvec and tvec, ...).
+    if (read_opencv_pose(fs, file, c, false))
+      throw Error(fmt::format("{}: holds a pose (R or rvec, T) and the camera also names extrinsics {}: give one",
+                              file.string(), extrinsics.string()));
+    cv::FileStorage ext = open_storage(extrinsics);
+    read_opencv_pose(ext, extrinsics, c, true);
   }
-  cv::Mat T = read_mat(fs, "T", file);
-  if (T.total() != 3) throw Error(fmt::format("{}: key 'T' must hold 3 numbers", file.string()));
-  double unit = fs["translation_unit_m"].empty() ? 1.0 : static_cast<double>(fs["translation_unit_m"]);
-  c.T = Eigen::Vector3d(T.at<double>(0), T.at<double>(1), T.at<double>(2)) * unit;
   c.validate(file.string());
   return c;
 }

@@ -109,24 +109,39 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
   for (const auto& cc : cams) {
     DatasetCamera dc;
     const auto cal = cc.require_path("calibration");
-    try {
-      dc.calibration = cal;
-      dc.cal_unit_scale = cc.get_in_range("cal_unit_scale", 0.001, 1e-6, 1e3);
-      // A rig's calibration file (Qualisys, Pose2Sim): the camera of that name, or of
-      // calibration_camera where the names differ.
-      const std::string own = cc.get<std::string>("name", "");
-      dc.calibration_camera = cc.get<std::string>("calibration_camera", "");
-      if (is_rig_calibration(cal)) {
-        const std::string pick = dc.calibration_camera.empty() ? own : dc.calibration_camera;
-        if (pick.empty()) throw Error("a calibration of several cameras: give the camera a name or calibration_camera");
-        dc.camera = read_rig_camera(cal, pick);
-      } else {
-        if (!dc.calibration_camera.empty()) cc.fail("calibration_camera", "the calibration file holds one camera only");
-        dc.camera = read_camera(cal, dc.cal_unit_scale);
+    dc.calibration = cal;
+    dc.cal_unit_scale = cc.get_in_range("cal_unit_scale", 0.001, 1e-6, 1e3);
+    // A rig's calibration file (Qualisys, Pose2Sim): the camera of that name, or of
+    // calibration_camera where the names differ.
+    const std::string own = cc.get<std::string>("name", "");
+    dc.calibration_camera = cc.get<std::string>("calibration_camera", "");
+    if (cc.has("extrinsics")) {
+      // cv::calibrateCamera's intrinsics, and the camera's pose in a second file.
+      dc.extrinsics = cc.require_path("extrinsics");
+      if (!dc.calibration_camera.empty()) cc.fail("calibration_camera", "the calibration file holds one camera only");
+      bool rig = false;
+      try {
+        rig = is_rig_calibration(cal);
+        if (!rig) dc.camera = read_opencv_camera(cal, dc.extrinsics);
+      } catch (const Error& e) {
+        // The message names the file at fault, intrinsics or extrinsics.
+        cc.fail("extrinsics", e.what());
       }
-    } catch (const Error& e) {
-      cc.fail("calibration", e.what());
-    }
+      if (rig) cc.fail("extrinsics", "is for a single camera's OpenCV intrinsics file, not a rig's calibration");
+    } else try {
+        if (is_rig_calibration(cal)) {
+          const std::string pick = dc.calibration_camera.empty() ? own : dc.calibration_camera;
+          if (pick.empty())
+            throw Error("a calibration of several cameras: give the camera a name or calibration_camera");
+          dc.camera = read_rig_camera(cal, pick);
+        } else {
+          if (!dc.calibration_camera.empty())
+            cc.fail("calibration_camera", "the calibration file holds one camera only");
+          dc.camera = read_camera(cal, dc.cal_unit_scale);
+        }
+      } catch (const Error& e) {
+        cc.fail("calibration", e.what());
+      }
     dc.camera.name = cc.get<std::string>("name", cal.stem().string());
     dc.size_given = cc.has("width") || cc.has("height");
     const int w = int(cc.get_in_range("width", std::int64_t(dc.camera.width), 1, 100000));
@@ -243,6 +258,7 @@ void Dataset::save(const std::filesystem::path& to, const std::string& comment) 
                               c.camera.name));
     t += fmt::format("\n[[camera]]\nname = {}\ncalibration = {}\n", toml_string(c.camera.name), rel(c.calibration));
     if (!c.calibration_camera.empty()) t += fmt::format("calibration_camera = {}\n", toml_string(c.calibration_camera));
+    if (!c.extrinsics.empty()) t += fmt::format("extrinsics = {}\n", rel(c.extrinsics));
     if (c.cal_unit_scale != 0.001) t += fmt::format("cal_unit_scale = {}\n", toml_float(c.cal_unit_scale));
     if (c.size_given) t += fmt::format("width = {}\nheight = {}\n", c.camera.width, c.camera.height);
     if (c.masks) t += fmt::format("masks = {}\n", toml_string(*c.masks));

@@ -301,3 +301,80 @@ TEST_CASE("a dataset's cameras from one rig file, picked by name or calibration_
       "[[camera]]\nname = \"cam03\"\ncalibration = \"rig.qca.txt\"\nmasks = \"m/%d.png\"\n");
   CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("no camera 'cam03' in it (it has: cam01, cam02)"), Error);
 }
+
+TEST_CASE("cv::calibrateCamera's intrinsics file with the pose from cv::solvePnP in a second file") {
+  // What a user of OpenCV's calibration sample has: camera_matrix, distortion_coefficients and
+  // the image size (beside keys mocap does not read); then the camera's pose from solvePnP on
+  // known floor points, saved as rvec and tvec (millimetres, with translation_unit_m).
+  const auto d = test::scratch_dir("calib-intrinsics-extrinsics");
+  const cv::Matx33d K(1100, 0, 642.5, 0, 1095, 361.25, 0, 0, 1);
+  const cv::Mat D = (cv::Mat_<double>(1, 5) << -0.21, 0.07, 0.0012, -0.0007, -0.011);
+  const cv::Vec3d rvec_true(1.9, -0.4, 0.3), tvec_true(0.25, 0.6, 3.4);  // metres
+  std::vector<cv::Point3d> world;
+  for (int i = -2; i <= 2; ++i)
+    for (int j = -2; j <= 2; ++j) world.emplace_back(0.3 * i, 0.3 * j, 0.05 * ((i * j) % 3));
+  std::vector<cv::Point2d> seen;
+  cv::projectPoints(world, rvec_true, tvec_true, K, D, seen);
+  {
+    cv::FileStorage fs((d / "intrinsics.yml").string(), cv::FileStorage::WRITE);
+    fs << "calibration_time"
+       << "2026-12-17"
+       << "image_width" << 1280 << "image_height" << 720;
+    fs << "flags" << 0 << "camera_matrix" << cv::Mat(K) << "distortion_coefficients" << D;
+    fs << "avg_reprojection_error" << 0.21;
+  }
+  cv::Vec3d rvec, tvec;
+  REQUIRE(cv::solvePnP(world, seen, K, D, rvec, tvec, false, cv::SOLVEPNP_ITERATIVE));
+  {
+    cv::FileStorage fs((d / "pose.json").string(), cv::FileStorage::WRITE);
+    fs << "rvec" << cv::Mat(rvec) << "tvec" << cv::Mat(tvec * 1000.0) << "translation_unit_m" << 0.001;
+  }
+  put(d / "dataset.toml",
+      "name = \"pnp\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"c1\"\ncalibration = \"intrinsics.yml\"\nextrinsics = \"pose.json\"\nmasks = "
+      "\"m/%d.png\"\n");
+  const Dataset ds = Dataset::load(d);
+  REQUIRE(ds.cameras.size() == 1);
+  const Camera& c = ds.cameras[0].camera;
+  CHECK(c.width == 1280);
+  CHECK(c.height == 720);
+  double worst = 0;
+  for (std::size_t i = 0; i < world.size(); ++i) {
+    const Eigen::Vector2d px = c.project({world[i].x, world[i].y, world[i].z});
+    worst = std::max(worst, std::hypot(px.x() - seen[i].x, px.y() - seen[i].y));
+  }
+  MESSAGE("worst difference from the observed pixels: " << worst << " px");
+  CHECK(worst < 1e-4);
+  // save() keeps both files, and what it writes loads to the same camera.
+  ds.save(d / "copy");
+  CHECK(Dataset::load(d / "copy").cameras[0].camera.T.isApprox(c.T, 1e-12));
+  // The intrinsics alone: the message says what is missing and how to give it.
+  put(d / "dataset.toml",
+      "name = \"pnp\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"c1\"\ncalibration = \"intrinsics.yml\"\nmasks = \"m/%d.png\"\n");
+  CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("intrinsics.yml: needs 'R' (3x3) or 'rvec'"), Error);
+  // A pose in both files; an extrinsics file without T; one that is missing.
+  write_opencv_camera(c, d / "full.yml");
+  put(d / "dataset.toml",
+      "name = \"pnp\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"c1\"\ncalibration = \"full.yml\"\nextrinsics = \"pose.json\"\nmasks = \"m/%d.png\"\n");
+  CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("full.yml: holds a pose"), Error);
+  {
+    cv::FileStorage fs((d / "no-t.yml").string(), cv::FileStorage::WRITE);
+    fs << "rvec" << cv::Mat(rvec);
+  }
+  put(d / "dataset.toml",
+      "name = \"pnp\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"c1\"\ncalibration = \"intrinsics.yml\"\nextrinsics = \"no-t.yml\"\nmasks = \"m/%d.png\"\n");
+  CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("no-t.yml: key 'T' (or 'tvec') must hold 3"), Error);
+  put(d / "dataset.toml",
+      "name = \"pnp\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"c1\"\ncalibration = \"intrinsics.yml\"\nextrinsics = \"gone.yml\"\nmasks = \"m/%d.png\"\n");
+  CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("gone.yml"), Error);
+  put(d / "rig.qca.txt", qca(qca_camera("c1", std::array<double, 9>{1, 0, 0, 0, 1, 0, 0, 0, 1}.data(),
+                                        std::array<double, 3>{0, 0, 5000}.data(), 1000, 500, 400, 0)));
+  put(d / "dataset.toml",
+      "name = \"pnp\"\nframes = 1\n[volume]\nmin = [-1, -1, 0]\nmax = [1, 1, 2]\n"
+      "[[camera]]\nname = \"c1\"\ncalibration = \"rig.qca.txt\"\nextrinsics = \"pose.json\"\nmasks = \"m/%d.png\"\n");
+  CHECK_THROWS_WITH_AS(Dataset::load(d), doctest::Contains("not a rig's calibration"), Error);
+}

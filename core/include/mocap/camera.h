@@ -78,8 +78,10 @@ Camera read_bouguet_cal(const std::filesystem::path& file, double unit_scale = 0
 /// OpenCV FileStorage (.yml/.yaml/.json/.xml) with keys image_width, image_height,
 /// camera_matrix (3x3), distortion_coefficients (4, 5, 8, 12 or 14; 4 with
 /// distortion_model: fisheye or equidistant), and either R (3x3) or rvec (3), and T (3).
-/// T in metres unless `translation_unit_m` says otherwise.
-Camera read_opencv_camera(const std::filesystem::path& file);
+/// T (or tvec) in metres unless `translation_unit_m` says otherwise. With `extrinsics`, `file`
+/// holds the intrinsics alone (what cv::calibrateCamera's users save) and the pose keys (R or
+/// rvec, T or tvec, translation_unit_m) are read from that second FileStorage file instead.
+Camera read_opencv_camera(const std::filesystem::path& file, const std::filesystem::path& extrinsics = {});
 /// Writes the same keys atomically (temporary file, then rename).
 void write_opencv_camera(const Camera& camera, const std::filesystem::path& file);
 

@@ -20,6 +20,7 @@ struct DatasetCamera {
   Camera camera;
   std::filesystem::path calibration;           // the file the camera was read from
   std::string calibration_camera;              // its camera in a rig's calibration file, where not `name`
+  std::filesystem::path extrinsics;            // the pose's own file, when `calibration` holds intrinsics only
   double cal_unit_scale = 0.001;               // metres per length unit of a .cal calibration
   bool size_given = false;                     // the image size is stated beside the calibration (not in it)
   std::optional<std::string> images;           // printf-style pattern of image files ("images/C1/%04d.png")
