@@ -86,7 +86,9 @@ std::string Session::summary(const PipelineResult& r) const {
   const double total = std::max(t.total, 1e-9);
   auto pct = [&](double x) { return 100.0 * x / total; };
   std::string s = fmt::format(
-      "outputs   {}: poses.csv, joints.csv, joints.trc, motion.bvh, motion.glb, angles.png, metrics.json, overlays/ "
+      "outputs   {}: poses.csv, joints.csv, joints.trc, motion.bvh, motion.glb, angles.png, trajectory.png, "
+      "metrics.json, "
+      "overlays/ "
       "({} "
       "frames{})\n",
       r.out.string(), r.frames_done, r.interrupted ? ", interrupted" : "");

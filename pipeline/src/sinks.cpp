@@ -60,6 +60,11 @@ class TrajectorySink final : public Sink {
     std::optional<std::vector<Eigen::VectorXd>> truth;
     if (c.dataset.angles) truth = read_poses_csv(*c.dataset.angles, c.body, c.dataset.frames);
     write_angles_plot(c.out / "angles.png", c.body, poses_, truth ? &*truth : nullptr, fps);
+    std::vector<JointPositions> truth_joints;
+    if (truth)
+      for (const auto& p : *truth) truth_joints.push_back(c.body.joint_positions(p));
+    write_trajectory_plot(c.out / "trajectory.png", joints_, truth ? &truth_joints : nullptr, fps, c.dataset.volume_min,
+                          c.dataset.volume_max);
   }
 
  private:

@@ -49,6 +49,7 @@ TEST_CASE("swapping trackers is one argument; each writes poses, joints and metr
     keep.skip_tpose = false;
     CHECK(read_bvh(out / "motion.bvh", keep).frames() == kFrames);
     CHECK(!cv::imread((out / "angles.png").string()).empty());
+    CHECK(cv::imread((out / "trajectory.png").string()).size() == cv::Size(1200, 800));
     CHECK(!cv::imread((out / "overlays" / "00000_C1.png").string()).empty());
   }
 }
