@@ -2,8 +2,8 @@
 # Reproduces docs/RESULTS.md: renders the evaluation datasets from the CMU motion capture in
 # ../shared/data (mocap-synth: default rig and noise, 60 fps like HumanEva-I), runs
 # configs/eval/table1.toml (the paper's protocol) and configs/eval/velocity.toml (a variant)
-# with mocap-eval, fits the real bodytrack frame with each tracker, and writes the reports into
-# eval-out/. With --publish it also writes docs/RESULTS.md and its pictures in docs/results/.
+# with mocap-eval, fits the real bodytrack frame with each tracker, tracks the real Pose2Sim
+# videos (scripts/real_footage.sh), and writes the reports into eval-out/. With --publish it also writes docs/RESULTS.md and its pictures in docs/results/.
 #
 #   bash scripts/table1.sh [--publish]
 set -euo pipefail
@@ -32,6 +32,8 @@ for f in spf apf hsapf; do
   sed "s/^type = .*/type = \"$f\"/" "$root/configs/bodytrack/fit.toml" > "$out/bodytrack-$f.toml"
   "$bin/mocap-run" --config "$out/bodytrack-$f.toml" --dataset "$bodytrack" --out "$out/bodytrack/$f" > "$out/bodytrack-$f.log" 2>&1
 done
+# Real footage: the Pose2Sim videos, imported and tracked (its pictures are copied on --publish).
+bash "$root/scripts/real_footage.sh"
 seconds=$(( $(date +%s) - start ))
 echo "table1.sh: $seconds s in all"
 [ "${1:-}" = "--publish" ] || exit 0
@@ -59,6 +61,10 @@ for suite in table1 velocity; do
 done
 for p in "$out/alpha-sweep"/sweep_*.png; do cp "$p" "$pics/$(basename "$p")"; done
 for c in 1 2 3 4; do cp "$out/bodytrack/hsapf/overlays/00000_CAM$c.png" "$pics/bodytrack_hsapf_CAM$c.png"; done
+for f in 00000 00050; do
+  for c in 1 2 3 4; do cp "$out/pose2sim/run/overlays/${f}_cam0$c.png" "$pics/pose2sim_${f}_cam0$c.png"; done
+done
+cp "$out/pose2sim/run/trajectory.png" "$pics/pose2sim_trajectory.png"
 iou() { grep -o "\"$2\": [0-9.]*" "$out/bodytrack/$1/metrics.json" | head -1 | awk '{print $2}'; }
 cpu=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
 mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
@@ -128,6 +134,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   for c in 1 2 3 4; do echo "![CAM$c](results/bodytrack_hsapf_CAM$c.png)"; done
   echo
+  cat "$out/pose2sim/section.md"
   cat "$docs/results-discussion.md"
 } > "$docs/RESULTS.md.tmp"
 mv "$docs/RESULTS.md.tmp" "$docs/RESULTS.md"

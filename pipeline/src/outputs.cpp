@@ -160,7 +160,7 @@ void write_trajectory_plot(const std::filesystem::path& file, const std::vector<
 }
 
 void write_overlay(const std::filesystem::path& file, const cv::Mat& image, const Camera& cam, const BodyModel& body,
-                   const Eigen::VectorXd& pose) {
+                   const Eigen::VectorXd& pose, double scale) {
   cv::Mat img;
   if (image.channels() == 1) cv::cvtColor(image, img, cv::COLOR_GRAY2BGR);
   else img = image.clone();
@@ -174,6 +174,7 @@ void write_overlay(const std::filesystem::path& file, const cv::Mat& image, cons
   };
   for (const auto& b : bones) cv::line(img, px(b[0]), px(b[1]), {0, 200, 255}, 2, cv::LINE_AA);
   for (int k = 0; k < 15; ++k) cv::circle(img, px(k), 3, {0, 0, 255}, cv::FILLED, cv::LINE_AA);
+  if (scale > 0 && scale < 1) cv::resize(img, img, {}, scale, scale, cv::INTER_AREA);
   write_png(file, img);
 }
 

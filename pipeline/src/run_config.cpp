@@ -58,6 +58,7 @@ RunConfig interpret(Config file) {
 
   r.overlay_every = int(c.table("output").get_in_range("overlay_every", std::int64_t(r.overlay_every), 0, 1'000'000));
   r.diagnostics_every = int(c.table("output").get_in_range("diagnostics_every", std::int64_t(0), 0, 1'000'000));
+  r.overlay_scale = c.table("output").get_in_range("overlay_scale", r.overlay_scale, 0.05, 1.0);
   r.bvh_names =
       c.table("output").get_choice("bvh_names", "mocap", {"mocap", "cmu"}) == "cmu" ? BvhNames::Cmu : BvhNames::Mocap;
 

@@ -115,7 +115,7 @@ class OverlaySink final : public Sink {
         }
       }
       write_overlay(c.out / "overlays" / fmt::format("{:05d}_{}.png", r.frame, c.cameras[k].name), colour, c.cameras[k],
-                    c.body, r.estimate.pose);
+                    c.body, r.estimate.pose, c.config.overlay_scale);
     }
   }
   void finish(RunSummary& s) override {

@@ -26,8 +26,10 @@ using namespace mocap::test_run;
 TEST_CASE("swapping trackers is one argument; each writes poses, joints and metrics") {
   for (const char* f : {"spf", "apf", "hsapf"}) {
     const auto out = test::scratch_dir(std::string("run-out-") + f);
-    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --threads 2", dataset().string(), f, out.string())) ==
-            0);
+    // SPF's run keeps full-size overlays; the others are written at half size.
+    const std::string scale = std::string(f) == "spf" ? "" : " --set output.overlay_scale=0.5";
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --threads 2{}", dataset().string(), f, out.string(),
+                            scale)) == 0);
     const std::string m = slurp(out / "metrics.json");
     const double mu = json_number(m, "mean_joint_error_mm");
     MESSAGE(std::string(f) << ": mean joint error " << mu << " mm, mean angle error "
@@ -50,7 +52,10 @@ TEST_CASE("swapping trackers is one argument; each writes poses, joints and metr
     CHECK(read_bvh(out / "motion.bvh", keep).frames() == kFrames);
     CHECK(!cv::imread((out / "angles.png").string()).empty());
     CHECK(cv::imread((out / "trajectory.png").string()).size() == cv::Size(1200, 800));
-    CHECK(!cv::imread((out / "overlays" / "00000_C1.png").string()).empty());
+    const Camera c1 = Dataset::load(dataset()).cameras[0].camera;
+    const cv::Size full(c1.width, c1.height);
+    CHECK(cv::imread((out / "overlays" / "00000_C1.png").string()).size() ==
+          (scale.empty() ? full : cv::Size(full.width / 2, full.height / 2)));
   }
 }
 

@@ -25,9 +25,9 @@ void write_trajectory_plot(const std::filesystem::path& file, const std::vector<
                            const Eigen::Vector3d& volume_max);
 
 /// The estimated skeleton (the 15 joints and the bones between them) drawn over `image`
-/// (grey or colour) as `camera` sees it.
+/// (grey or colour) as `camera` sees it, the picture then resized by `scale` (0 < scale <= 1).
 void write_overlay(const std::filesystem::path& file, const cv::Mat& image, const Camera& camera, const BodyModel& body,
-                   const Eigen::VectorXd& pose);
+                   const Eigen::VectorXd& pose, double scale = 1.0);
 
 /// Encodes `image` as PNG and writes it atomically.
 void write_png(const std::filesystem::path& file, const cv::Mat& image);

@@ -32,6 +32,7 @@ struct RunConfig {
   carve::CarveOptions carve;                       // [carve]
   carve::SegmentationOptions segmentation;         // [segmentation]
   int overlay_every = 25;                          // [output] overlay_every (0: no overlays)
+  double overlay_scale = 1.0;                      // [output] overlay_scale: overlays resized by it (0.05 ..= 1)
   int diagnostics_every = 0;                       // [output] diagnostics_every: masks and the carved hull (0: none)
   BvhNames bvh_names = BvhNames::Mocap;            // [output] bvh_names: "mocap" or "cmu" (motion.bvh's joint names)
   double voxel_size = 0.02;                        // [demo] voxel_size

@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# Real footage end to end: the Pose2Sim demo (4 real videos, a Qualisys calibration, no
+# background plates) through mocap-import, then mocap-run with HS-APF on all 100 frames. Writes
+# eval-out/pose2sim/ (the dataset, the run, section.md: the "real footage" part of
+# docs/RESULTS.md, which scripts/table1.sh --publish puts in with the pictures).
+#
+#   bash scripts/real_footage.sh
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+shared="${MOCAP_SHARED_DATA:-$root/../shared/data}"
+p2s="$shared/mocap/pose2sim"
+bin="$root/build/bin"
+out="$root/eval-out/pose2sim"
+[ -x "$bin/mocap-run" ] || cmake --workflow --preset release
+[ -f "$p2s/Calib.qca.txt" ] || { echo "real_footage.sh: $p2s/Calib.qca.txt not found (the shared data folder)" >&2; exit 1; }
+mkdir -p "$out"
+"$bin/mocap-import" --calib "$p2s/Calib.qca.txt" --video "$p2s"/cam01.mp4 "$p2s"/cam02.mp4 "$p2s"/cam03.mp4 "$p2s"/cam04.mp4 \
+  --out "$out/dataset" --force > "$out/import.txt" 2>&1
+rm -rf "$out/run"
+"$bin/mocap-run" --dataset "$out/dataset" --filter hsapf --set carve.tolerance=1 --set output.overlay_every=10 \
+  --set output.overlay_scale=0.25 --out "$out/run" > "$out/run.log" 2>&1
+m="$out/run/metrics.json"
+num() { grep -o "\"$1\": [-0-9.e]*" "$m" | head -1 | awk '{print $2}'; }
+per_camera() {  # the per-camera values of a {"cam01": v, ...} block
+  sed -n "/\"$1\": {/,/}/p" "$m" | grep -o '"cam0[1-4]": [0-9.]*' | awk '{print $2}' | paste -sd'|' | sed 's/|/ | /g'
+}
+frames=$(num frames)
+decode=$(sed -n '/"seconds": {/,/}/p' "$m" | grep -o '"decode": [0-9.]*' | awk '{print $2}')
+fps=$(num fps_whole_run)
+{
+  echo "## Real footage: the Pose2Sim demo"
+  echo
+  echo "Four real videos (1080x1920 and 1088x1920, 60 fps, H.264 and VP9) of a person balancing on one"
+  echo "leg on a treadmill, with their Qualisys calibration and no background plates"
+  echo "(\`../shared/data/mocap/pose2sim\`, its PROVENANCE.md). Nothing is written by hand:"
+  echo
+  echo '```sh'
+  echo "P=../shared/data/mocap/pose2sim"
+  echo "build/bin/mocap-import --calib \$P/Calib.qca.txt --video \$P/cam01.mp4 \$P/cam02.mp4 \$P/cam03.mp4 \$P/cam04.mp4 --out pose2sim"
+  echo "build/bin/mocap-run --dataset pose2sim --filter hsapf --set carve.tolerance=1 --set output.overlay_every=10 --set output.overlay_scale=0.25"
+  echo '```'
+  echo
+  echo "What mocap-import found:"
+  echo
+  echo '```'
+  sed "s|$root/||g; s|$shared|../shared/data|g" "$out/import.txt"
+  echo '```'
+  echo
+  echo "Each camera is segmented against the per-channel median of 25 frames of its own clip"
+  echo "(docs/carving.md). On every 10th frame, metrics.json compares each camera's mask with the"
+  echo "tracked model's silhouette and with the carved hull's reprojection:"
+  echo
+  echo "| IoU with the masks | cam01 | cam02 | cam03 | cam04 | mean |"
+  echo "|---|---|---|---|---|---|"
+  echo "| tracked model | $(per_camera silhouette_iou) | $(num mean_silhouette_iou) |"
+  echo "| carved hull | $(per_camera hull_iou) | $(num mean_hull_iou) |"
+  echo
+  awk -v n="$frames" -v d="$decode" -v f="$fps" 'BEGIN {
+    t = n / f;
+    printf "Speed: %d frames in %.1f s, %.2f frames/s with decoding; decoding the 4 x %d frames took %.1f s, so %.2f frames/s without it.\n", n, t, f, n, d, n / (t - d) }'
+  echo
+  echo "The hull's low IoU says the masks disagree with one another, and the model cannot do much"
+  echo "better than they do. The clip's median holds whatever she keeps still for most of the 1.7 s:"
+  echo "her standing leg is missing from the masks, and where she leans away from where she stands"
+  echo "most of the time, the median's copy of her shows as a second, ghost figure."
+  echo
+  echo "The tracked skeleton (yellow) and the model's outline (green) at frames 0 and 50:"
+  echo
+  for f in 00000 00050; do
+    echo "$(for c in 1 2 3 4; do printf '![cam0%s frame %s](results/pose2sim_%s_cam0%s.png) ' "$c" "$((10#$f))" "$f" "$c"; done)"
+    echo
+  done
+  echo "The root's trajectory (\`trajectory.png\`; she stays on the treadmill, inside the orange volume):"
+  echo
+  echo "![root trajectory](results/pose2sim_trajectory.png)"
+  echo
+} > "$out/section.md.tmp"
+mv "$out/section.md.tmp" "$out/section.md"
+echo "real_footage.sh: wrote $out/section.md"
