@@ -23,9 +23,18 @@ start=$(date +%s)
   | tee "$out/synth-02_01.txt"
 "$bin/mocap-synth" --bvh "$cmu/49_04.bvh" --bvh-fps 120 --fps 60 --seed 2 --out "$root/eval-data/run-49_04" --force --quiet \
   | tee "$out/synth-49_04.txt"
+# The other CMU motions (walks of two more people, a run), for the suites of every motion.
+"$bin/mocap-synth" --bvh "$cmu/07_01.bvh" --bvh-fps 120 --fps 60 --seed 3 --out "$root/eval-data/walk-07_01" --force --quiet \
+  | tee "$out/synth-07_01.txt"
+"$bin/mocap-synth" --bvh "$cmu/35_01.bvh" --bvh-fps 120 --fps 60 --seed 4 --out "$root/eval-data/walk-35_01" --force --quiet \
+  | tee "$out/synth-35_01.txt"
+"$bin/mocap-synth" --bvh "$cmu/09_01.bvh" --bvh-fps 120 --fps 60 --seed 5 --out "$root/eval-data/run-09_01" --force --quiet \
+  | tee "$out/synth-09_01.txt"
 "$bin/mocap-eval" "$root/configs/eval/table1.toml" --out "$out/table1"
 "$bin/mocap-eval" "$root/configs/eval/velocity.toml" --out "$out/velocity"
 "$bin/mocap-eval" "$root/configs/eval/alpha-sweep.toml" --out "$out/alpha-sweep"
+"$bin/mocap-eval" "$root/configs/eval/motions.toml" --out "$out/motions"
+"$bin/mocap-eval" "$root/configs/eval/motion-models.toml" --out "$out/motion-models"
 
 # The real frame: automatic initialisation and a 40-step fit with each tracker.
 for f in spf apf hsapf; do
@@ -56,7 +65,7 @@ fi
 docs="$root/docs"
 pics="$docs/results"
 rm -rf "$pics" && mkdir -p "$pics"
-for suite in table1 velocity; do
+for suite in table1 velocity motions; do
   for p in "$out/$suite"/*.png; do cp "$p" "$pics/${suite}_$(basename "$p")"; done
 done
 for p in "$out/alpha-sweep"/sweep_*.png; do cp "$p" "$pics/$(basename "$p")"; done
@@ -83,6 +92,8 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1"
   echo "build/bin/mocap-eval configs/eval/velocity.toml --out eval-out/velocity"
   echo "build/bin/mocap-eval configs/eval/alpha-sweep.toml --out eval-out/alpha-sweep"
+  echo "build/bin/mocap-eval configs/eval/motions.toml --out eval-out/motions            # every motion, the defaults"
+  echo "build/bin/mocap-eval configs/eval/motion-models.toml --out eval-out/motion-models   # the motion models side by side"
   echo "mpirun -np 2 build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1-np2"
   echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
   echo '```'
@@ -90,7 +101,8 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "The datasets (mocap-synth's summaries):"
   echo
   echo '```'
-  cat "$out/synth-02_01.txt" "$out/synth-49_04.txt" | sed "s|$root/||g"  # no machine paths in the docs
+  cat "$out/synth-02_01.txt" "$out/synth-49_04.txt" "$out/synth-07_01.txt" "$out/synth-35_01.txt" "$out/synth-09_01.txt" \
+    | sed "s|$root/||g"  # no machine paths in the docs
   echo '```'
   echo
   echo "## Table 1: the paper's protocol"
@@ -100,6 +112,29 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "## A variant: the root's position predicted from its last displacement"
   echo
   sed -e '1d' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/velocity_\1)/' "$out/velocity/results.md"
+  echo
+  echo "## Every motion with the default settings"
+  echo
+  echo "The shipped defaults (\\`configs/eval/motions.toml\\`, the paper's budgets): the damped constant-velocity"
+  echo "motion model and the twist prior (docs/trackers.md), on every CMU motion in \\`../shared/data\\`. Each"
+  echo "dataset's body is its subject's, fitted to the BVH by mocap-synth."
+  echo
+  sed -e '1,/^## /{/^## /!d}' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/motions_\1)/' "$out/motions/results.md"
+  echo
+  echo "Summary, HS-APF:"
+  echo
+  echo "| motion | μ (mm) | μθ (deg) | worst frame (mm) | frames over 200 mm |"
+  echo "|---|---|---|---|---|"
+  awk '/^## /{ds=substr($0,4)} /^\| HS-APF \|/{split($0,a,"|"); mu[ds]=a[3]; mt[ds]=a[5]} /^\| worst frame \(mm\)/{split($0,a,"|"); w[ds]=a[5]} /^\| frames over 200 mm/{split($0,a,"|"); print "| " ds " |" mu[ds] "|" mt[ds] "|" w[ds] "|" a[5] "|"}' "$out/motions/results.md"
+  echo
+  echo "## The motion models side by side"
+  echo
+  echo "\\`configs/eval/motion-models.toml\\`, 3 seeds: each tracker with eq. 3's random walk (the paper's), the"
+  echo "root's velocity alone, the default (\\`velocity\\`), and the default without the twist prior. μ in mm, μθ in degrees:"
+  echo
+  awk -F'|' '/^## /{ds=substr($0,4); next} /^\| (SPF|APF|HS-APF) [a-z]/ && !/→/{v[$2 "|" ds]=$3 "/" $5; if (!(($2) in seen)) {seen[$2]=1; order[++n]=$2}; if (!(ds in dseen)) {dseen[ds]=1; dorder[++m]=ds}}
+    END {printf "| tracker |"; for (j=1;j<=m;j++) printf " %s |", dorder[j]; printf "\n|---|"; for (j=1;j<=m;j++) printf "---|"; printf "\n";
+         for (i=1;i<=n;i++) {printf "|%s|", order[i]; for (j=1;j<=m;j++) printf " %s |", v[order[i] "|" dorder[j]]; printf "\n"}}' "$out/motion-models/results.md" | sed 's/ ± [0-9.]*//g'
   echo
   echo "## HS-APF's alpha swept (eq. 6)"
   echo

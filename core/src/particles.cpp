@@ -104,27 +104,83 @@ void finish_frame(Estimate& e, double best_log_weight, const Eigen::MatrixXd& X,
   e.pose = estimate;
 }
 
-RootVelocity::RootVelocity(const BodyModel& body, bool on) : on_(on) {
-  if (body.link_count() > 0)
+MotionModel::MotionModel(const BodyModel& body, Kind kind, double damping)
+    : body_(&body), kind_(kind), damping_(damping) {
+  if (kind_ == Kind::RootVelocity && body.link_count() > 0) {
     for (const int d : body.links()[0].dofs)
       if (!body.dofs()[std::size_t(d)].rotational()) dofs_.push_back(d);
-  velocity_ = Eigen::VectorXd::Zero(Eigen::Index(dofs_.size()));
+    damping_ = 1.0;
+  } else if (kind_ == Kind::Velocity) {
+    for (int d = 0; d < body.dof_count(); ++d) dofs_.push_back(d);
+  }
+  velocity_ = Eigen::VectorXd::Zero(body.dof_count());
+  for (const auto& d : body.dofs()) twist_.push_back(d.name.ends_with("_twist"));
 }
 
-void RootVelocity::reset(const Eigen::VectorXd& pose) {
+MotionModel MotionModel::from_options(const BodyModel& body, const Config& o, Kind default_kind) {
+  Kind kind = default_kind;
+  if (o.has("motion")) {
+    const std::string m = o.require<std::string>("motion");
+    if (m == "random_walk") kind = Kind::RandomWalk;
+    else if (m == "root_velocity") kind = Kind::RootVelocity;
+    else if (m == "velocity") kind = Kind::Velocity;
+    else o.fail("motion", "'" + m + "' is not one of random_walk, root_velocity, velocity");
+  }
+  if (o.has("root_velocity")) {
+    const bool on = o.require<bool>("root_velocity");
+    if (o.has("motion") && on && kind != Kind::RootVelocity)
+      o.fail("root_velocity", "contradicts motion = \"" + std::string(name(kind)) + "\"");
+    if (on) kind = Kind::RootVelocity;
+    else if (!o.has("motion") && kind == Kind::RootVelocity) kind = Kind::RandomWalk;
+  }
+  const double damping = o.get_in_range("damping", kDefaultDamping, 0.0, 1.0);
+  MotionModel m(body, kind, damping);
+  m.set_twist_reversion(o.get_in_range("twist_reversion", kDefaultTwistReversion, 0.0, 1.0));
+  return m;
+}
+
+const char* MotionModel::name(Kind kind) {
+  switch (kind) {
+    case Kind::RandomWalk:
+      return "random_walk";
+    case Kind::RootVelocity:
+      return "root_velocity";
+    case Kind::Velocity:
+      return "velocity";
+  }
+  return "?";
+}
+
+void MotionModel::reset(const Eigen::VectorXd& pose) {
   last_ = pose;
   velocity_.setZero();
 }
 
-void RootVelocity::predict(Eigen::MatrixXd& particles) const {
-  if (!on_) return;
-  for (std::size_t k = 0; k < dofs_.size(); ++k) particles.row(dofs_[k]).array() += velocity_[Eigen::Index(k)];
+void MotionModel::predict(Eigen::MatrixXd& particles, const std::vector<int>* dofs) const {
+  auto one = [&](int d) {
+    if (velocity_[d] != 0) particles.row(d).array() += velocity_[d];
+    if (reversion_ > 0 && twist_[std::size_t(d)]) particles.row(d) *= 1.0 - reversion_;
+  };
+  if (dofs)
+    for (const int d : *dofs) one(d);
+  else
+    for (int d = 0; d < int(particles.rows()); ++d) one(d);
 }
 
-void RootVelocity::update(const Eigen::VectorXd& estimate, bool held) {
-  if (!on_) return;
-  for (std::size_t k = 0; k < dofs_.size(); ++k)
-    velocity_[Eigen::Index(k)] = held || last_.size() == 0 ? 0.0 : estimate[dofs_[k]] - last_[dofs_[k]];
+void MotionModel::update(const Eigen::VectorXd& estimate, bool held) {
+  if (dofs_.empty()) return;
+  for (const int d : dofs_) {
+    if (held || last_.size() == 0) {
+      velocity_[d] = 0;
+      continue;
+    }
+    const Dof& dof = body_->dofs()[std::size_t(d)];
+    double change = estimate[d] - last_[d];
+    if (dof.rotational()) change = std::remainder(change, 2 * std::numbers::pi);
+    // The root's position keeps its whole displacement (a body in flight keeps going); the
+    // angles, whose per-frame estimates are noisier, a damped share.
+    velocity_[d] = (dof.link == 0 && !dof.rotational() ? 1.0 : damping_) * change;
+  }
   last_ = estimate;
 }
 
@@ -211,7 +267,7 @@ Population::Population(const BodyModel& b, const Config& o, std::int64_t default
       seed(s),
       n(int(o.get_in_range("particles", default_n, 1, 10'000'000))),
       sigma(default_sigma(b) * o.get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
-      velocity(b, o.get<bool>("root_velocity", false)) {}
+      motion(MotionModel::from_options(b, o, kDefaultMotion)) {}
 
 void Population::reset(const Eigen::VectorXd& q, const char* who) {
   body.check_pose(q, std::string(who) + ": initial pose");
@@ -219,7 +275,7 @@ void Population::reset(const Eigen::VectorXd& q, const char* who) {
   X = initial_particles(body, estimate, n, sigma, seed);
   w = Eigen::VectorXd::Constant(n, 1.0 / n);
   recovery.reset();
-  velocity.reset(estimate);
+  motion.reset(estimate);
 }
 
 void Population::require_started() const {

@@ -146,6 +146,12 @@ Suite Suite::load(const std::filesystem::path& file) {
       t.fail("config", fmt::format("run config '{}' not found", st.config.string()));
     if (t.has("paper_mu")) st.paper_mu = t.get_in_range("paper_mu", 0.0, 0.0, 1e6);
     if (t.has("paper_mu_theta")) st.paper_mu_theta = t.get_in_range("paper_mu_theta", 0.0, 0.0, 1e6);
+    st.set = t.get<std::vector<std::string>>("set", {});
+    for (const auto& kv : st.set) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos || kv.substr(0, eq).find('.') == std::string::npos)
+        t.fail("set", fmt::format("'{}' is not section.key=value (e.g. \"filter.motion='velocity'\")", kv));
+    }
     for (const auto& o : s.trackers)
       if (slug(o.name) == slug(st.name)) t.fail("name", fmt::format("tracker '{}' is named twice", st.name));
     if (t.has("sweep")) {
@@ -199,6 +205,7 @@ RunOutcome read_run_metrics(const std::filesystem::path& file) {
   m.fps_whole = r.fps_whole_run;
   m.evaluations = double(r.evaluations_per_frame);
   for (const auto& [name, v] : r.per_joint_error_mm) m.per_joint.push_back(v);
+  m.per_dof = r.per_dof_error_deg;
   m.frame_error = r.frame_joint_error_mm;
   m.frame_angle_error = r.frame_angle_error_deg;
   if (!r.mean_joint_error_mm) {
@@ -250,6 +257,7 @@ int start_run(const Suite& s, const SuiteRun& r, const EvalOptions& o) {
                                    std::to_string(s.threads)};
   if (s.frames > 0) args.insert(args.end(), {"--frames", std::to_string(s.frames)});
   const SuiteTracker& t = s.trackers[std::size_t(r.tracker)];
+  for (const auto& kv : t.set) args.insert(args.end(), {"--set", kv});
   if (!t.sweep_key.empty()) args.insert(args.end(), {"--set", fmt::format("{}={}", t.sweep_key, t.sweep_value)});
   const auto log = r.dir / "run.log";
   posix_spawn_file_actions_t fa;
@@ -367,6 +375,12 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         ds);
     json_t ds_json = {{"name", ds}, {"trackers", json_t::array()}, {"reductions", json_t::array()}};
     std::vector<MeanSd> mus(s.trackers.size()), mts(s.trackers.size());
+    // Per tracker: the worst frame over its seeds, the frames over 200 mm (all seeds), and
+    // each joint angle's error (mean over seeds), for the table after the reductions.
+    std::vector<double> worst(s.trackers.size(), 0.0);
+    std::vector<int> over(s.trackers.size(), 0);
+    std::vector<std::string> dof_names;
+    std::vector<std::vector<double>> dof_err(s.trackers.size());
     std::vector<std::vector<double>> curves(s.trackers.size());
     std::vector<std::string> names;
     for (std::size_t t = 0; t < s.trackers.size(); ++t) {
@@ -392,11 +406,21 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         ev.push_back(m.evaluations);
         per_seed[std::to_string(runs[i].seed)] = rounded(m.mu, 3);
         for (std::size_t j = 0; j < 15 && j < m.per_joint.size(); ++j) joints[j] += m.per_joint[j];
+        for (const double e : m.frame_error) {
+          worst[t] = std::max(worst[t], e);
+          over[t] += e > 200.0;
+        }
+        if (dof_names.empty())
+          for (const auto& [name, v] : m.per_dof) dof_names.push_back(name);
+        if (dof_err[t].empty()) dof_err[t].assign(dof_names.size(), 0.0);
+        for (std::size_t k = 0; k < dof_names.size() && k < m.per_dof.size(); ++k)
+          if (m.per_dof[k].first == dof_names[k]) dof_err[t][k] += m.per_dof[k].second;
         if (curve.empty()) curve.assign(m.frame_error.size(), 0.0);
         for (std::size_t f = 0; f < curve.size() && f < m.frame_error.size(); ++f) curve[f] += m.frame_error[f];
       }
       for (auto& v : joints) v /= std::max(ok, 1);
       for (auto& v : curve) v /= std::max(ok, 1);
+      for (auto& v : dof_err[t]) v /= std::max(ok, 1);
       curves[t] = curve;
       names.push_back(s.trackers[t].name);
       mus[t] = mean_sd(mu);
@@ -441,6 +465,32 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         ds_json["reductions"].push_back(
             {{"from", A.name}, {"to", B.name}, {"mu", rounded(rm, 4)}, {"mu_theta", rounded(rt, 4)}});
       }
+    // Where the error is: the worst frame, and each joint angle (the DoFs that μθ averages).
+    md +=
+        "\nThe worst frame (the mean joint error of the worst frame of any seed), the frames over 200 mm (all "
+        "seeds), and each joint angle's error (deg, mean over seeds):\n\n| |";
+    for (const auto& t : s.trackers) md += fmt::format(" {} |", t.name);
+    md += "\n|---|";
+    for (std::size_t t = 0; t < s.trackers.size(); ++t) md += "---|";
+    md += "\n| worst frame (mm) |";
+    for (std::size_t t = 0; t < s.trackers.size(); ++t) md += fmt::format(" {:.0f} |", worst[t]);
+    md += "\n| frames over 200 mm |";
+    for (std::size_t t = 0; t < s.trackers.size(); ++t) md += fmt::format(" {} |", over[t]);
+    md += "\n";
+    for (std::size_t k = 0; k < dof_names.size(); ++k) {
+      md += fmt::format("| {} |", dof_names[k]);
+      for (std::size_t t = 0; t < s.trackers.size(); ++t)
+        md += k < dof_err[t].size() ? fmt::format(" {:.1f} |", dof_err[t][k]) : std::string(" - |");
+      md += "\n";
+    }
+    for (std::size_t t = 0; t < s.trackers.size(); ++t) {
+      json_t pd = json_t::object();
+      for (std::size_t k = 0; k < dof_names.size() && k < dof_err[t].size(); ++k)
+        pd[dof_names[k]] = rounded(dof_err[t][k], 3);
+      ds_json["trackers"][t]["per_dof_error_deg"] = pd;
+      ds_json["trackers"][t]["worst_frame_error_mm"] = rounded(worst[t], 3);
+      ds_json["trackers"][t]["frames_over_200_mm"] = over[t];
+    }
     json["datasets"].push_back(ds_json);
     // Sweeps: the error against the swept value.
     std::vector<std::string> groups;

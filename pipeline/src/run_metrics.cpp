@@ -56,6 +56,7 @@ std::string RunMetrics::to_json() const {
   if (mean_angle_error_deg) {
     j["mean_angle_error_deg"] = r3(*mean_angle_error_deg);
     j["std_angle_error_deg"] = r3(std_angle_error_deg.value_or(NAN));
+    if (!per_dof_error_deg.empty()) j["per_dof_error_deg"] = named(per_dof_error_deg, r3);
   }
   auto list = [](const std::vector<double>& v) {
     json a = json::array();
@@ -122,6 +123,7 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     m.mean_angle_error_deg = opt("mean_angle_error_deg");
     m.std_angle_error_deg = opt("std_angle_error_deg");
     if (j.contains("per_joint_error_mm")) m.per_joint_error_mm = named_from(j["per_joint_error_mm"]);
+    if (j.contains("per_dof_error_deg")) m.per_dof_error_deg = named_from(j["per_dof_error_deg"]);
     if (j.contains("frame_joint_error_mm"))
       m.frame_joint_error_mm = j["frame_joint_error_mm"].get<std::vector<double>>();
     if (j.contains("frame_angle_error_deg"))

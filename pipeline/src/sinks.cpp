@@ -182,6 +182,7 @@ class MetricsSink final : public Sink {
     if (c.dataset.joints) truth_joints_ = read_joints_csv(*c.dataset.joints, c.dataset.frames);
     if (c.dataset.angles) truth_angles_ = read_poses_csv(*c.dataset.angles, c.body, c.dataset.frames);
     per_joint_.assign(kJointCount, 0.0);
+    per_dof_.assign(std::size_t(c.body.dof_count()), 0.0);
   }
   void frame(const FrameRecord& r) override {
     const std::size_t f = std::size_t(r.frame);
@@ -201,7 +202,9 @@ class MetricsSink final : public Sink {
       for (int d = 0; d < body.dof_count(); ++d) {
         const Dof& dof = body.dofs()[std::size_t(d)];
         if (!dof.rotational() || dof.link == 0) continue;  // joint angles, not the root
-        m += wrapped_deg(r.estimate.pose[d] - (*truth_angles_)[f][d]);
+        const double e = wrapped_deg(r.estimate.pose[d] - (*truth_angles_)[f][d]);
+        per_dof_[std::size_t(d)] += e;
+        m += e;
         ++n;
       }
       angle_err_.push_back(m / std::max(n, 1));
@@ -228,6 +231,12 @@ class MetricsSink final : public Sink {
       const auto [mu, sd] = mean_sd(angle_err_);
       m.mean_angle_error_deg = mu;
       m.std_angle_error_deg = sd;
+      const BodyModel& body = ctx_->body;
+      for (int d = 0; d < body.dof_count(); ++d) {
+        const Dof& dof = body.dofs()[std::size_t(d)];
+        if (dof.rotational() && dof.link != 0)
+          m.per_dof_error_deg.emplace_back(dof.name, per_dof_[std::size_t(d)] / double(angle_err_.size()));
+      }
       m.frame_angle_error_deg = angle_err_;
     }
     m.silhouette_iou = s.silhouette_iou;
@@ -257,7 +266,7 @@ class MetricsSink final : public Sink {
   std::optional<RunContext> ctx_;
   std::optional<std::vector<JointPositions>> truth_joints_;
   std::optional<std::vector<Eigen::VectorXd>> truth_angles_;
-  std::vector<double> per_joint_, joint_err_, angle_err_;
+  std::vector<double> per_joint_, per_dof_, joint_err_, angle_err_;
 };
 
 }  // namespace

@@ -11,7 +11,10 @@
 //   layers      = 4      annealing layers per frame
 //   survival    = 0.5    target survival rate of each layer
 //   shrink      = 0.5    factor on the spread from one layer to the next
-//   root_velocity = false  predict the root's position from its last displacement (not the paper's)
+//   motion      = "root_velocity"  the motion model: the root's position predicted from its last
+//                                displacement; "random_walk" is the paper's eq. 3 (Table 1), and
+//                                "velocity" moves every DoF by damping x its last change
+//   damping     = 0.7    "velocity": the share of the last change predicted
 //   sigma_scale = 1.0    spread of the first layer, in units of half the largest expected motion
 //
 // If no particle overlaps the data, the filter says so, keeps its last estimate and widens
@@ -46,7 +49,7 @@ class AnnealedParticleFilter final : public Filter {
     for (int m = 0; m < layers_; ++m) {
       Rng rng(p_.seed, std::uint64_t(f.frame), rng_stage(RngStep::Resample, std::uint32_t(m)), 0);
       Eigen::MatrixXd Y = resampled(p_.X, p_.w, p_.n, rng);
-      if (m == 0) p_.velocity.predict(Y);
+      if (m == 0) p_.motion.predict(Y);
       propagate(Y, p_.sigma * (p_.recovery.factor() * std::pow(shrink_, m)), p_.body, p_.seed, std::uint64_t(f.frame),
                 rng_stage(RngStep::Propagate, std::uint32_t(m)));
       f.evaluator->evaluate(Y, -1, lw);
@@ -55,7 +58,7 @@ class AnnealedParticleFilter final : public Filter {
       e.evaluations += p_.n;
     }
     finish_frame(e, lw.maxCoeff(), p_.X, p_.w, p_.estimate, p_.recovery, p_.body);
-    p_.velocity.update(p_.estimate, e.degenerate);
+    p_.motion.update(p_.estimate, e.degenerate);
     return e;
   }
 

@@ -21,7 +21,11 @@
 // (survival and high_pairing were chosen on CMU 02_01 rendered at 60 fps, 3 seeds: survival
 // 0.5 / 0.3 / 0.2 gave 56 / 45 / 47 mm, and with high_pairing 0.95 instead of 0.8, 44 mm;
 // docs/RESULTS.md.)
-//   root_velocity = false           predict the root's position from its last displacement (not the paper's)
+//   motion = "root_velocity"        the motion model: the root's position predicted from its last
+//                                   displacement; "random_walk" is the paper's eq. 3 (Table 1), and
+//                                   "velocity" moves every DoF by damping x its last change (each
+//                                   level predicts the DoFs it adds)
+//   damping = 0.7                   "velocity": the share of the last change predicted
 //   sigma_scale  = 1.0              sigma, in units of half the largest expected motion per DoF
 #include "crossover.h"
 #include "mocap/body_model.h"
@@ -48,7 +52,7 @@ class HierarchicalAnnealedFilter final : public Filter {
         survival_(s.options->get_in_range("survival", 0.2, 0.01, 1.0)),
         high_(s.options->get_in_range("high_pairing", 0.95, 0.0, 1.0)),
         sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
-        velocity_(body_, s.options->get<bool>("root_velocity", false)) {
+        motion_(MotionModel::from_options(body_, *s.options, kDefaultMotion)) {
     for (const double c : particle_counts(*s.options, shbm_.size())) n_.push_back(int(c));
   }
 
@@ -62,7 +66,7 @@ class HierarchicalAnnealedFilter final : public Filter {
       w_.push_back(Eigen::VectorXd::Constant(n_[std::size_t(i)], 1.0 / n_[std::size_t(i)]));
     }
     recovery_.reset();
-    velocity_.reset(estimate_);
+    motion_.reset(estimate_);
   }
 
   Estimate step(const FrameContext& f) override {
@@ -77,12 +81,14 @@ class HierarchicalAnnealedFilter final : public Filter {
       if (i == 0) {
         Rng rng(seed_, frame, rng_stage(RngStep::Resample, 0), 0);
         Y = resampled(X_[0], w_[0], n, rng);
-        velocity_.predict(Y);
       } else {
         Y = hsapf::crossover(X_[std::size_t(i - 1)], w_[std::size_t(i - 1)], X_[std::size_t(i)], w_[std::size_t(i)],
                              shbm_.level(i - 1).dofs, n, high_, seed_, frame,
                              rng_stage(RngStep::Crossover, std::uint32_t(i)));
       }
+      // The DoFs this level adds come from the last frame's posterior and are predicted here;
+      // the ones it shares with the level below were predicted there.
+      motion_.predict(Y, &shbm_.level(i).new_dofs);
       propagate(Y, hsapf::level_sigma(shbm_, i, sigma_, alpha_) * recovery_.factor(), body_, seed_, frame,
                 rng_stage(RngStep::Propagate, std::uint32_t(i)));
       f.evaluator->evaluate(Y, i, lw);
@@ -93,7 +99,7 @@ class HierarchicalAnnealedFilter final : public Filter {
     const Eigen::MatrixXd& last = X_.back();
     const Eigen::VectorXd& wl = w_.back();
     finish_frame(e, lw.maxCoeff(), last, w_.back(), estimate_, recovery_, body_);
-    velocity_.update(estimate_, e.degenerate);
+    motion_.update(estimate_, e.degenerate);
     if (e.degenerate) {
       for (auto& w : w_) w.setConstant(1.0 / double(w.size()));
       return e;
@@ -133,7 +139,7 @@ class HierarchicalAnnealedFilter final : public Filter {
   std::vector<Eigen::VectorXd> w_;
   Eigen::VectorXd estimate_;
   Recovery recovery_;
-  RootVelocity velocity_;
+  MotionModel motion_;
 };
 
 }  // namespace

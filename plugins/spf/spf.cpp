@@ -8,7 +8,10 @@
 //   particles   = 1000   number of particles
 //   beta        = 20.0   fixed exponent of the likelihood (eq. 8 alone varies only within [1/e, 1])
 //   sigma_scale = 1.0    propagation spread, in units of half the largest expected motion per DoF
-//   root_velocity = false  predict the root's position from its last displacement (not in eq. 3)
+//   motion      = "root_velocity"  the motion model: the root's position predicted from its last
+//                                displacement; "random_walk" is the paper's eq. 3 (Table 1), and
+//                                "velocity" moves every DoF by damping x its last change
+//   damping     = 0.7    "velocity": the share of the last change predicted
 //
 // If no particle overlaps the data at all (the person left the volume), the filter says so,
 // keeps its last estimate and doubles its spread (up to 4x) until it finds the person again.
@@ -34,7 +37,7 @@ class StandardParticleFilter final : public Filter {
     p_.require_started();
     Rng rng(p_.seed, std::uint64_t(f.frame), rng_stage(RngStep::Resample), 0);
     Eigen::MatrixXd Y = resampled(p_.X, p_.w, p_.n, rng);
-    p_.velocity.predict(Y);
+    p_.motion.predict(Y);
     propagate(Y, p_.sigma * p_.recovery.factor(), p_.body, p_.seed, std::uint64_t(f.frame),
               rng_stage(RngStep::Propagate));
     Eigen::VectorXd lw;
@@ -44,7 +47,7 @@ class StandardParticleFilter final : public Filter {
     Estimate e;
     e.evaluations = p_.n;
     finish_frame(e, lw.maxCoeff(), p_.X, p_.w, p_.estimate, p_.recovery, p_.body);
-    p_.velocity.update(p_.estimate, e.degenerate);
+    p_.motion.update(p_.estimate, e.degenerate);
     return e;
   }
 

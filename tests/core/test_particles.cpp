@@ -101,7 +101,7 @@ TEST_CASE("estimates average angles as angles and the root as a rotation") {
 
 TEST_CASE("root velocity: particles move by the last displacement; off, or after a held frame, they do not") {
   Eigen::VectorXd q = body().standing_pose(0.0, 0.0);
-  RootVelocity v(body(), true), off(body(), false);
+  MotionModel v(body(), MotionModel::Kind::RootVelocity), off(body(), MotionModel::Kind::RandomWalk);
   v.reset(q);
   off.reset(q);
   Eigen::VectorXd q1 = q;
@@ -121,4 +121,50 @@ TEST_CASE("root velocity: particles move by the last displacement; off, or after
   X.setZero();
   v.predict(X);
   CHECK(X.isZero());
+}
+
+TEST_CASE("the velocity motion model: the root's displacement, angles by damping x their change, wrapped") {
+  const BodyModel& b = body();
+  const int tx = b.dof_index("root_tx"), yaw = b.dof_index("root_yaw"), knee = b.dof_index("lknee_flex");
+  Eigen::VectorXd q = b.standing_pose(0.0, 0.0);
+  q[yaw] = std::numbers::pi - 0.05;
+  MotionModel m(b, MotionModel::Kind::Velocity, 0.5);
+  m.reset(q);
+  Eigen::VectorXd q1 = q;
+  q1[tx] += 0.04;
+  q1[yaw] = -std::numbers::pi + 0.05;  // +0.1 rad across the cut
+  q1[knee] += 0.2;
+  m.update(q1, false);
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(b.dof_count(), 2);
+  m.predict(X);
+  CHECK(X(tx, 0) == doctest::Approx(0.04));  // the root's position: its whole displacement
+  CHECK(X(yaw, 1) == doctest::Approx(0.05));
+  CHECK(X(knee, 0) == doctest::Approx(0.1));
+  // Only the DoFs asked for (HS-APF's level), and nothing after a held frame.
+  X.setZero();
+  const std::vector<int> only = {knee};
+  m.predict(X, &only);
+  CHECK(X(knee, 1) == doctest::Approx(0.1));
+  CHECK(X(tx, 1) == 0.0);
+  m.update(q1, true);
+  X.setZero();
+  m.predict(X);
+  CHECK(X.isZero());
+}
+
+TEST_CASE("motion models from [filter] options: names, the older root_velocity, bad values named") {
+  const BodyModel& b = body();
+  auto from = [&](const std::string& text) {
+    return MotionModel::from_options(b, Config::parse(text, "filter.toml"), MotionModel::Kind::RandomWalk);
+  };
+  CHECK(from("").kind() == MotionModel::Kind::RandomWalk);
+  CHECK(from("motion = \"velocity\"\ndamping = 0.4").kind() == MotionModel::Kind::Velocity);
+  CHECK(from("motion = \"velocity\"\ndamping = 0.4").damping() == doctest::Approx(0.4));
+  CHECK(from("root_velocity = true").kind() == MotionModel::Kind::RootVelocity);
+  CHECK(from("motion = \"root_velocity\"\nroot_velocity = true").kind() == MotionModel::Kind::RootVelocity);
+  CHECK(MotionModel::from_options(b, Config::parse("root_velocity = false", "f.toml"), MotionModel::Kind::Velocity)
+            .kind() == MotionModel::Kind::Velocity);
+  CHECK_THROWS_WITH_AS(from("motion = \"fast\""), doctest::Contains("'fast' is not one of random_walk"), Error);
+  CHECK_THROWS_WITH_AS(from("motion = \"velocity\"\nroot_velocity = true"), doctest::Contains("contradicts"), Error);
+  CHECK_THROWS_WITH_AS(from("damping = 1.5"), doctest::Contains("damping"), Error);
 }

@@ -152,10 +152,13 @@ TEST_CASE(
   MESSAGE("Blender's joints against joints.csv: largest distance " << largest * 1000 << " mm over " << kFrames
                                                                    << " frames x 15 joints");
   CHECK(largest < 0.001);  // 1 mm
-  // Blender's Euler curves step no more than mocap's own angles do (no flips, no wrap-around).
+  // Blender's Euler curves step about as much as mocap's own angles do: no flips, no
+  // wrap-around (a flip or a wrap steps by tens of degrees or more). A joint's Euler angles in
+  // the BVH's channel order are not its DoFs one by one, so a step may exceed the DoFs' largest
+  // by a little.
   const double own = largest_step_deg(read_poses_csv(out / "run" / "poses.csv", body(), kFrames));
   MESSAGE("largest rotation step: Blender " << worst << " deg (" << curve << "), the motion itself " << own << " deg");
-  CHECK(worst <= own + 0.01);
+  CHECK(worst <= 1.1 * own + 0.5);
 }
 
 TEST_CASE("motion.bvh with MotionBuilder names: mocap-synth retargets it onto the same body") {

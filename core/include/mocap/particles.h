@@ -72,23 +72,53 @@ Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& 
 void finish_frame(Estimate& e, double best_log_weight, const Eigen::MatrixXd& X, Eigen::VectorXd& w,
                   Eigen::VectorXd& estimate, Recovery& recovery, const BodyModel& body);
 
-/// An optional constant-velocity prediction of the root's position (the trackers' option
-/// `root_velocity`, off by default: the paper's motion model is eq. 3's random walk). Before a
-/// frame's propagation every particle's root translation moves by the estimate's displacement
-/// over the last frame; a held (lost) frame stops it.
-class RootVelocity {
+/// The trackers' motion model: what a particle is moved by before each frame's propagation.
+/// Chosen by the [filter] option `motion`:
+///  - "random_walk": the paper's eq. 3, x_t = x_{t-1} + N(0, Σ); no prediction.
+///  - "root_velocity": the root's position moves by the estimate's displacement over the last
+///    frame (also `root_velocity = true`, the option's older spelling).
+///  - "velocity": as "root_velocity" for the root's position, and every angle moves by `damping`
+///    times the estimate's change over the last frame (wrapped), a damped constant-velocity
+///    model; propagate() then clamps into the joint limits.
+/// A held (lost) frame stops the prediction until two frames are tracked again.
+/// With `twist_reversion` r > 0, every twist DoF (named *_twist: about a limb's own axis, which
+/// a round limb's silhouette hardly shows) is also pulled toward 0 by the share r each frame.
+class MotionModel {
  public:
-  RootVelocity(const BodyModel& body, bool on);
-  bool on() const { return on_; }
+  enum class Kind { RandomWalk, RootVelocity, Velocity };
+  MotionModel(const BodyModel& body, Kind kind, double damping = 1.0);
+  /// From a [filter] table: `motion` (default `default_kind`), `damping` (0 ..= 1, default 0.7,
+  /// for "velocity") and the older `root_velocity`. Errors name the key.
+  static MotionModel from_options(const BodyModel& body, const Config& options, Kind default_kind);
+  void set_twist_reversion(double r) { reversion_ = r; }
+  double twist_reversion() const { return reversion_; }
+  static const char* name(Kind kind);
+  Kind kind() const { return kind_; }
+  double damping() const { return damping_; }
   void reset(const Eigen::VectorXd& pose);
-  void predict(Eigen::MatrixXd& particles) const;
+  /// Adds the prediction to every particle: to every DoF it predicts, or only to those of
+  /// `dofs` (HS-APF predicts each level's own DoFs at that level).
+  void predict(Eigen::MatrixXd& particles, const std::vector<int>* dofs = nullptr) const;
+  /// After a frame: the estimate, and whether the frame was held (lost).
   void update(const Eigen::VectorXd& estimate, bool held);
+  /// The prediction per DoF (zero for the random walk).
+  const Eigen::VectorXd& velocity() const { return velocity_; }
 
  private:
-  bool on_ = false;
-  std::vector<int> dofs_;  // the root's translational DoFs
+  const BodyModel* body_;
+  Kind kind_;
+  double damping_;
+  double reversion_ = 0;
+  std::vector<int> dofs_;    // the DoFs it predicts
+  std::vector<bool> twist_;  // per DoF: a twist (named *_twist)
   Eigen::VectorXd last_, velocity_;
 };
+
+/// The default motion model of the shipped trackers: the root's velocity, which keeps every tracker
+/// on every CMU motion in ../shared/data (configs/eval/motion-models.toml, docs/RESULTS.md).
+inline constexpr MotionModel::Kind kDefaultMotion = MotionModel::Kind::Velocity;
+inline constexpr double kDefaultDamping = 0.3;
+inline constexpr double kDefaultTwistReversion = 0.2;
 
 /// Adds N(0, sigma_i^2) to every DoF i with sigma_i > 0, each particle from its own stream
 /// Rng(seed, frame, stage, j), then clamps into the joint limits.
@@ -105,7 +135,8 @@ Eigen::VectorXd default_sigma(const BodyModel& body);
 
 /// What a tracker over one population of the whole body keeps between frames (SPF, APF), with
 /// the options every such tracker takes from its [filter] table: `particles` (default
-/// `default_n`), `sigma_scale` (on default_sigma) and `root_velocity`.
+/// `default_n`), `sigma_scale` (on default_sigma) and the motion model's (`motion`, `damping`,
+/// `root_velocity`).
 struct Population {
   Population(const BodyModel& body, const Config& options, std::int64_t default_n, std::uint64_t seed);
   /// Starts from pose q (checked, clamped into the limits; `who` names the tracker in errors):
@@ -121,7 +152,7 @@ struct Population {
   Eigen::MatrixXd X;
   Eigen::VectorXd w, estimate;
   Recovery recovery;
-  RootVelocity velocity;
+  MotionModel motion;
 };
 
 }  // namespace mocap

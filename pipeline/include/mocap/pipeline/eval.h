@@ -19,6 +19,7 @@ struct SuiteTracker {
   std::string name;
   std::filesystem::path config;                    // a run config ([filter], [likelihood], ...)
   std::optional<double> paper_mu, paper_mu_theta;  // the paper's figures, shown beside ours
+  std::vector<std::string> set;                    // "section.key=value" overrides: mocap-run --set each
   // A point of a parameter sweep: mocap-run --set "<sweep_key>=<value>" on top of `config`.
   std::string sweep_group, sweep_key;
   double sweep_value = 0;
@@ -54,6 +55,7 @@ struct RunOutcome {
   int frames = 0;
   double mu = 0, sigma = 0, mu_theta = 0, sigma_theta = 0, fps = 0, fps_whole = 0, evaluations = 0;
   std::vector<double> per_joint, frame_error, frame_angle_error;
+  std::vector<std::pair<std::string, double>> per_dof;  // each joint angle's error, deg
 };
 
 RunOutcome read_run_metrics(const std::filesystem::path& metrics_json);

@@ -22,6 +22,7 @@ struct RunMetrics {
   // Against ground truth, when the dataset has it (joint positions; joint angles).
   std::optional<double> mean_joint_error_mm, std_joint_error_mm, mean_angle_error_deg, std_angle_error_deg;
   std::vector<std::pair<std::string, double>> per_joint_error_mm;  // in kJointNames order
+  std::vector<std::pair<std::string, double>> per_dof_error_deg;   // each joint angle of μθ, by DoF name
   std::vector<double> frame_joint_error_mm, frame_angle_error_deg;
   // The model's silhouette against each camera's mask, on the frames with overlays.
   std::vector<std::pair<std::string, double>> silhouette_iou;
