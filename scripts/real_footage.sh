@@ -70,7 +70,11 @@ fps=$(num fps_whole_run)
     echo "$(for c in 1 2 3 4; do printf '![cam0%s frame %s](results/pose2sim_%s_cam0%s.png) ' "$c" "$((10#$f))" "$f" "$c"; done)"
     echo
   done
-  echo "The root's trajectory (\`trajectory.png\`; she stays on the treadmill, inside the orange volume):"
+  awk -F, 'NR > 1 {for (k = 2; k <= 4; ++k) {if (NR == 2 || $k < lo[k]) lo[k] = $k; if (NR == 2 || $k > hi[k]) hi[k] = $k}}
+    END {printf "The root'"'"'s trajectory (`trajectory.png`). She balances in one place on the treadmill; the estimated\n"
+         printf "pelvis spans %.2f m in x, %.2f m in y and %.2f m in z, inside the volume (orange) but more than she moves:\n",
+                (hi[2] - lo[2]) / 1000, (hi[3] - lo[3]) / 1000, (hi[4] - lo[4]) / 1000
+         printf "the model is pulled toward the ghost.\n"}' "$out/run/joints.csv"
   echo
   echo "![root trajectory](results/pose2sim_trajectory.png)"
   echo

@@ -5,7 +5,7 @@
 # with mocap-eval, fits the real bodytrack frame with each tracker, tracks the real Pose2Sim
 # videos (scripts/real_footage.sh), and writes the reports into eval-out/. With --publish it also writes docs/RESULTS.md and its pictures in docs/results/.
 #
-#   bash scripts/table1.sh [--publish]
+#   bash scripts/table1.sh [--publish | --publish-only]   (--publish-only: the report from eval-out/ as it is)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 shared="${MOCAP_SHARED_DATA:-$root/../shared/data}"
@@ -16,6 +16,11 @@ out="$root/eval-out"
 [ -x "$bin/mocap-eval" ] || cmake --workflow --preset release
 [ -f "$cmu/02_01.bvh" ] || { echo "table1.sh: $cmu/02_01.bvh not found (the shared data folder)" >&2; exit 1; }
 mkdir -p "$root/eval-data" "$out"
+if [ "${1:-}" = "--publish-only" ]; then
+  # docs/RESULTS.md again from what eval-out/ holds (after a change to this script's report).
+  [ -f "$out/seconds.txt" ] || { echo "table1.sh: no earlier run in $out (run it with --publish)" >&2; exit 1; }
+  seconds=$(cat "$out/seconds.txt")
+else
 start=$(date +%s)
 
 # CMU's headers say 30 fps; both clips were captured at 120 Hz (their PROVENANCE.md).
@@ -44,6 +49,7 @@ done
 # Real footage: the Pose2Sim videos, imported and tracked (its pictures are copied on --publish).
 bash "$root/scripts/real_footage.sh"
 seconds=$(( $(date +%s) - start ))
+echo "$seconds" > "$out/seconds.txt"
 echo "table1.sh: $seconds s in all"
 [ "${1:-}" = "--publish" ] || exit 0
 
@@ -58,6 +64,7 @@ if command -v mpirun > /dev/null; then
     echo "$np $(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {print b - a}')" >> "$out/mpi-times.txt.tmp"
   done
   mv "$out/mpi-times.txt.tmp" "$out/mpi-times.txt"
+fi
 fi
 
 # docs/RESULTS.md: written from the outputs above, never by hand (the discussion excepted,
@@ -115,8 +122,8 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   echo "## Every motion with the default settings"
   echo
-  echo "The shipped defaults (\\`configs/eval/motions.toml\\`, the paper's budgets): the damped constant-velocity"
-  echo "motion model and the twist prior (docs/trackers.md), on every CMU motion in \\`../shared/data\\`. Each"
+  echo "The shipped defaults (\`configs/eval/motions.toml\`, the paper's budgets): the damped constant-velocity"
+  echo "motion model and the twist prior (docs/trackers.md), on every CMU motion in \`../shared/data\`. Each"
   echo "dataset's body is its subject's, fitted to the BVH by mocap-synth."
   echo
   sed -e '1,/^## /{/^## /!d}' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/motions_\1)/' "$out/motions/results.md"
@@ -129,8 +136,9 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   echo "## The motion models side by side"
   echo
-  echo "\\`configs/eval/motion-models.toml\\`, 3 seeds: each tracker with eq. 3's random walk (the paper's), the"
-  echo "root's velocity alone, the default (\\`velocity\\`), and the default without the twist prior. μ in mm, μθ in degrees:"
+  echo "\`configs/eval/motion-models.toml\`, 3 seeds: each tracker with eq. 3's random walk (the paper's), the"
+  echo "root's velocity alone and the default (\`velocity\`), each with the twist prior (\`twist_reversion = 0.2\`),"
+  echo "and the default without it. The paper's own protocol (neither) is Table 1 above. μ in mm / μθ in degrees:"
   echo
   awk -F'|' '/^## /{ds=substr($0,4); next} /^\| (SPF|APF|HS-APF) [a-z]/ && !/→/{v[$2 "|" ds]=$3 "/" $5; if (!(($2) in seen)) {seen[$2]=1; order[++n]=$2}; if (!(ds in dseen)) {dseen[ds]=1; dorder[++m]=ds}}
     END {printf "| tracker |"; for (j=1;j<=m;j++) printf " %s |", dorder[j]; printf "\n|---|"; for (j=1;j<=m;j++) printf "---|"; printf "\n";

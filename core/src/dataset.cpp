@@ -128,7 +128,8 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
         cc.fail("extrinsics", e.what());
       }
       if (rig) cc.fail("extrinsics", "is for a single camera's OpenCV intrinsics file, not a rig's calibration");
-    } else try {
+    } else {
+      try {
         if (is_rig_calibration(cal)) {
           const std::string pick = dc.calibration_camera.empty() ? own : dc.calibration_camera;
           if (pick.empty())
@@ -142,6 +143,7 @@ Dataset Dataset::load(const std::filesystem::path& dir) {
       } catch (const Error& e) {
         cc.fail("calibration", e.what());
       }
+    }
     dc.camera.name = cc.get<std::string>("name", cal.stem().string());
     dc.size_given = cc.has("width") || cc.has("height");
     const int w = int(cc.get_in_range("width", std::int64_t(dc.camera.width), 1, 100000));
