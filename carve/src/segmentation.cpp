@@ -63,6 +63,16 @@ void Segmenter::train_from_clip(const std::vector<cv::Mat>& samples) {
 
 namespace {
 
+// Sets m's pixels to `value` where pick[label] is set (labels from cv::connectedComponents).
+void set_where(cv::Mat& m, const cv::Mat& labels, const std::vector<std::uint8_t>& pick, std::uint8_t value) {
+  for (int y = 0; y < m.rows; ++y) {
+    const int* lab = labels.ptr<int>(y);
+    std::uint8_t* p = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < m.cols; ++x)
+      if (pick[std::size_t(lab[x])]) p[x] = value;
+  }
+}
+
 cv::Mat median_grey(const std::vector<cv::Mat>& images) {
   const cv::Size size = images.front().size();
   cv::Mat out(size, CV_8UC1);
@@ -153,12 +163,8 @@ cv::Mat clip_foreground(const cv::Mat& image, const cv::Mat& background, const S
       if (l[x] == 2) seeded[std::size_t(lab[x])] = 1;
   }
   seeded[0] = 0;
-  cv::Mat out(image.size(), CV_8UC1);
-  for (int y = 0; y < image.rows; ++y) {
-    const int* lab = labels.ptr<int>(y);
-    std::uint8_t* m = out.ptr<std::uint8_t>(y);
-    for (int x = 0; x < image.cols; ++x) m[x] = seeded[std::size_t(lab[x])] ? 255 : 0;
-  }
+  cv::Mat out(image.size(), CV_8UC1, cv::Scalar(0));
+  set_where(out, labels, seeded, 255);
   return out;
 }
 
@@ -174,12 +180,7 @@ cv::Mat fill_small_holes(const cv::Mat& mask, int max_area) {
     const bool border = x == 0 || y == 0 || x + w == m.cols || y + h == m.rows;
     fill[std::size_t(l)] = !border && stats.at<int>(l, cv::CC_STAT_AREA) < max_area;
   }
-  for (int y = 0; y < m.rows; ++y) {
-    const int* lab = labels.ptr<int>(y);
-    std::uint8_t* p = m.ptr<std::uint8_t>(y);
-    for (int x = 0; x < m.cols; ++x)
-      if (fill[std::size_t(lab[x])]) p[x] = 255;
-  }
+  set_where(m, labels, fill, 255);
   return m;
 }
 
@@ -211,13 +212,7 @@ cv::Mat clean_mask(const cv::Mat& mask, const SegmentationOptions& o) {
     std::vector<std::uint8_t> drop(std::size_t(n), 0);
     bool any = false;
     for (int l = 1; l < n; ++l) any |= drop[std::size_t(l)] = stats.at<int>(l, cv::CC_STAT_AREA) < o.min_blob_area;
-    if (any)
-      for (int y = 0; y < m.rows; ++y) {
-        const int* lab = labels.ptr<int>(y);
-        std::uint8_t* p = m.ptr<std::uint8_t>(y);
-        for (int x = 0; x < m.cols; ++x)
-          if (drop[std::size_t(lab[x])]) p[x] = 0;
-      }
+    if (any) set_where(m, labels, drop, 0);
   }
   return m;
 }
