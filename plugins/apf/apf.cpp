@@ -11,10 +11,11 @@
 //   layers      = 4      annealing layers per frame
 //   survival    = 0.5    target survival rate of each layer
 //   shrink      = 0.5    factor on the spread from one layer to the next
-//   motion      = "root_velocity"  the motion model: the root's position predicted from its last
-//                                displacement; "random_walk" is the paper's eq. 3 (Table 1), and
-//                                "velocity" moves every DoF by damping x its last change
-//   damping     = 0.7    "velocity": the share of the last change predicted
+//   motion      = "velocity"  the motion model: the root's position by its last displacement and
+//                             every angle by damping x its last change; "root_velocity" the root
+//                             alone; "random_walk" the paper's eq. 3 (Table 1). docs/trackers.md
+//   damping     = 0.3    "velocity": the share of an angle's last change predicted
+//   twist_reversion = 0.2  the share by which each *_twist DoF is pulled toward 0 a frame
 //   sigma_scale = 1.0    spread of the first layer, in units of half the largest expected motion
 //
 // If no particle overlaps the data, the filter says so, keeps its last estimate and widens

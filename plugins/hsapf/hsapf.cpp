@@ -21,11 +21,12 @@
 // (survival and high_pairing were chosen on CMU 02_01 rendered at 60 fps, 3 seeds: survival
 // 0.5 / 0.3 / 0.2 gave 56 / 45 / 47 mm, and with high_pairing 0.95 instead of 0.8, 44 mm;
 // docs/RESULTS.md.)
-//   motion = "root_velocity"        the motion model: the root's position predicted from its last
-//                                   displacement; "random_walk" is the paper's eq. 3 (Table 1), and
-//                                   "velocity" moves every DoF by damping x its last change (each
-//                                   level predicts the DoFs it adds)
-//   damping = 0.7                   "velocity": the share of the last change predicted
+//   motion = "velocity"             the motion model: the root's position by its last displacement
+//                                   and every angle by damping x its last change (each level
+//                                   predicts the DoFs it adds); "root_velocity" the root alone;
+//                                   "random_walk" the paper's eq. 3 (Table 1). docs/trackers.md
+//   damping = 0.3                   "velocity": the share of an angle's last change predicted
+//   twist_reversion = 0.2           the share by which each *_twist DoF is pulled toward 0 a frame
 //   sigma_scale  = 1.0              sigma, in units of half the largest expected motion per DoF
 #include "crossover.h"
 #include "mocap/body_model.h"

@@ -8,10 +8,11 @@
 //   particles   = 1000   number of particles
 //   beta        = 20.0   fixed exponent of the likelihood (eq. 8 alone varies only within [1/e, 1])
 //   sigma_scale = 1.0    propagation spread, in units of half the largest expected motion per DoF
-//   motion      = "root_velocity"  the motion model: the root's position predicted from its last
-//                                displacement; "random_walk" is the paper's eq. 3 (Table 1), and
-//                                "velocity" moves every DoF by damping x its last change
-//   damping     = 0.7    "velocity": the share of the last change predicted
+//   motion      = "velocity"  the motion model: the root's position by its last displacement and
+//                             every angle by damping x its last change; "root_velocity" the root
+//                             alone; "random_walk" the paper's eq. 3 (Table 1). docs/trackers.md
+//   damping     = 0.3    "velocity": the share of an angle's last change predicted
+//   twist_reversion = 0.2  the share by which each *_twist DoF is pulled toward 0 a frame
 //
 // If no particle overlaps the data at all (the person left the volume), the filter says so,
 // keeps its last estimate and doubles its spread (up to 4x) until it finds the person again.

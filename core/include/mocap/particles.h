@@ -87,8 +87,9 @@ class MotionModel {
  public:
   enum class Kind { RandomWalk, RootVelocity, Velocity };
   MotionModel(const BodyModel& body, Kind kind, double damping = 1.0);
-  /// From a [filter] table: `motion` (default `default_kind`), `damping` (0 ..= 1, default 0.7,
-  /// for "velocity") and the older `root_velocity`. Errors name the key.
+  /// From a [filter] table: `motion` (default `default_kind`), `damping` (0 ..= 1, default
+  /// kDefaultDamping, for "velocity"), `twist_reversion` (0 ..= 1, default
+  /// kDefaultTwistReversion) and the older `root_velocity`. Errors name the key.
   static MotionModel from_options(const BodyModel& body, const Config& options, Kind default_kind);
   void set_twist_reversion(double r) { reversion_ = r; }
   double twist_reversion() const { return reversion_; }
@@ -114,8 +115,10 @@ class MotionModel {
   Eigen::VectorXd last_, velocity_;
 };
 
-/// The default motion model of the shipped trackers: the root's velocity, which keeps every tracker
-/// on every CMU motion in ../shared/data (configs/eval/motion-models.toml, docs/RESULTS.md).
+/// The shipped trackers' defaults: the damped constant-velocity model (the root's velocity keeps
+/// every tracker on the runs; the angles' damped share helps the runs further at no cost on the
+/// walks) and the twist prior; chosen on every CMU motion in ../shared/data
+/// (configs/eval/motion-models.toml, docs/trackers.md, docs/RESULTS.md).
 inline constexpr MotionModel::Kind kDefaultMotion = MotionModel::Kind::Velocity;
 inline constexpr double kDefaultDamping = 0.3;
 inline constexpr double kDefaultTwistReversion = 0.2;
