@@ -109,7 +109,6 @@ MotionModel::MotionModel(const BodyModel& body, Kind kind, double damping)
   if (kind_ == Kind::RootVelocity && body.link_count() > 0) {
     for (const int d : body.links()[0].dofs)
       if (!body.dofs()[std::size_t(d)].rotational()) dofs_.push_back(d);
-    damping_ = 1.0;
   } else if (kind_ == Kind::Velocity) {
     for (int d = 0; d < body.dof_count(); ++d) dofs_.push_back(d);
   }

@@ -464,40 +464,35 @@ template <bool Round>
 // h(u) = (1 + u^p)^(1/p), increasing. Both are tabulated at kTable + 1 points, so each cell of a
 // table bounds the function above and below (monotonicity), and a centre is decided only when
 // both bounds agree, with a relative margin far above rounding.
+// The table test shared by both kinds of cross-section: with the radial measure known to lie in
+// [rl, rh] and the axial one w, the centre is inside if even rh passes against the table F
+// (max < F(min), F decreasing) and outside if even rl fails; 2 when the cell cannot tell.
+[[gnu::always_inline]] inline int decide(double rh, double rl, double w, const double* __restrict F) {
+  constexpr double T = double(SuperTables::kTable);
+  const double ah = std::min(rh, w), bh = std::max(rh, w);
+  const int ih = std::min(int(std::min(ah, 1.0) * T), SuperTables::kTable - 1);
+  const bool in = (ah < 1.0) & (bh < F[ih + 1] * (1 - 1e-12));
+  const double al = std::min(rl, w), bl = std::max(rl, w);
+  const int il = std::min(int(std::min(al, 1.0) * T), SuperTables::kTable);
+  const bool out = (al >= 1.0) | (bl > F[il] * (1 + 1e-12));
+  return in ? 1 : (out ? 0 : 2);
+}
+
 template <bool P2>
 [[gnu::always_inline]] inline int screen(double qx, double qy, double qz, const double* __restrict W,
                                          const double* __restrict H) {
-  constexpr double T = double(SuperTables::kTable);
   if constexpr (P2) {
-    // Round (p = 2): the same test on squares, rho^2 = x^2 + y^2 and V(a^2) = W(a)^2, no root.
-    const double r2 = qx * qx + qy * qy, w2 = qz * qz;
-    const double rh = r2 * (1 + 1e-13), rl = r2 * (1 - 1e-13);
-    const double ah = std::min(rh, w2), bh = std::max(rh, w2);
-    const int ih = std::min(int(std::min(ah, 1.0) * T), SuperTables::kTable - 1);
-    const bool in = (ah < 1.0) & (bh < H[ih + 1] * (1 - 1e-12));
-    const double al = std::min(rl, w2), bl = std::max(rl, w2);
-    const int il = std::min(int(std::min(al, 1.0) * T), SuperTables::kTable);
-    const bool out = (al >= 1.0) | (bl > H[il] * (1 + 1e-12));
-    return in ? 1 : (out ? 0 : 2);
+    // Round (p = 2): the same test on squares, rho^2 = x^2 + y^2 against V(a^2) = W(a)^2 (passed
+    // as H), no root.
+    const double r2 = qx * qx + qy * qy;
+    return decide(r2 * (1 + 1e-13), r2 * (1 - 1e-13), qz * qz, H);
   }
-  const double x = std::abs(qx), y = std::abs(qy), w = std::abs(qz);
-  double rl, rh;
-  {
-    const double M = std::max(x, y), m = std::min(x, y);
-    const double u = M > 0.0 ? m / M : 0.0;
-    const int iu = std::min(int(u * T), SuperTables::kTable - 1);
-    rl = M * H[iu] * (1 - 1e-13);
-    rh = M * H[iu + 1] * (1 + 1e-13);
-  }
-  // Inside for sure if even rho_hi is inside: b < W(a) with W(a) >= W[ia + 1].
-  const double ah = std::min(rh, w), bh = std::max(rh, w);
-  const int ih = std::min(int(std::min(ah, 1.0) * T), SuperTables::kTable - 1);
-  const bool in = (ah < 1.0) & (bh < W[ih + 1] * (1 - 1e-12));
-  // Outside for sure if even rho_lo is outside: b > W(a) with W(a) <= W[ia].
-  const double al = std::min(rl, w), bl = std::max(rl, w);
-  const int il = std::min(int(std::min(al, 1.0) * T), SuperTables::kTable);
-  const bool out = (al >= 1.0) | (bl > W[il] * (1 + 1e-12));
-  return in ? 1 : (out ? 0 : 2);
+  constexpr double T = double(SuperTables::kTable);
+  const double x = std::abs(qx), y = std::abs(qy);
+  const double M = std::max(x, y), m = std::min(x, y);
+  const double u = M > 0.0 ? m / M : 0.0;
+  const int iu = std::min(int(u * T), SuperTables::kTable - 1);
+  return decide(M * H[iu + 1] * (1 + 1e-13), M * H[iu] * (1 - 1e-13), std::abs(qz), W);
 }
 
 // Where a row's end stands: still stepping, found, or left to the one-row finish (a centre the

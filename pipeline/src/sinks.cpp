@@ -30,6 +30,14 @@ std::pair<double, double> mean_sd(const std::vector<double>& v) {
   return {m, std::sqrt(s)};
 }
 
+// The mean of per-camera values; none when there are none.
+std::optional<double> mean_of(const std::vector<std::pair<std::string, double>>& per_camera) {
+  if (per_camera.empty()) return std::nullopt;
+  double sum = 0;
+  for (const auto& [name, v] : per_camera) sum += v;
+  return sum / double(per_camera.size());
+}
+
 // Camera k's picture at the frame, in colour to draw on: its image (read with the frame or from
 // the dataset), else its mask dimmed; empty when it has neither.
 cv::Mat colour_picture(const FrameInput& in, const Dataset& ds, std::size_t k) {
@@ -240,17 +248,9 @@ class MetricsSink final : public Sink {
       m.frame_angle_error_deg = angle_err_;
     }
     m.silhouette_iou = s.silhouette_iou;
-    if (!s.silhouette_iou.empty()) {
-      double sum = 0;
-      for (const auto& [name, v] : s.silhouette_iou) sum += v;
-      m.mean_silhouette_iou = sum / double(s.silhouette_iou.size());
-    }
+    m.mean_silhouette_iou = mean_of(s.silhouette_iou);
     m.hull_iou = s.hull_iou;
-    if (!s.hull_iou.empty()) {
-      double sum = 0;
-      for (const auto& [name, v] : s.hull_iou) sum += v;
-      m.mean_hull_iou = sum / double(s.hull_iou.size());
-    }
+    m.mean_hull_iou = mean_of(s.hull_iou);
     // The filter steps alone (initialisation aside): what a step costs, and how much of it the
     // likelihood (posing and scoring) takes; the rest is the tracker's own work.
     m.filter_steps = s.steps;

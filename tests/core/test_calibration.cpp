@@ -232,21 +232,20 @@ TEST_CASE("EasyMocap intri.yml + extri.yml: either file finds the other; project
   }
   // A dataset camera names the pair by either file and picks its camera by name.
   CHECK(read_rig_camera(d / "intri.yml", "02").fx == 800);
-  // Errors name the file and the camera.
-  std::string no_k = intri;
-  no_k.replace(no_k.find("K_02"), 4, "K_2x");
-  const auto bad = test::scratch_dir("calib-easymocap-bad");
-  put(bad / "intri.yml", no_k);
-  put(bad / "extri.yml", extri);
+  // Errors name the file and the camera. A pair with one key renamed, in its own folder:
+  auto renamed = [&](const char* folder, std::string text, const char* key, const char* as, bool in_intri) {
+    text.replace(text.find(key), 4, as);
+    const auto dir = test::scratch_dir(folder);
+    put(dir / "intri.yml", in_intri ? text : intri);
+    put(dir / "extri.yml", in_intri ? extri : text);
+    return dir;
+  };
+  const auto bad = renamed("calib-easymocap-bad", intri, "K_02", "K_2x", true);
   CHECK_THROWS_WITH_AS(read_rig_calibration(bad / "intri.yml"), doctest::Contains("camera '02' needs 'K_02'"), Error);
   const auto alone = test::scratch_dir("calib-easymocap-alone");
   put(alone / "intri.yml", intri);
   CHECK_THROWS_WITH_AS(read_rig_calibration(alone / "intri.yml"), doctest::Contains("EasyMocap partner"), Error);
-  std::string no_t = extri;
-  no_t.replace(no_t.find("T_02"), 4, "X_02");
-  const auto bad_t = test::scratch_dir("calib-easymocap-bad-t");
-  put(bad_t / "intri.yml", intri);
-  put(bad_t / "extri.yml", no_t);
+  const auto bad_t = renamed("calib-easymocap-bad-t", extri, "T_02", "X_02", false);
   CHECK_THROWS_WITH_AS(read_rig_calibration(bad_t / "extri.yml"), doctest::Contains("needs 'T_02'"), Error);
 }
 

@@ -102,8 +102,6 @@ class MotionModel {
   void predict(Eigen::MatrixXd& particles, const std::vector<int>* dofs = nullptr) const;
   /// After a frame: the estimate, and whether the frame was held (lost).
   void update(const Eigen::VectorXd& estimate, bool held);
-  /// The prediction per DoF (zero for the random walk).
-  const Eigen::VectorXd& velocity() const { return velocity_; }
 
  private:
   const BodyModel* body_;
