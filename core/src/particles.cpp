@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -261,10 +262,18 @@ Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& X, const Eigen::VectorXd& w
   return body.clamp(m);
 }
 
-Population::Population(const BodyModel& b, const Config& o, std::int64_t default_n, std::uint64_t s)
+int particle_count(const Config& o, std::int64_t default_n, int evaluations_per_particle) {
+  const std::int64_t n = o.get_in_range("particles", default_n, 1, 10'000'000);
+  if (!o.has("budget")) return int(n);
+  const std::int64_t b = o.get_in_range("budget", std::int64_t(1000), 1, 100'000'000);
+  return int(std::clamp<std::int64_t>(std::llround(double(b) / std::max(1, evaluations_per_particle)), 1, 10'000'000));
+}
+
+Population::Population(const BodyModel& b, const Config& o, std::int64_t default_n, std::uint64_t s,
+                       int evaluations_per_particle)
     : body(b),
       seed(s),
-      n(int(o.get_in_range("particles", default_n, 1, 10'000'000))),
+      n(particle_count(o, default_n, evaluations_per_particle)),
       sigma(default_sigma(b) * o.get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
       motion(MotionModel::from_options(b, o, kDefaultMotion)) {}
 

@@ -75,16 +75,22 @@ std::string last_error_line(const std::filesystem::path& log) {
 const cv::Scalar kColours[] = {{40, 40, 200},  {200, 120, 30}, {40, 160, 40},
                                {160, 40, 160}, {30, 160, 200}, {90, 90, 90}};
 
+// Lines of ys against xs (log x when asked: a sweep over decades); each point of line k may
+// carry a label (labels[k][i], e.g. its frames per second).
 void plot_lines(const std::filesystem::path& file, const std::string& title, const std::string& unit,
                 const std::vector<std::string>& names, const std::vector<std::vector<double>>& ys,
-                const std::vector<double>& xs, const std::string& xlabel) {
+                const std::vector<double>& xs, const std::string& xlabel, bool log_x = false,
+                const std::vector<std::vector<std::string>>* labels = nullptr) {
   const int W = 900, H = 500, L = 70, R = 20, T = 40, B = 60;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   double lo = 0, hi = 1;
   for (const auto& y : ys)
     for (const double v : y) hi = std::max(hi, v);
   hi *= 1.1;
-  double xlo = xs.empty() ? 0 : xs.front(), xhi = xs.empty() ? 1 : xs.back();
+  double xlo = xs.empty() ? 0 : *std::min_element(xs.begin(), xs.end()),
+         xhi = xs.empty() ? 1 : *std::max_element(xs.begin(), xs.end());
+  log_x = log_x && xlo > 0;
+  auto xmap = [&](double x) { return log_x ? std::log(x) : x; };
   if (xhi <= xlo) xhi = xlo + 1;
   const cv::Rect box(L, T, W - L - R, H - T - B);
   cv::rectangle(img, box, {0, 0, 0}, 1);
@@ -94,19 +100,35 @@ void plot_lines(const std::filesystem::path& file, const std::string& title, con
     cv::line(img, {box.x, y}, {box.x + box.width, y}, {225, 225, 225}, 1);
     cv::putText(img, fmt::format("{:g}", t), {5, y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {80, 80, 80}, 1, cv::LINE_AA);
   }
+  // With labels, the points keep clear of the frame so that their labels fit inside it.
+  const int inset_l = labels ? 30 : 0, inset_r = labels ? 70 : 0;
+  auto px = [&](double x) {
+    return box.x + inset_l + int((xmap(x) - xmap(xlo)) / (xmap(xhi) - xmap(xlo)) * (box.width - inset_l - inset_r));
+  };
+  if (log_x)  // a tick at each swept value
+    for (const double x : xs) {
+      cv::line(img, {px(x), box.y + box.height}, {px(x), box.y + box.height + 5}, {0, 0, 0}, 1);
+      cv::putText(img, fmt::format("{:g}", x), {px(x) - 12, box.y + box.height + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                  {80, 80, 80}, 1, cv::LINE_AA);
+    }
   cv::putText(img, title, {L, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
   cv::putText(img, unit, {5, T - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0}, 1, cv::LINE_AA);
-  cv::putText(img, fmt::format("{} ({:g} to {:g})", xlabel, xlo, xhi), {L, H - 30}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-              {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(img, fmt::format("{} ({:g} to {:g}{})", xlabel, xlo, xhi, log_x ? ", log scale" : ""), {L, H - 30},
+              cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   for (std::size_t k = 0; k < ys.size(); ++k) {
     const cv::Scalar col = kColours[k % 6];
     auto pt = [&](std::size_t i) {
-      const double x = (xs[i] - xlo) / (xhi - xlo), y = (ys[k][i] - lo) / (hi - lo);
-      return cv::Point(box.x + int(x * box.width), box.y + box.height - int(y * box.height));
+      const double y = (ys[k][i] - lo) / (hi - lo);
+      return cv::Point(px(xs[i]), box.y + box.height - int(y * box.height));
     };
     const std::size_t n = std::min(ys[k].size(), xs.size());
     for (std::size_t i = 1; i < n; ++i) cv::line(img, pt(i - 1), pt(i), col, 2, cv::LINE_AA);
-    if (n == 1) cv::circle(img, pt(0), 4, col, cv::FILLED);
+    if (n == 1 || labels)
+      for (std::size_t i = 0; i < n; ++i) cv::circle(img, pt(i), 4, col, cv::FILLED);
+    if (labels && k < labels->size())
+      for (std::size_t i = 0; i < n && i < (*labels)[k].size(); ++i)
+        cv::putText(img, (*labels)[k][i], pt(i) + cv::Point(7, -6 + 14 * int(k)), cv::FONT_HERSHEY_SIMPLEX, 0.4, col, 1,
+                    cv::LINE_AA);
     cv::putText(img, names[k], {L + 10 + int(k) * 150, H - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, col, 2, cv::LINE_AA);
   }
   write_png(file, img);
@@ -375,6 +397,7 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
         ds);
     json_t ds_json = {{"name", ds}, {"trackers", json_t::array()}, {"reductions", json_t::array()}};
     std::vector<MeanSd> mus(s.trackers.size()), mts(s.trackers.size());
+    std::vector<double> fpss(s.trackers.size(), 0.0), wholes(s.trackers.size(), 0.0);
     // Per tracker: the worst frame over its seeds, the frames over 200 mm (all seeds), and
     // each joint angle's error (mean over seeds), for the table after the reductions.
     std::vector<double> worst(s.trackers.size(), 0.0);
@@ -425,6 +448,8 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
       names.push_back(s.trackers[t].name);
       mus[t] = mean_sd(mu);
       mts[t] = mean_sd(mt);
+      fpss[t] = mean_sd(fps).mean;
+      wholes[t] = mean_sd(whole).mean;
       const auto f = [](const MeanSd& x, int prec) {
         return fmt::format("{:.{}f} ± {:.{}f}", x.mean, prec, x.sd, prec);
       };
@@ -492,27 +517,63 @@ void write_report(const Suite& s, const std::vector<SuiteRun>& runs, const std::
       ds_json["trackers"][t]["frames_over_200_mm"] = over[t];
     }
     json["datasets"].push_back(ds_json);
-    // Sweeps: the error against the swept value.
-    std::vector<std::string> groups;
+    // Sweeps: the error against the swept value, with each point's frames per second. Groups
+    // that sweep the same key share one plot (e.g. every tracker's budget).
+    std::vector<std::string> keys;
     for (const auto& t : s.trackers)
-      if (!t.sweep_group.empty() && std::find(groups.begin(), groups.end(), t.sweep_group) == groups.end())
-        groups.push_back(t.sweep_group);
-    for (const auto& g : groups) {
-      std::vector<double> xs, mu, mt;
-      std::string key;
-      for (std::size_t t = 0; t < s.trackers.size(); ++t)
-        if (s.trackers[t].sweep_group == g) {
-          xs.push_back(s.trackers[t].sweep_value);
-          mu.push_back(mus[t].mean);
-          mt.push_back(mts[t].mean);
-          key = s.trackers[t].sweep_key;
+      if (!t.sweep_key.empty() && std::find(keys.begin(), keys.end(), t.sweep_key) == keys.end())
+        keys.push_back(t.sweep_key);
+    for (const auto& key : keys) {
+      std::vector<std::string> groups;
+      for (const auto& t : s.trackers)
+        if (t.sweep_key == key && std::find(groups.begin(), groups.end(), t.sweep_group) == groups.end())
+          groups.push_back(t.sweep_group);
+      std::vector<std::vector<double>> mu_g;
+      std::vector<std::vector<std::string>> labels;
+      std::vector<double> all_xs;
+      for (const auto& g : groups) {
+        std::vector<double> xs, mu, mt, fp, wh;
+        for (std::size_t t = 0; t < s.trackers.size(); ++t)
+          if (s.trackers[t].sweep_group == g && s.trackers[t].sweep_key == key) {
+            xs.push_back(s.trackers[t].sweep_value);
+            mu.push_back(mus[t].mean);
+            mt.push_back(mts[t].mean);
+            fp.push_back(fpss[t]);
+            wh.push_back(wholes[t]);
+          }
+        md += fmt::format(
+            "\n{} with `{}` swept:\n\n| {} | μ (mm) | μθ (deg) | frames/s (tracking) | frames/s (whole run) |\n"
+            "|---|---|---|---|---|\n",
+            g, key, key);
+        for (std::size_t k = 0; k < xs.size(); ++k)
+          md += fmt::format("| {} | {:.1f} | {:.2f} | {:.1f} | {:.1f} |\n", xs[k], mu[k], mt[k], fp[k], wh[k]);
+        std::vector<std::string> lab;
+        for (const double f : fp) lab.push_back(fmt::format("{:.0f}/s", f));
+        labels.push_back(lab);
+        mu_g.push_back(mu);
+        if (all_xs.empty()) all_xs = xs;
+        else if (all_xs != xs) all_xs.clear();  // different values per group: one plot each below
+      }
+      const bool decades =
+          !all_xs.empty() && all_xs.front() > 0 &&
+          *std::max_element(all_xs.begin(), all_xs.end()) >= 10 * *std::min_element(all_xs.begin(), all_xs.end());
+      if (!all_xs.empty()) {
+        const std::string plot = fmt::format("sweep_{}_{}.png", slug(ds), slug(key));
+        plot_lines(out / plot, fmt::format("{}: mean joint error against {} (labels: tracking frames/s)", ds, key),
+                   "mm", groups, mu_g, all_xs, key, decades, &labels);
+        md += fmt::format("\n![sweep]({})\n", plot);
+      } else {
+        for (std::size_t k = 0; k < groups.size(); ++k) {
+          std::vector<double> xs;
+          for (const auto& t : s.trackers)
+            if (t.sweep_group == groups[k] && t.sweep_key == key) xs.push_back(t.sweep_value);
+          const std::string plot = fmt::format("sweep_{}_{}.png", slug(ds), slug(groups[k]));
+          const std::vector<std::vector<std::string>> one = {labels[k]};
+          plot_lines(out / plot, fmt::format("{}: {} swept, mean joint error (mean over seeds)", ds, groups[k]), "mm",
+                     {groups[k]}, {mu_g[k]}, xs, key, false, &one);
+          md += fmt::format("\n![sweep]({})\n", plot);
         }
-      const std::string plot = fmt::format("sweep_{}_{}.png", slug(ds), slug(g));
-      plot_lines(out / plot, fmt::format("{}: {} swept, mean joint error (mean over seeds)", ds, g), "mm", {g}, {mu},
-                 xs, key);
-      md += fmt::format("\n{} with `{}` swept:\n\n| {} | μ (mm) | μθ (deg) |\n|---|---|---|\n", g, key, key);
-      for (std::size_t k = 0; k < xs.size(); ++k) md += fmt::format("| {} | {:.1f} | {:.2f} |\n", xs[k], mu[k], mt[k]);
-      md += fmt::format("\n![sweep]({})\n", plot);
+      }
     }
     // Error over time (seed mean) and each tracker's Fig. 5 (its first seed's run).
     std::vector<double> xs;

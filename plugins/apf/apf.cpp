@@ -9,6 +9,7 @@
 // Options ([filter] table):
 //   particles   = 250    particles per layer
 //   layers      = 4      annealing layers per frame
+//   budget      = (none) likelihood evaluations per frame; when given, particles = budget / layers
 //   survival    = 0.5    target survival rate of each layer
 //   shrink      = 0.5    factor on the spread from one layer to the next
 //   motion      = "velocity"  the motion model: the root's position by its last displacement and
@@ -36,8 +37,8 @@ using namespace mocap;
 class AnnealedParticleFilter final : public Filter {
  public:
   explicit AnnealedParticleFilter(const FilterSetup& s)
-      : p_(*s.body, *s.options, 250, s.seed),
-        layers_(int(s.options->get_in_range("layers", std::int64_t(4), 1, 100))),
+      : layers_(int(s.options->get_in_range("layers", std::int64_t(4), 1, 100))),
+        p_(*s.body, *s.options, 250, s.seed, layers_),
         survival_(s.options->get_in_range("survival", 0.5, 0.01, 1.0)),
         shrink_(s.options->get_in_range("shrink", 0.5, 0.01, 1.0)) {}
 
@@ -64,8 +65,8 @@ class AnnealedParticleFilter final : public Filter {
   }
 
  private:
+  int layers_;  // before p_, whose particle count may depend on it (budget)
   Population p_;
-  int layers_;
   double survival_, shrink_;
 };
 

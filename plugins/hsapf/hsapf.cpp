@@ -15,6 +15,8 @@
 //
 // Options ([filter] table):
 //   particles    = [250, 500, 250]  particles of each model, one count per model
+//   budget       = (none)           likelihood evaluations per frame; when given, the counts
+//                                   are scaled to it in particles' proportions
 //   alpha        = 0.5              eq. 6's factor on variables filtered by earlier models
 //   survival     = 0.2              target survival rate of each model's weights
 //   high_pairing = 0.95             share of crossover pairs that are high-weight with high-weight
@@ -36,6 +38,7 @@
 #include "mocap/particles.h"
 #include "mocap/plugin.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -127,6 +130,25 @@ class HierarchicalAnnealedFilter final : public Filter {
     for (double v : c)
       if (!(v >= 1 && v <= 1e7 && v == std::floor(v)))
         o.fail("particles", "counts must be whole numbers from 1 to 10,000,000");
+    if (o.has("budget")) {
+      const double b = double(o.get_in_range("budget", std::int64_t(1000), 1, 100'000'000));
+      double total = 0;
+      for (const double v : c) total += v;
+      // Largest remainders: the counts add up to the budget exactly (each at least 1).
+      std::vector<double> share(c.size());
+      double given = 0;
+      for (std::size_t i = 0; i < c.size(); ++i) {
+        share[i] = c[i] * b / total;
+        c[i] = std::clamp(std::floor(share[i]), 1.0, 1e7);
+        given += c[i];
+      }
+      std::vector<std::size_t> order(c.size());
+      for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+      std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+        return share[x] - std::floor(share[x]) > share[y] - std::floor(share[y]);
+      });
+      for (std::size_t k = 0; given < b && k < order.size(); ++k, given += 1) c[order[k]] += 1;
+    }
     return c;
   }
 

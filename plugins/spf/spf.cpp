@@ -6,6 +6,7 @@
 //
 // Options ([filter] table):
 //   particles   = 1000   number of particles
+//   budget      = (none) likelihood evaluations per frame; when given, particles = budget
 //   beta        = 20.0   fixed exponent of the likelihood (eq. 8 alone varies only within [1/e, 1])
 //   sigma_scale = 1.0    propagation spread, in units of half the largest expected motion per DoF
 //   motion      = "velocity"  the motion model: the root's position by its last displacement and

@@ -143,3 +143,26 @@ TEST_CASE("MPI: a run killed part-way fails alone; --resume completes the suite 
   CHECK(slurp(d / "killed" / "results.json") == slurp(d / "local" / "results.json"));
 }
 #endif
+
+TEST_CASE("a budget sweep: every tracker's error against its evaluations a frame, one plot, frames/s at each point") {
+  const auto d = test::scratch_dir("eval-sweep");
+  suite(d, false);  // the dataset and configs
+  std::ofstream(d / "sweep.toml") << "name = \"budget\"\nseeds = [3]\n[[dataset]]\nname = \"walk\"\npath = \"walk\"\n"
+                                  << "[[tracker]]\nname = \"APF\"\nconfig = \"apf.toml\"\nsweep = { key = "
+                                     "\"filter.budget\", values = [100, 1000] }\n"
+                                  << "[[tracker]]\nname = \"HS-APF\"\nconfig = \"hsapf.toml\"\n"
+                                  << "sweep = { key = \"filter.budget\", values = [100, 1000] }\n";
+  REQUIRE(eval(fmt::format("{} --out {} --quiet", (d / "sweep.toml").string(), (d / "out").string()), d / "log") == 0);
+  const std::string md = slurp(d / "out" / "results.md");
+  CHECK(md.find("APF with `filter.budget` swept") != std::string::npos);
+  CHECK(md.find("HS-APF with `filter.budget` swept") != std::string::npos);
+  CHECK(md.find("| filter.budget | μ (mm) | μθ (deg) | frames/s (tracking) | frames/s (whole run) |") !=
+        std::string::npos);
+  CHECK(md.find("![sweep](sweep_walk_filter-budget.png)") != std::string::npos);
+  CHECK(std::filesystem::exists(d / "out" / "sweep_walk_filter-budget.png"));
+  // Each point ran at its budget: 100 and 1000 evaluations a frame.
+  const auto r = nlohmann::json::parse(slurp(d / "out" / "results.json"));
+  std::vector<double> evals;
+  for (const auto& t : r["datasets"][0]["trackers"]) evals.push_back(t["evaluations_per_frame"].get<double>());
+  CHECK(evals == std::vector<double>{100, 1000, 100, 1000});
+}

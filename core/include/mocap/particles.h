@@ -138,8 +138,15 @@ Eigen::VectorXd default_sigma(const BodyModel& body);
 /// the options every such tracker takes from its [filter] table: `particles` (default
 /// `default_n`), `sigma_scale` (on default_sigma) and the motion model's (`motion`, `damping`,
 /// `root_velocity`).
+/// The number of particles a filter runs: the `particles` option (default `default_n`), or,
+/// when the `budget` option (likelihood evaluations per frame) is given, budget divided by the
+/// evaluations each particle costs a frame (APF: its layers), at least 1.
+int particle_count(const Config& options, std::int64_t default_n, int evaluations_per_particle = 1);
+
 struct Population {
-  Population(const BodyModel& body, const Config& options, std::int64_t default_n, std::uint64_t seed);
+  /// n = particle_count(options, default_n, evaluations_per_particle).
+  Population(const BodyModel& body, const Config& options, std::int64_t default_n, std::uint64_t seed,
+             int evaluations_per_particle = 1);
   /// Starts from pose q (checked, clamped into the limits; `who` names the tracker in errors):
   /// n particles around it, uniform weights, no recovery or velocity yet.
   void reset(const Eigen::VectorXd& q, const char* who);
