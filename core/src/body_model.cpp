@@ -189,11 +189,28 @@ BodyModel BodyModel::at_frame_rate(double fps) const {
 BodyModel BodyModel::with_shape_exponents(int link, double e1, double e2) const {
   if (link < 0 || link >= link_count() || !links_[std::size_t(link)].shape)
     throw Error(fmt::format("body '{}': link {} has no shape", name_, link));
-  if (!(e1 > 0 && e1 <= 2 && e2 > 0 && e2 <= 2))
-    throw Error(fmt::format("exponents [{}, {}] must lie in (0, 2]", e1, e2));
+  SuperEllipsoid s = *links_[std::size_t(link)].shape;
+  s.e1 = e1;
+  s.e2 = e2;
+  return with_shape(link, s);
+}
+
+BodyModel BodyModel::with_shape(int link, const SuperEllipsoid& shape) const {
+  if (link < 0 || link >= link_count() || !links_[std::size_t(link)].shape)
+    throw Error(fmt::format("body '{}': link {} has no shape", name_, link));
+  if (!(shape.e1 > 0 && shape.e1 <= 2 && shape.e2 > 0 && shape.e2 <= 2))
+    throw Error(fmt::format("exponents [{}, {}] must lie in (0, 2]", shape.e1, shape.e2));
+  if (!shape.centre.allFinite() || !shape.semi_axes.allFinite() || !(shape.semi_axes.minCoeff() > 0))
+    throw Error(fmt::format("body '{}', link '{}': semi-axes must be positive and finite, centre finite", name_,
+                            links_[std::size_t(link)].name));
   BodyModel b = *this;
-  b.links_[std::size_t(link)].shape->e1 = e1;
-  b.links_[std::size_t(link)].shape->e2 = e2;
+  b.links_[std::size_t(link)].shape = shape;
+  return b;
+}
+
+BodyModel BodyModel::renamed(std::string name) const {
+  BodyModel b = *this;
+  b.name_ = std::move(name);
   return b;
 }
 

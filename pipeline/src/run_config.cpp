@@ -45,6 +45,11 @@ RunConfig interpret(Config file) {
   r.body_given = body.has("file");
   r.body_file = find_shipped(body, "file", "body", config_dir() / "body" / "default.toml");
   if (body.has("shbm")) r.shbm_file = find_shipped(body, "shbm", "shbm", {});
+  r.calibrate = body.get<bool>("calibrate", false);
+  r.calibration_frames = int(body.get_in_range("calibration_frames", std::int64_t(r.calibration_frames), 1, 100'000));
+  r.calibration_rounds = int(body.get_in_range("calibration_rounds", std::int64_t(r.calibration_rounds), 1, 20));
+  r.shape_fit.exponents = body.get<bool>("calibrate_exponents", false);
+  r.shape_fit.max_change = body.get_in_range("calibration_max_change", r.shape_fit.max_change, 0.01, 0.8);
 
   r.filter_options = c.table("filter");
   r.filter = r.filter_options.require<std::string>("type");

@@ -82,6 +82,13 @@ std::string RunMetrics::to_json() const {
                   {"segment", r3(seconds.segment)},
                   {"carve", r3(seconds.carve)},
                   {"track", r3(seconds.track)}};
+  if (calibration)
+    j["calibration"] = {{"frames", calibration->frames},
+                        {"rounds", calibration->rounds},
+                        {"seconds", r3(calibration->seconds)},
+                        {"voxel_iou_before", r4(calibration->voxel_iou_before)},
+                        {"voxel_iou_after", r4(calibration->voxel_iou_after)},
+                        {"body", calibration->body}};
   // Invalid UTF-8 in a name (a camera named by bytes) is replaced, not a reason to fail a run.
   return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
 }
@@ -140,6 +147,15 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     if (j.contains("seconds")) {
       const json& s = j["seconds"];
       m.seconds = {s.value("decode", 0.0), s.value("segment", 0.0), s.value("carve", 0.0), s.value("track", 0.0)};
+    }
+    if (j.contains("calibration")) {
+      const json& c = j["calibration"];
+      m.calibration = RunMetrics::Calibration{int(count(c.at("frames"), "calibration.frames", 100'000)),
+                                              int(count(c.at("rounds"), "calibration.rounds", 100)),
+                                              c.at("seconds").get<double>(),
+                                              c.at("voxel_iou_before").get<double>(),
+                                              c.at("voxel_iou_after").get<double>(),
+                                              c.at("body").get<std::string>()};
     }
   } catch (const json::exception& e) {
     throw Error(fmt::format("{}: not a mocap-run metrics file ({})", source, e.what()));

@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <fmt/std.h>
 
+#include <chrono>
+
 namespace mocap::pipeline {
 
 Session::Session(RunConfig rc, std::string config_name, const std::filesystem::path& out, Logger& log)
@@ -42,18 +44,89 @@ Session::Session(RunConfig rc, std::string config_name, const std::filesystem::p
   // The body's per-frame motions are for its motion_fps; a dataset at another rate scales them.
   body_ = std::make_unique<BodyModel>(loaded.at_frame_rate(dataset_->fps));
   shbm_ = std::make_unique<Shbm>(rc_.shbm_file ? Shbm::load(*rc_.shbm_file, *body_) : body_->shbm());
-  FilterSetup setup;
-  setup.body = body_.get();
-  setup.shbm = shbm_.get();
-  setup.options = &rc_.filter_options;
-  setup.seed = rc_.seed;
-  setup.log = &log_;
-  filter_ = loader_.create(rc_.filter, setup);
+  filter_ = make_filter(*body_, *shbm_);
   rc_.file.check_unused();  // after the plugin has read its options
   out_ = !out.empty() ? out : demo ? demo_out : std::filesystem::path("mocap-out") / dataset_->name;
 }
 
 Session::~Session() = default;
+
+std::unique_ptr<FilterHandle> Session::make_filter(const BodyModel& body, const Shbm& shbm) {
+  FilterSetup setup;
+  setup.body = &body;
+  setup.shbm = &shbm;
+  setup.options = &rc_.filter_options;
+  setup.seed = rc_.seed;
+  setup.log = &log_;
+  return loader_.create(rc_.filter, setup);
+}
+
+namespace {
+
+// Keeps each frame's carved grid and estimate (the calibration's frames).
+class CollectSink final : public Sink {
+ public:
+  void frame(const FrameRecord& r) override {
+    grids.push_back(r.grid);
+    poses.push_back(r.estimate.pose);
+  }
+  void finish(RunSummary&) override {}
+  std::vector<VoxelGrid> grids;
+  std::vector<Eigen::VectorXd> poses;
+};
+
+}  // namespace
+
+bool Session::calibrate(const std::atomic<bool>& stop) {
+  const auto t0 = std::chrono::steady_clock::now();
+  RunConfig rc = rc_;
+  rc.frames = std::min(rc_.calibration_frames, rc_.frames > 0 ? rc_.frames : dataset_->frames);
+  const std::filesystem::path dir = out_ / "calibration";
+  likelihood::ShapeFitReport report;
+  calibration_iou_.clear();
+  const BodyModel original = *body_;
+  for (int round = 0; round < rc_.calibration_rounds; ++round) {
+    log_.info(fmt::format("calibration: round {} of {}, tracking frames 0-{}", round + 1, rc_.calibration_rounds,
+                          rc.frames - 1));
+    auto filter = make_filter(*body_, *shbm_);
+    Pipeline p(rc, *dataset_, *body_, *shbm_, *filter, log_);
+    auto sink = std::make_unique<CollectSink>();
+    CollectSink& got = *sink;
+    p.add_sink(std::move(sink));
+    const PipelineResult r = p.run(dir, stop);
+    if (r.interrupted || got.poses.empty()) return false;
+    std::vector<const VoxelGrid*> grids;
+    for (const auto& g : got.grids) grids.push_back(&g);
+    likelihood::ShapeFitReport rr;
+    auto fitted =
+        std::make_unique<BodyModel>(likelihood::fit_shapes(*body_, got.poses, grids, rc_.shape_fit, &rr, &original));
+    if (round == 0) {
+      report = rr;
+      calibration_iou_.push_back(rr.iou_before);
+    } else {
+      for (std::size_t i = 0; i < report.parts.size(); ++i) report.parts[i].after = rr.parts[i].after;
+      report.iou_after = rr.iou_after;
+      report.evaluations += rr.evaluations;
+    }
+    calibration_iou_.push_back(rr.iou_after);
+    log_.info(fmt::format("calibration: round {}: voxel IoU {:.4f} -> {:.4f} ({} bodies scored)", round + 1,
+                          rr.iou_before, rr.iou_after, rr.evaluations));
+    // The new body first, then what refers to it; the old ones go last.
+    fitted = std::make_unique<BodyModel>(fitted->renamed(original.name() + " (calibrated)"));
+    auto shbm = std::make_unique<Shbm>(rc_.shbm_file ? Shbm::load(*rc_.shbm_file, *fitted) : fitted->shbm());
+    auto main_filter = make_filter(*fitted, *shbm);
+    filter_ = std::move(main_filter);
+    shbm_ = std::move(shbm);
+    body_ = std::move(fitted);
+  }
+  body_->save(dir / "body.toml");
+  calibration_ = report;
+  calibration_frames_ = rc.frames;
+  calibration_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  log_.info(fmt::format("calibration: {} frames, {} rounds in {:.1f} s; body written to {}", rc.frames,
+                        rc_.calibration_rounds, calibration_seconds_, (dir / "body.toml").string()));
+  return true;
+}
 
 std::string Session::banner() const {
   std::string s = fmt::format("mocap-run: config {}\n", config_name_);
@@ -78,7 +151,20 @@ std::string Session::banner() const {
 }
 
 PipelineResult Session::run(const std::atomic<bool>& stop) {
-  return run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop);
+  if (rc_.calibrate && !calibration_ && !calibrate(stop)) {
+    PipelineResult r;
+    r.out = out_;
+    r.interrupted = true;
+    return r;
+  }
+  PipelineResult r = run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop);
+  if (const auto file = r.out / "metrics.json"; calibration_ && std::filesystem::exists(file)) {
+    RunMetrics m = RunMetrics::read(file);
+    m.calibration = RunMetrics::Calibration{calibration_frames_,      rc_.calibration_rounds,  calibration_seconds_,
+                                            calibration_iou_.front(), calibration_iou_.back(), "calibration/body.toml"};
+    m.write(file);
+  }
+  return r;
 }
 
 std::string Session::summary(const PipelineResult& r) const {
@@ -106,6 +192,10 @@ std::string Session::summary(const PipelineResult& r) const {
       s += fmt::format(", mean joint-angle error {:.2f} deg (sd {:.2f})", *m.mean_angle_error_deg,
                        m.std_angle_error_deg.value_or(0));
     if (m.mean_joint_error_mm) s += "\n";
+    if (m.calibration)
+      s += fmt::format("body      calibrated on {} frames in {:.1f} s (voxel IoU {:.3f} -> {:.3f}): {}\n",
+                       m.calibration->frames, m.calibration->seconds, m.calibration->voxel_iou_before,
+                       m.calibration->voxel_iou_after, (r.out / m.calibration->body).string());
     if (m.mean_silhouette_iou) {
       s += fmt::format("silhouette IoU with the masks {:.3f}", *m.mean_silhouette_iou);
       if (m.mean_hull_iou) s += fmt::format(" (the carved hull's {:.3f})", *m.mean_hull_iou);

@@ -6,6 +6,7 @@
 #include "mocap/evaluator.h"
 #include "mocap/likelihood/overlap_likelihood.h"
 #include "mocap/likelihood/reference.h"
+#include "mocap/likelihood/shape_fit.h"
 #include "mocap/likelihood/span_rasterizer.h"
 #include "mocap/rng.h"
 #include "support/test_paths.h"
@@ -361,4 +362,134 @@ TEST_CASE("bad input is refused with a clear message") {
   CHECK_THROWS_WITH_AS(BodyModel::from_config(Config::parse(text, "neg.toml")), doctest::Contains("neg.toml:"), Error);
   CHECK_THROWS_WITH_AS(LikelihoodOptions::from_config(Config::parse("mode = \"both\"", "lik.toml")),
                        doctest::Contains("lik.toml:1:8: key 'mode': 'both' is not one of: eq8, bidirectional"), Error);
+}
+
+// ---- Subject calibration (shape_fit.h) against a known subject ----
+
+namespace {
+
+// Poses of a subject in the middle of the volume, every rotational DoF at its own fraction of
+// its range (different per frame), so that the limbs take many orientations.
+std::vector<Eigen::VectorXd> calibration_poses(const BodyModel& body, int n) {
+  std::vector<Eigen::VectorXd> poses;
+  for (int k = 0; k < n; ++k) {
+    Eigen::VectorXd q = body.standing_pose(0.05 * k, -0.03 * k);
+    for (int i = 0; i < body.dof_count(); ++i) {
+      const Dof& d = body.dofs()[std::size_t(i)];
+      if (!d.rotational() || d.link == 0) continue;
+      const double mid = std::clamp(0.0, d.min, d.max);
+      const double t = 0.35 * std::sin(1.7 * k + 2.3 * i);  // within ±35% of the way to a limit
+      q[i] = t >= 0 ? mid + t * (d.max - mid) : mid + t * (mid - d.min);
+    }
+    q[body.dof_index("root_yaw")] = 0.6 * k;
+    poses.push_back(body.clamp(q));
+  }
+  return poses;
+}
+
+// A subject of the same kinematics whose shapes differ: girth, and each end along the link
+// axis, by up to ±12% (deterministic).
+BodyModel calibration_subject(const BodyModel& body) {
+  Rng rng(5, 0, 0, 0);
+  BodyModel s = body;
+  for (int l = 0; l < body.link_count(); ++l) {
+    if (!body.links()[std::size_t(l)].shape) continue;
+    SuperEllipsoid e = *body.links()[std::size_t(l)].shape;
+    const double g = 1 + 0.24 * (rng.uniform() - 0.5), top = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z(),
+                 bottom = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z();
+    e.semi_axes.x() *= g;
+    e.semi_axes.y() *= g;
+    e.semi_axes.z() += 0.5 * (top + bottom);
+    e.centre.z() += 0.5 * (top - bottom);
+    s = s.with_shape(l, e);
+  }
+  return s;
+}
+
+// Per part: |girth| relative error and each end's error relative to the long semi-axis.
+double shape_error(const SuperEllipsoid& a, const SuperEllipsoid& truth) {
+  const double g = std::abs(a.semi_axes.x() / truth.semi_axes.x() - 1);
+  const double top = std::abs((a.centre.z() + a.semi_axes.z()) - (truth.centre.z() + truth.semi_axes.z()));
+  const double bottom = std::abs((a.centre.z() - a.semi_axes.z()) - (truth.centre.z() - truth.semi_axes.z()));
+  return std::max(g, std::max(top, bottom) / truth.semi_axes.z());
+}
+
+}  // namespace
+
+TEST_CASE("subject calibration: shapes fitted to a known subject's voxels come back to the subject's") {
+  const BodyModel& body = default_body();
+  const BodyModel subject = calibration_subject(body);
+  const auto poses = calibration_poses(body, 8);
+  // Z of each frame: the subject's voxels by the plain reference rasterizer (an exact hull).
+  std::vector<VoxelGrid> grids;
+  std::vector<int> links;
+  for (int l = 0; l < body.link_count(); ++l)
+    if (body.links()[std::size_t(l)].shape) links.push_back(l);
+  std::vector<LinkPose> lp(std::size_t(body.link_count()));
+  for (const auto& q : poses) {
+    std::vector<PosedShape> shapes;
+    pose_shapes(subject, q.data(), links, lp, shapes);
+    const VoxelGrid volume = VoxelGrid::covering({-1.5, -1.5, -0.2}, {1.5, 1.5, 2.2}, 0.01);
+    grids.push_back(reference_rasterize(volume, shapes));
+  }
+  std::vector<const VoxelGrid*> gp;
+  for (const auto& g : grids) gp.push_back(&g);
+
+  ShapeFitReport report;
+  const BodyModel fitted = fit_shapes(body, poses, gp, ShapeFitOptions{}, &report);
+  double before = 0, after = 0;
+  for (const int l : links) {
+    const SuperEllipsoid &t = *subject.links()[std::size_t(l)].shape, &a = *fitted.links()[std::size_t(l)].shape;
+    const double eb = shape_error(*body.links()[std::size_t(l)].shape, t), ea = shape_error(a, t);
+    MESSAGE(body.links()[std::size_t(l)].name << ": error " << 100 * eb << "% -> " << 100 * ea << "%");
+    CHECK(ea <= 0.04);
+    CHECK(a.e1 == 1.0);  // exponents stay unless asked
+    before += eb;
+    after += ea;
+  }
+  MESSAGE("mean shape error " << 100 * before / double(links.size()) << "% -> " << 100 * after / double(links.size())
+                              << "%, voxel IoU " << report.iou_before << " -> " << report.iou_after);
+  CHECK(after < before / 4);
+  CHECK(report.iou_after > report.iou_before);
+  CHECK(report.iou_after == doctest::Approx(mean_voxel_iou(fitted, body, poses, gp, 0.10)));
+  CHECK(fitted.name() == body.name() + " (calibrated)");
+  CHECK(report.parts.size() == links.size());
+
+  SUBCASE("a part whose tracked pose is off keeps its shape; limits hold") {
+    // The right elbow's angle is wrong by 70 degrees in every frame: its forearm mostly lies
+    // outside the subject, and a fit would only shrink it.
+    auto wrong = poses;
+    const int elbow = body.dof_index("relbow_flex");
+    for (auto& q : wrong) q[elbow] = q[elbow] > 1.3 ? q[elbow] - 1.2 : q[elbow] + 1.2;
+    ShapeFitOptions o;
+    o.max_change = 0.05;
+    const BodyModel f = fit_shapes(body, wrong, gp, o);
+    const int fore = body.link_index("r_forearm");
+    CHECK(f.links()[std::size_t(fore)].shape->semi_axes == body.links()[std::size_t(fore)].shape->semi_axes);
+    CHECK(f.links()[std::size_t(fore)].shape->centre == body.links()[std::size_t(fore)].shape->centre);
+    for (const int l : links) {
+      const SuperEllipsoid &a = *f.links()[std::size_t(l)].shape, &b0 = *body.links()[std::size_t(l)].shape;
+      for (int k = 0; k < 3; ++k) {
+        CHECK(a.semi_axes[k] >= b0.semi_axes[k] * 0.95 - 1e-12);
+        CHECK(a.semi_axes[k] <= b0.semi_axes[k] * 1.05 + 1e-12);
+      }
+    }
+  }
+  SUBCASE("exponents are fitted when asked, within (0, 2]") {
+    ShapeFitOptions o;
+    o.exponents = true;
+    const BodyModel f = fit_shapes(body, poses, gp, o);
+    for (const int l : links) {
+      CHECK(f.links()[std::size_t(l)].shape->e1 > 0);
+      CHECK(f.links()[std::size_t(l)].shape->e1 <= 2);
+      CHECK(shape_error(*f.links()[std::size_t(l)].shape, *subject.links()[std::size_t(l)].shape) <= 0.08);
+    }
+  }
+  SUBCASE("bad input") {
+    CHECK_THROWS_AS(fit_shapes(body, std::span(poses).first(3), gp, ShapeFitOptions{}), Error);
+    CHECK_THROWS_AS(fit_shapes(body, {}, {}, ShapeFitOptions{}), Error);
+    ShapeFitOptions o;
+    o.max_change = 2;
+    CHECK_THROWS_AS(fit_shapes(body, poses, gp, o), Error);
+  }
 }

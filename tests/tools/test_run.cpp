@@ -289,3 +289,49 @@ TEST_CASE("diagnostics: each camera's mask and the carved hull inside it; kept w
   CHECK(!std::filesystem::exists(d / "failed" / "poses.csv"));
   CHECK(!std::filesystem::exists(d / "failed" / "metrics.json"));
 }
+
+TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes the body, reports it") {
+  const auto out = test::scratch_dir("run-calibrate");
+  REQUIRE(run(fmt::format("--dataset {} --filter hsapf --out {} --threads 2 --set body.calibrate=true --set "
+                          "body.calibration_frames=6 --set body.calibration_rounds=2",
+                          dataset().string(), out.string())) == 0);
+  CHECK(slurp("run.log").find("calibration: round 2 of 2") != std::string::npos);
+  const auto m = nlohmann::json::parse(slurp(out / "metrics.json"));
+  REQUIRE(m.contains("calibration"));
+  CHECK(m["calibration"]["frames"] == 6);
+  CHECK(m["calibration"]["rounds"] == 2);
+  CHECK(m["calibration"]["body"] == "calibration/body.toml");
+  CHECK(m["calibration"]["voxel_iou_after"].get<double>() > m["calibration"]["voxel_iou_before"].get<double>());
+  CHECK(m["frames"] == kFrames);  // the run itself tracks every frame, after the calibration
+  // The fitted body is a body file like any other: same links and DoFs, other shapes.
+  const BodyModel fitted = BodyModel::load(out / "calibration" / "body.toml");
+  CHECK(fitted.name().ends_with("(calibrated)"));
+  REQUIRE(fitted.link_count() == body().link_count());
+  CHECK(fitted.dof_count() == body().dof_count());
+  int changed = 0;
+  for (int l = 0; l < body().link_count(); ++l)
+    if (body().links()[std::size_t(l)].shape)
+      changed += fitted.links()[std::size_t(l)].shape->semi_axes != body().links()[std::size_t(l)].shape->semi_axes;
+  CHECK(changed > 0);
+  const auto again = test::scratch_dir("run-calibrated-body");
+  CHECK(run(fmt::format("--dataset {} --filter apf --out {} --frames 3 --set body.file='\"{}\"'", dataset().string(),
+                        again.string(), (out / "calibration" / "body.toml").string())) == 0);
+  CHECK(slurp(again / "metrics.json").find("\"calibration\"") == std::string::npos);
+  // A bad value is refused before anything runs, naming the key.
+  CHECK(
+      run(fmt::format("--dataset {} --filter hsapf --out {} --set body.calibrate=true --set body.calibration_frames=0",
+                      dataset().string(), (out / "bad").string())) == 1);
+  CHECK(slurp("run.log").find("calibration_frames") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(out / "bad"));
+}
+
+TEST_CASE("[filter] budget sets every tracker's evaluations per frame") {
+  for (const char* f : {"spf", "apf", "hsapf"}) {
+    const auto out = test::scratch_dir(std::string("run-budget-") + f);
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 3 --set filter.budget=600", dataset().string(),
+                            f, out.string())) == 0);
+    CHECK(json_number(slurp(out / "metrics.json"), "evaluations_per_frame") == 600);
+  }
+  CHECK(run(fmt::format("--dataset {} --filter apf --set filter.budget=0", dataset().string())) == 1);
+  CHECK(slurp("run.log").find("budget") != std::string::npos);
+}

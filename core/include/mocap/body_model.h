@@ -115,6 +115,10 @@ class BodyModel {
   BodyModel with_scales(const BodyScales& scales, std::string name) const;
   /// This body with link `link`'s shape exponents replaced (each in (0, 2]).
   BodyModel with_shape_exponents(int link, double e1, double e2) const;
+  /// This body with link `link`'s shape replaced (semi-axes positive and finite, exponents in (0, 2]).
+  BodyModel with_shape(int link, const SuperEllipsoid& shape) const;
+  /// This body under another name.
+  BodyModel renamed(std::string name) const;
   /// Writes this body as a body file (TOML) that load() reads back to the same model, atomically.
   void save(const std::filesystem::path& file) const;
   bool within_limits(const Eigen::VectorXd& q) const;

@@ -7,6 +7,7 @@
 #include "mocap/carve/carver.h"
 #include "mocap/carve/segmentation.h"
 #include "mocap/likelihood/overlap_likelihood.h"
+#include "mocap/likelihood/shape_fit.h"
 
 #include <cstdint>
 #include <filesystem>
@@ -21,21 +22,28 @@ struct RunConfig {
   std::filesystem::path body_file;                 // [body] file
   bool body_given = false;                         // [body] file was set (else a dataset's own body is used)
   std::optional<std::filesystem::path> shbm_file;  // [body] shbm: another hierarchy
-  std::string filter;                              // [filter] type
-  Config filter_options = Config::empty();         // the [filter] table (the plugin reads it)
-  std::optional<std::filesystem::path> dataset;    // [dataset] path
-  int frames = 0;                                  // [run] frames (0: all)
-  std::uint64_t seed = 1;                          // [run] seed
-  int threads = 0;                                 // [run] threads (0: all cores)
-  int iterations = 1;                              // [run] iterations: filter steps per frame (a fit of a few frames)
-  likelihood::LikelihoodOptions likelihood;        // [likelihood]
-  carve::CarveOptions carve;                       // [carve]
-  carve::SegmentationOptions segmentation;         // [segmentation]
-  int overlay_every = 25;                          // [output] overlay_every (0: no overlays)
-  double overlay_scale = 1.0;                      // [output] overlay_scale: overlays resized by it (0.05 ..= 1)
-  int diagnostics_every = 0;                       // [output] diagnostics_every: masks and the carved hull (0: none)
-  BvhNames bvh_names = BvhNames::Mocap;            // [output] bvh_names: "mocap" or "cmu" (motion.bvh's joint names)
-  double voxel_size = 0.02;                        // [demo] voxel_size
+  // [body] calibrate: fit the body's shapes to the carved voxels of the first frames first
+  // (docs/calibration.md), with calibration_frames, calibration_rounds, calibrate_exponents
+  // and calibration_max_change.
+  bool calibrate = false;
+  int calibration_frames = 30;
+  int calibration_rounds = 3;
+  likelihood::ShapeFitOptions shape_fit;
+  std::string filter;                            // [filter] type
+  Config filter_options = Config::empty();       // the [filter] table (the plugin reads it)
+  std::optional<std::filesystem::path> dataset;  // [dataset] path
+  int frames = 0;                                // [run] frames (0: all)
+  std::uint64_t seed = 1;                        // [run] seed
+  int threads = 0;                               // [run] threads (0: all cores)
+  int iterations = 1;                            // [run] iterations: filter steps per frame (a fit of a few frames)
+  likelihood::LikelihoodOptions likelihood;      // [likelihood]
+  carve::CarveOptions carve;                     // [carve]
+  carve::SegmentationOptions segmentation;       // [segmentation]
+  int overlay_every = 25;                        // [output] overlay_every (0: no overlays)
+  double overlay_scale = 1.0;                    // [output] overlay_scale: overlays resized by it (0.05 ..= 1)
+  int diagnostics_every = 0;                     // [output] diagnostics_every: masks and the carved hull (0: none)
+  BvhNames bvh_names = BvhNames::Mocap;          // [output] bvh_names: "mocap" or "cmu" (motion.bvh's joint names)
+  double voxel_size = 0.02;                      // [demo] voxel_size
 };
 
 /// Reads the run config; relative paths are taken from the config file's folder, and a body

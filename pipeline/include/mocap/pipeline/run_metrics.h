@@ -37,6 +37,14 @@ struct RunMetrics {
   struct Seconds {
     double decode = 0, segment = 0, carve = 0, track = 0;
   } seconds;
+  // [body] calibrate: the shapes fitted before the run (not counted in the figures above).
+  struct Calibration {
+    int frames = 0, rounds = 0;
+    double seconds = 0;
+    double voxel_iou_before = 0, voxel_iou_after = 0;  // likelihood::ShapeFitReport, over the calibration frames
+    std::string body;                                  // the fitted body file, relative to the output folder
+  };
+  std::optional<Calibration> calibration;
 
   /// The JSON text (figures rounded as documented: mm, deg and frames/s to 0.001, IoU and
   /// shares to 0.0001).

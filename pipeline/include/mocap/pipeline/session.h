@@ -14,6 +14,7 @@
 #include <atomic>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace mocap::pipeline {
@@ -36,6 +37,14 @@ class Session {
   /// and the errors against ground truth when the dataset has it.
   std::string summary(const PipelineResult& r) const;
 
+  /// [body] calibrate: tracks the first calibration_frames with the current body, fits its
+  /// shapes to those frames' carved voxels (likelihood::fit_shapes), and repeats with the
+  /// fitted body calibration_rounds times; then the body, hierarchy and filter are made again
+  /// for the fitted body, which is written to <out>/calibration/body.toml. run() calls it.
+  /// False when `stop` interrupted it (the body is then unchanged).
+  bool calibrate(const std::atomic<bool>& stop);
+  const std::optional<likelihood::ShapeFitReport>& calibration() const { return calibration_; }
+
   const Dataset& dataset() const { return *dataset_; }
   const BodyModel& body() const { return *body_; }
   const std::filesystem::path& out() const { return out_; }
@@ -50,6 +59,12 @@ class Session {
   std::unique_ptr<Shbm> shbm_;
   PluginLoader loader_;
   std::unique_ptr<FilterHandle> filter_;
+  std::optional<likelihood::ShapeFitReport> calibration_;
+  double calibration_seconds_ = 0;
+  int calibration_frames_ = 0;
+  std::vector<double> calibration_iou_;  // the mean voxel IoU before the fit and after each round
+
+  std::unique_ptr<FilterHandle> make_filter(const BodyModel& body, const Shbm& shbm);
 };
 
 }  // namespace mocap::pipeline

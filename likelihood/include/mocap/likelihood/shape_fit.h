@@ -1,0 +1,71 @@
+// Subject calibration: the body's shapes fitted to carved voxels at tracked poses.
+//
+// Given a few frames' carved grids Z_f and the poses q_f tracked on them, each shaped link's
+// super-ellipsoid is adjusted (its cross semi-axes, each end along the link's z axis and,
+// optionally, its exponents) to maximise the mean over frames of
+//
+//   S_f = (|D ∩ Z_f| - κ |D \ Z_f|) / |Z_f ∩ B_f|,
+//
+// D the voxels of the posed body (span rasterizer, exact), B_f the box around the starting
+// body's shapes in frame f widened by `margin` (foreground far from the subject, a ghost or
+// another person, does not count), κ = outside_cost. The carved hull contains the subject
+// (every camera's silhouette does), so a body voxel outside it is strong evidence of a part
+// too big, while foreground left uncovered may be hull excess (the space between an arm and
+// the torso that no camera sees through): hence κ > 1. Eq. 8 alone would always prefer a
+// smaller body; the IoU (κ = 1, reported beside) inflates parts into the hull's excess.
+//
+// Robustness to the tracked poses' errors, whose misplaced parts would pull shapes thinner and
+// shorter: each part is fitted on the half of the frames where most of its own voxels are
+// foreground; a part for which even that half is below `min_precision` keeps its shape; and a
+// step is taken only if the per-frame gains summed without the top and bottom quarter of
+// frames are positive. The search is a pattern search (coordinate steps of ±8% halved down to
+// 1%), every value within `max_change` of the start. The kinematics (offsets, joint sites) are
+// not changed: bone lengths are the data's (retargeting) or the body file's.
+#pragma once
+
+#include "mocap/body_model.h"
+#include "mocap/voxel_grid.h"
+
+#include <Eigen/Core>
+
+#include <span>
+#include <string>
+#include <vector>
+
+namespace mocap::likelihood {
+
+struct ShapeFitOptions {
+  double max_change = 0.3;     // each semi-axis within [1 - m, 1 + m] of its start; the centre within ±m a_z
+  bool exponents = false;      // also fit e1 and e2 (the fitted body is then super-ellipsoids: slower to score)
+  double margin = 0.10;        // metres around each frame's body box where foreground counts
+  double outside_cost = 3.0;   // κ: the cost of a body voxel outside the hull, per foreground voxel covered
+  double min_precision = 0.8;  // a part is fitted only if in half the frames this share of it is foreground
+  void validate() const;
+};
+
+struct ShapeFitPart {
+  std::string link;
+  SuperEllipsoid before, after;
+};
+
+struct ShapeFitReport {
+  double score_before = 0, score_after = 0;  // the mean S_f over the frames
+  double iou_before = 0, iou_after = 0;      // the mean voxel IoU |D ∩ Z| / |D ∪ (Z ∩ B)| over the frames
+  int evaluations = 0;                       // candidate bodies scored
+  std::vector<ShapeFitPart> parts;
+};
+
+/// Fits `body`'s shapes to `grids` at `poses` (one per grid). Returns the fitted body, named
+/// after `body` with " (calibrated)". The limits of max_change are around `bounds_from`'s
+/// shapes (a body with the same links; default `body`), so that repeated fits stay near the
+/// body they began from.
+BodyModel fit_shapes(const BodyModel& body, std::span<const Eigen::VectorXd> poses,
+                     std::span<const VoxelGrid* const> grids, const ShapeFitOptions& options,
+                     ShapeFitReport* report = nullptr, const BodyModel* bounds_from = nullptr);
+
+/// The mean voxel IoU |D ∩ Z_f| / |D ∪ (Z_f ∩ B_f)| of `body` at `poses` against `grids`, with
+/// the boxes B_f taken from `box_body` (the body the fit starts from).
+double mean_voxel_iou(const BodyModel& body, const BodyModel& box_body, std::span<const Eigen::VectorXd> poses,
+                      std::span<const VoxelGrid* const> grids, double margin);
+
+}  // namespace mocap::likelihood
