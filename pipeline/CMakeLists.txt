@@ -4,7 +4,7 @@
 mocap_add_library(pipeline
   SOURCES src/eval.cpp src/frames.cpp src/import.cpp src/gltf_writer.cpp src/mask_noise.cpp src/outputs.cpp src/pipeline.cpp
           src/progress.cpp src/render.cpp src/run_config.cpp src/run_metrics.cpp src/scene.cpp src/session.cpp
-          src/sinks.cpp src/synth.cpp src/tool_main.cpp src/video.cpp
+          src/silhouette_fit.cpp src/sinks.cpp src/synth.cpp src/tool_main.cpp src/video.cpp
   FUZZED src/run_config.cpp src/run_metrics.cpp src/synth.cpp
   PUBLIC mocap_core mocap_likelihood mocap_carve opencv_core
   PRIVATE fmt::fmt nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF embree TBB::tbb opencv_imgproc opencv_imgcodecs opencv_videoio

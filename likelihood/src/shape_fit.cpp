@@ -42,13 +42,15 @@ std::int64_t foreground_in_box(const VoxelGrid& Z, const Eigen::Vector3i& lo, co
   return n;
 }
 
+}  // namespace
+
 // The frames with what does not change while the shapes do: each link's world pose (the
 // kinematics are fixed) and the foreground near the starting body.
-class Scorer {
+class VoxelScorer final : public ShapeScorer {
  public:
   // The per-frame measure: the fit's score (outside_cost > 0) or the IoU (outside_cost = 0).
-  Scorer(const BodyModel& box_body, std::span<const Eigen::VectorXd> poses, std::span<const VoxelGrid* const> grids,
-         double margin, double outside_cost)
+  VoxelScorer(const BodyModel& box_body, std::span<const Eigen::VectorXd> poses,
+              std::span<const VoxelGrid* const> grids, double margin, double outside_cost)
       : outside_cost_(outside_cost) {
     if (poses.size() != grids.size())
       throw Error(fmt::format("shape fit: {} poses for {} grids", poses.size(), grids.size()));
@@ -80,10 +82,11 @@ class Scorer {
 
   const std::vector<int>& links() const { return links_; }
 
-  std::size_t frames() const { return frames_.size(); }
+  std::size_t frames() const override { return frames_.size(); }
 
   /// The share of shaped link i's own voxels that are foreground in frame f, with `shape`.
-  double part_precision(std::size_t i, std::size_t f, const SuperEllipsoid& shape) {
+  double part_precision(std::size_t i, std::size_t f, const std::vector<SuperEllipsoid>& shapes) override {
+    const SuperEllipsoid& shape = shapes[i];
     const Frame& fr = frames_[f];
     const PosedShape one = posed(shape, fr.links[std::size_t(links_[i])]);
     ensure(*fr.Z);
@@ -91,17 +94,8 @@ class Scorer {
     return c.body > 0 ? double(c.overlap) / double(c.body) : 0.0;
   }
 
-  /// The mean score over `subset` (all frames when empty) of the body whose shaped links (in
-  /// links() order) have `shapes`.
-  double operator()(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset = {}) {
-    per_frame(shapes, subset, scratch_);
-    double sum = 0;
-    for (const double v : scratch_) sum += v;
-    return sum / double(scratch_.size());
-  }
   void per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
-                 std::vector<double>& out) {
-    ++evaluations_;
+                 std::vector<double>& out) override {
     out.clear();
     const std::size_t n = subset.empty() ? frames_.size() : subset.size();
     for (std::size_t k = 0; k < n; ++k) {
@@ -116,7 +110,12 @@ class Scorer {
       else out.push_back(fg + out_of_hull > 0 ? in / (fg + out_of_hull) : 0.0);
     }
   }
-  int evaluations() const { return evaluations_; }
+  void frame_iou(const std::vector<SuperEllipsoid>& shapes, std::vector<double>& out) override {
+    const double keep = outside_cost_;
+    outside_cost_ = 0;
+    per_frame(shapes, {}, out);
+    outside_cost_ = keep;
+  }
 
  private:
   struct Frame {
@@ -142,9 +141,9 @@ class Scorer {
   std::unique_ptr<SpanRasterizer> rasterizer_;
   std::size_t grid_words_ = 0;
   std::vector<PosedShape> posed_;
-  std::vector<double> scratch_;
-  int evaluations_ = 0;
 };
+
+namespace {
 
 // One coordinate of a part's shape: which quantity a step changes.
 enum class Move { Girth, X, Y, Top, Bottom, E1, E2 };
@@ -187,22 +186,48 @@ bool apply(Move mv, double d, const SuperEllipsoid& start, double m, SuperEllips
 
 double mean_voxel_iou(const BodyModel& body, const BodyModel& box_body, std::span<const Eigen::VectorXd> poses,
                       std::span<const VoxelGrid* const> grids, double margin) {
-  Scorer score(box_body, poses, grids, margin, 0.0);
+  VoxelScorer score(box_body, poses, grids, margin, 0.0);
   std::vector<SuperEllipsoid> shapes;
   for (const int l : score.links()) {
     if (l >= body.link_count() || !body.links()[std::size_t(l)].shape)
       throw Error(fmt::format("shape fit: body '{}' has no shape on link {}", body.name(), l));
     shapes.push_back(*body.links()[std::size_t(l)].shape);
   }
-  return score(shapes);
+  return score.iou(shapes);
+}
+
+double ShapeScorer::iou(const std::vector<SuperEllipsoid>& shapes) {
+  std::vector<double> v;
+  frame_iou(shapes, v);
+  double sum = 0;
+  for (const double x : v) sum += x;
+  return v.empty() ? 0.0 : sum / double(v.size());
+}
+
+double ShapeScorer::mean(const std::vector<SuperEllipsoid>& shapes) {
+  std::vector<double> v;
+  per_frame(shapes, {}, v);
+  double sum = 0;
+  for (const double x : v) sum += x;
+  return v.empty() ? 0.0 : sum / double(v.size());
 }
 
 BodyModel fit_shapes(const BodyModel& body, std::span<const Eigen::VectorXd> poses,
                      std::span<const VoxelGrid* const> grids, const ShapeFitOptions& o, ShapeFitReport* report,
                      const BodyModel* bounds_from) {
   o.validate();
-  Scorer score(body, poses, grids, o.margin, o.outside_cost);
-  const std::vector<int>& links = score.links();
+  VoxelScorer score(body, poses, grids, o.margin, o.outside_cost);
+  return fit_shapes(body, score, o, report, bounds_from);
+}
+
+BodyModel fit_shapes(const BodyModel& body, ShapeScorer& score, const ShapeFitOptions& o, ShapeFitReport* report,
+                     const BodyModel* bounds_from) {
+  o.validate();
+  constexpr double kUsableShare = 0.9;  // of the best frame's IoU
+  std::vector<int> links;
+  for (int l = 0; l < body.link_count(); ++l)
+    if (body.links()[std::size_t(l)].shape) links.push_back(l);
+  int evaluations = 0;
   std::vector<SuperEllipsoid> start, cur;
   for (const int l : links) {
     start.push_back(*body.links()[std::size_t(l)].shape);
@@ -228,20 +253,31 @@ BodyModel fit_shapes(const BodyModel& body, std::span<const Eigen::VectorXd> pos
   // Each part is fitted on the better half of the frames for it: those where most of its own
   // voxels are foreground. A frame where its tracked pose is off would pull it thinner and
   // shorter (less of a misplaced part lies outside the hull), whatever its true size.
+  // Only frames the body explains nearly as well as the best one count: a frame where the
+  // tracker had lost the subject (a run's first fast strides, say) would fit shapes to a wrong
+  // pose.
+  std::vector<double> frame_iou;
+  score.frame_iou(cur, frame_iou);
+  const double best_frame = *std::max_element(frame_iou.begin(), frame_iou.end());
+  std::vector<std::size_t> usable;
+  for (std::size_t f = 0; f < frame_iou.size(); ++f)
+    if (frame_iou[f] >= kUsableShare * best_frame) usable.push_back(f);
   std::vector<std::vector<std::size_t>> subset(links.size());
   for (std::size_t i = 0; i < links.size(); ++i) {
     std::vector<std::pair<double, std::size_t>> p;
-    SuperEllipsoid core = cur[i];
-    core.semi_axes *= 1 - o.max_change;
-    for (std::size_t f = 0; f < score.frames(); ++f) p.emplace_back(score.part_precision(i, f, core), f);
+    std::vector<SuperEllipsoid> core = cur;
+    core[i].semi_axes *= 1 - o.max_change;
+    for (const std::size_t f : usable) p.emplace_back(score.part_precision(i, f, core), f);
     std::stable_sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     const std::size_t keep = std::max<std::size_t>(1, (p.size() + 1) / 2);
     for (std::size_t k = 0; k < keep; ++k) subset[i].push_back(p[k].second);
     if (p[keep - 1].first < o.min_precision) moves[i].clear();
+    if (!o.links.empty() &&
+        std::find(o.links.begin(), o.links.end(), body.links()[std::size_t(links[i])].name) == o.links.end())
+      moves[i].clear();
     std::sort(subset[i].begin(), subset[i].end());
   }
-  Scorer iou(body, poses, grids, o.margin, 0.0);
-  const double before = score(cur), iou_before = iou(cur);
+  const double before = score.mean(cur), iou_before = score.iou(cur);
   std::vector<double> base, cand, delta;
   // The candidate's gain over the current body: the per-frame changes summed without the
   // quarter of frames at either end (a few frames with a misplaced part do not decide).
@@ -261,6 +297,7 @@ BodyModel fit_shapes(const BodyModel& body, std::span<const Eigen::VectorXd> pos
       for (std::size_t i = 0; i < links.size(); ++i) {
         if (moves[i].empty()) continue;
         score.per_frame(cur, subset[i], base);
+        ++evaluations;
         for (const Move mv : moves[i])
           for (const double d : {step, -step}) {
             SuperEllipsoid s = cur[i];
@@ -268,6 +305,7 @@ BodyModel fit_shapes(const BodyModel& body, std::span<const Eigen::VectorXd> pos
             const SuperEllipsoid keep = cur[i];
             cur[i] = s;
             score.per_frame(cur, subset[i], cand);
+            ++evaluations;
             if (gain(base, cand) > 1e-12) {
               base = cand;
               improved = true;
@@ -279,15 +317,16 @@ BodyModel fit_shapes(const BodyModel& body, std::span<const Eigen::VectorXd> pos
       if (!improved) break;
     }
   }
-  const double best = score(cur);
+  const double best = score.mean(cur);
   BodyModel fitted = body.renamed(body.name() + " (calibrated)");
   for (std::size_t i = 0; i < links.size(); ++i) fitted = fitted.with_shape(links[i], cur[i]);
   if (report) {
     report->score_before = before;
     report->score_after = best;
     report->iou_before = iou_before;
-    report->iou_after = iou(cur);
-    report->evaluations = score.evaluations();
+    report->iou_after = score.iou(cur);
+    report->evaluations = evaluations;
+    report->frames_used = int(usable.size());
     report->parts.clear();
     for (std::size_t i = 0; i < links.size(); ++i)
       report->parts.push_back({body.links()[std::size_t(links[i])].name, start[i], cur[i]});

@@ -48,7 +48,10 @@ RunConfig interpret(Config file) {
   r.calibrate = body.get<bool>("calibrate", false);
   r.calibration_frames = int(body.get_in_range("calibration_frames", std::int64_t(r.calibration_frames), 1, 100'000));
   r.calibration_rounds = int(body.get_in_range("calibration_rounds", std::int64_t(r.calibration_rounds), 1, 20));
+  r.calibrate_on_silhouettes =
+      body.get_choice("calibration_data", "silhouettes", {"silhouettes", "voxels"}) == "silhouettes";
   r.shape_fit.exponents = body.get<bool>("calibrate_exponents", false);
+  r.shape_fit.links = body.get<std::vector<std::string>>("calibration_links", {});
   r.shape_fit.max_change = body.get_in_range("calibration_max_change", r.shape_fit.max_change, 0.01, 0.8);
 
   r.filter_options = c.table("filter");

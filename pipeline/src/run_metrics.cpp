@@ -83,11 +83,13 @@ std::string RunMetrics::to_json() const {
                   {"carve", r3(seconds.carve)},
                   {"track", r3(seconds.track)}};
   if (calibration)
-    j["calibration"] = {{"frames", calibration->frames},
+    j["calibration"] = {{"data", calibration->data},
+                        {"frames", calibration->frames},
                         {"rounds", calibration->rounds},
+                        {"frames_used", calibration->frames_used},
                         {"seconds", r3(calibration->seconds)},
-                        {"voxel_iou_before", r4(calibration->voxel_iou_before)},
-                        {"voxel_iou_after", r4(calibration->voxel_iou_after)},
+                        {"iou_before", r4(calibration->iou_before)},
+                        {"iou_after", r4(calibration->iou_after)},
                         {"body", calibration->body}};
   // Invalid UTF-8 in a name (a camera named by bytes) is replaced, not a reason to fail a run.
   return j.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
@@ -150,11 +152,13 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     }
     if (j.contains("calibration")) {
       const json& c = j["calibration"];
-      m.calibration = RunMetrics::Calibration{int(count(c.at("frames"), "calibration.frames", 100'000)),
+      m.calibration = RunMetrics::Calibration{c.at("data").get<std::string>(),
+                                              int(count(c.at("frames"), "calibration.frames", 100'000)),
                                               int(count(c.at("rounds"), "calibration.rounds", 100)),
+                                              int(count(c.at("frames_used"), "calibration.frames_used", 100'000)),
                                               c.at("seconds").get<double>(),
-                                              c.at("voxel_iou_before").get<double>(),
-                                              c.at("voxel_iou_after").get<double>(),
+                                              c.at("iou_before").get<double>(),
+                                              c.at("iou_after").get<double>(),
                                               c.at("body").get<std::string>()};
     }
   } catch (const json::exception& e) {

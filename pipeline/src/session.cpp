@@ -1,8 +1,10 @@
 #include "mocap/pipeline/session.h"
 
 #include "mocap/bodytrack.h"
+#include "mocap/error.h"
 
 #include "mocap/pipeline/run_metrics.h"
+#include "mocap/pipeline/silhouette_fit.h"
 #include "mocap/pipeline/synth.h"
 #include "mocap/pipeline/video.h"
 
@@ -44,6 +46,12 @@ Session::Session(RunConfig rc, std::string config_name, const std::filesystem::p
   // The body's per-frame motions are for its motion_fps; a dataset at another rate scales them.
   body_ = std::make_unique<BodyModel>(loaded.at_frame_rate(dataset_->fps));
   shbm_ = std::make_unique<Shbm>(rc_.shbm_file ? Shbm::load(*rc_.shbm_file, *body_) : body_->shbm());
+  for (const auto& name : rc_.shape_fit.links) {
+    const int l = body_->link_index(name);
+    if (l < 0 || !body_->links()[std::size_t(l)].shape)
+      throw Error(fmt::format("{}: [body] calibration_links: body '{}' has no link '{}' with a shape", config_name_,
+                              body_->name(), name));
+  }
   filter_ = make_filter(*body_, *shbm_);
   rc_.file.check_unused();  // after the plugin has read its options
   out_ = !out.empty() ? out : demo ? demo_out : std::filesystem::path("mocap-out") / dataset_->name;
@@ -63,16 +71,27 @@ std::unique_ptr<FilterHandle> Session::make_filter(const BodyModel& body, const 
 
 namespace {
 
-// Keeps each frame's carved grid and estimate (the calibration's frames).
+// Keeps each frame's estimate and its carved grid or reduced masks (the calibration's frames).
 class CollectSink final : public Sink {
  public:
+  explicit CollectSink(bool silhouettes) : silhouettes_(silhouettes) {}
   void frame(const FrameRecord& r) override {
-    grids.push_back(r.grid);
     poses.push_back(r.estimate.pose);
+    if (!silhouettes_) {
+      grids.push_back(r.grid);
+      return;
+    }
+    masks.emplace_back();
+    for (const cv::Mat& m : r.input.masks) masks.back().push_back(reduced_mask(m, kCalibrationWidth));
   }
   void finish(RunSummary&) override {}
+  static constexpr int kCalibrationWidth = 320;  // the masks' width for the silhouette fit
   std::vector<VoxelGrid> grids;
+  std::vector<std::vector<cv::Mat>> masks;
   std::vector<Eigen::VectorXd> poses;
+
+ private:
+  bool silhouettes_;
 };
 
 }  // namespace
@@ -90,16 +109,24 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
                           rc.frames - 1));
     auto filter = make_filter(*body_, *shbm_);
     Pipeline p(rc, *dataset_, *body_, *shbm_, *filter, log_);
-    auto sink = std::make_unique<CollectSink>();
+    auto sink = std::make_unique<CollectSink>(rc_.calibrate_on_silhouettes);
     CollectSink& got = *sink;
     p.add_sink(std::move(sink));
     const PipelineResult r = p.run(dir, stop);
     if (r.interrupted || got.poses.empty()) return false;
-    std::vector<const VoxelGrid*> grids;
-    for (const auto& g : got.grids) grids.push_back(&g);
     likelihood::ShapeFitReport rr;
-    auto fitted =
-        std::make_unique<BodyModel>(likelihood::fit_shapes(*body_, got.poses, grids, rc_.shape_fit, &rr, &original));
+    std::unique_ptr<BodyModel> fitted;
+    if (rc_.calibrate_on_silhouettes) {
+      std::vector<Camera> cams;
+      for (const auto& c : dataset_->cameras) cams.push_back(c.camera);
+      SilhouetteScorer scorer(*body_, cams, got.poses, got.masks, CollectSink::kCalibrationWidth, rc_.shape_fit.margin);
+      fitted = std::make_unique<BodyModel>(likelihood::fit_shapes(*body_, scorer, rc_.shape_fit, &rr, &original));
+    } else {
+      std::vector<const VoxelGrid*> grids;
+      for (const auto& g : got.grids) grids.push_back(&g);
+      fitted =
+          std::make_unique<BodyModel>(likelihood::fit_shapes(*body_, got.poses, grids, rc_.shape_fit, &rr, &original));
+    }
     if (round == 0) {
       report = rr;
       calibration_iou_.push_back(rr.iou_before);
@@ -107,10 +134,12 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
       for (std::size_t i = 0; i < report.parts.size(); ++i) report.parts[i].after = rr.parts[i].after;
       report.iou_after = rr.iou_after;
       report.evaluations += rr.evaluations;
+      report.frames_used = rr.frames_used;
     }
     calibration_iou_.push_back(rr.iou_after);
-    log_.info(fmt::format("calibration: round {}: voxel IoU {:.4f} -> {:.4f} ({} bodies scored)", round + 1,
-                          rr.iou_before, rr.iou_after, rr.evaluations));
+    log_.info(fmt::format("calibration: round {}: {} IoU {:.4f} -> {:.4f} ({} bodies scored)", round + 1,
+                          rc_.calibrate_on_silhouettes ? "silhouette" : "voxel", rr.iou_before, rr.iou_after,
+                          rr.evaluations));
     // The new body first, then what refers to it; the old ones go last.
     fitted = std::make_unique<BodyModel>(fitted->renamed(original.name() + " (calibrated)"));
     auto shbm = std::make_unique<Shbm>(rc_.shbm_file ? Shbm::load(*rc_.shbm_file, *fitted) : fitted->shbm());
@@ -160,8 +189,16 @@ PipelineResult Session::run(const std::atomic<bool>& stop) {
   PipelineResult r = run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop);
   if (const auto file = r.out / "metrics.json"; calibration_ && std::filesystem::exists(file)) {
     RunMetrics m = RunMetrics::read(file);
-    m.calibration = RunMetrics::Calibration{calibration_frames_,      rc_.calibration_rounds,  calibration_seconds_,
-                                            calibration_iou_.front(), calibration_iou_.back(), "calibration/body.toml"};
+    RunMetrics::Calibration c;
+    c.data = rc_.calibrate_on_silhouettes ? "silhouettes" : "voxels";
+    c.frames = calibration_frames_;
+    c.rounds = rc_.calibration_rounds;
+    c.frames_used = calibration_->frames_used;
+    c.seconds = calibration_seconds_;
+    c.iou_before = calibration_iou_.front();
+    c.iou_after = calibration_iou_.back();
+    c.body = "calibration/body.toml";
+    m.calibration = c;
     m.write(file);
   }
   return r;
@@ -193,9 +230,9 @@ std::string Session::summary(const PipelineResult& r) const {
                        m.std_angle_error_deg.value_or(0));
     if (m.mean_joint_error_mm) s += "\n";
     if (m.calibration)
-      s += fmt::format("body      calibrated on {} frames in {:.1f} s (voxel IoU {:.3f} -> {:.3f}): {}\n",
-                       m.calibration->frames, m.calibration->seconds, m.calibration->voxel_iou_before,
-                       m.calibration->voxel_iou_after, (r.out / m.calibration->body).string());
+      s += fmt::format("body      calibrated on {} of {} frames ({}) in {:.1f} s, IoU {:.3f} -> {:.3f}: {}\n",
+                       m.calibration->frames_used, m.calibration->frames, m.calibration->data, m.calibration->seconds,
+                       m.calibration->iou_before, m.calibration->iou_after, (r.out / m.calibration->body).string());
     if (m.mean_silhouette_iou) {
       s += fmt::format("silhouette IoU with the masks {:.3f}", *m.mean_silhouette_iou);
       if (m.mean_hull_iou) s += fmt::format(" (the carved hull's {:.3f})", *m.mean_hull_iou);

@@ -35,11 +35,12 @@
 namespace mocap::likelihood {
 
 struct ShapeFitOptions {
-  double max_change = 0.3;     // each semi-axis within [1 - m, 1 + m] of its start; the centre within ±m a_z
-  bool exponents = false;      // also fit e1 and e2 (the fitted body is then super-ellipsoids: slower to score)
-  double margin = 0.10;        // metres around each frame's body box where foreground counts
-  double outside_cost = 3.0;   // κ: the cost of a body voxel outside the hull, per foreground voxel covered
-  double min_precision = 0.8;  // a part is fitted only if in half the frames this share of it is foreground
+  double max_change = 0.3;         // each semi-axis within [1 - m, 1 + m] of its start; the centre within ±m a_z
+  bool exponents = false;          // also fit e1 and e2 (the fitted body is then super-ellipsoids: slower to score)
+  double margin = 0.10;            // metres around each frame's body box where foreground counts
+  double outside_cost = 3.0;       // κ: the cost of a body voxel outside the hull, per foreground voxel covered
+  double min_precision = 0.8;      // a part is fitted only if in half the frames this share of it is foreground
+  std::vector<std::string> links;  // the links whose shapes are fitted (empty: every shaped link)
   void validate() const;
 };
 
@@ -52,8 +53,34 @@ struct ShapeFitReport {
   double score_before = 0, score_after = 0;  // the mean S_f over the frames
   double iou_before = 0, iou_after = 0;      // the mean voxel IoU |D ∩ Z| / |D ∪ (Z ∩ B)| over the frames
   int evaluations = 0;                       // candidate bodies scored
+  int frames_used = 0;                       // frames within 0.9 of the best frame's IoU (the others are left out)
   std::vector<ShapeFitPart> parts;
 };
+
+/// What a fit maximises, frame by frame, for candidate shapes of the body's shaped links (in
+/// link order); fit_shapes() searches, a scorer measures. The voxel scorer is the S_f above;
+/// mocap::pipeline has one against the cameras' masks (silhouette_fit.h).
+class ShapeScorer {
+ public:
+  virtual ~ShapeScorer() = default;
+  virtual std::size_t frames() const = 0;
+  /// The score of each frame in `subset` (every frame when empty), in its order.
+  virtual void per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
+                         std::vector<double>& out) = 0;
+  /// The share of part `part`'s own extent (with shape shapes[part], the others as given) that
+  /// the data shows as foreground in frame `frame`.
+  virtual double part_precision(std::size_t part, std::size_t frame, const std::vector<SuperEllipsoid>& shapes) = 0;
+  /// Each frame's IoU of the body with the data.
+  virtual void frame_iou(const std::vector<SuperEllipsoid>& shapes, std::vector<double>& out) = 0;
+  /// The mean of frame_iou() (what the report gives before and after).
+  double iou(const std::vector<SuperEllipsoid>& shapes);
+  /// The mean of per_frame() over every frame.
+  double mean(const std::vector<SuperEllipsoid>& shapes);
+};
+
+/// The search alone, with any scorer.
+BodyModel fit_shapes(const BodyModel& body, ShapeScorer& scorer, const ShapeFitOptions& options,
+                     ShapeFitReport* report = nullptr, const BodyModel* bounds_from = nullptr);
 
 /// Fits `body`'s shapes to `grids` at `poses` (one per grid). Returns the fitted body, named
 /// after `body` with " (calibrated)". The limits of max_change are around `bounds_from`'s

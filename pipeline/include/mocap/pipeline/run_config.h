@@ -28,6 +28,7 @@ struct RunConfig {
   bool calibrate = false;
   int calibration_frames = 30;
   int calibration_rounds = 3;
+  bool calibrate_on_silhouettes = true;  // [body] calibration_data: "silhouettes" (the masks) or "voxels" (the hull)
   likelihood::ShapeFitOptions shape_fit;
   std::string filter;                            // [filter] type
   Config filter_options = Config::empty();       // the [filter] table (the plugin reads it)

@@ -39,10 +39,12 @@ struct RunMetrics {
   } seconds;
   // [body] calibrate: the shapes fitted before the run (not counted in the figures above).
   struct Calibration {
-    int frames = 0, rounds = 0;
+    std::string data;            // "silhouettes" (the masks) or "voxels" (the carved hull)
+    int frames = 0, rounds = 0;  // frames tracked for it, and track-then-fit rounds
+    int frames_used = 0;         // of them, those the last round fitted to (likelihood::ShapeFitReport)
     double seconds = 0;
-    double voxel_iou_before = 0, voxel_iou_after = 0;  // likelihood::ShapeFitReport, over the calibration frames
-    std::string body;                                  // the fitted body file, relative to the output folder
+    double iou_before = 0, iou_after = 0;  // the body's IoU with the data over the frames, before and after
+    std::string body;                      // the fitted body file, relative to the output folder
   };
   std::optional<Calibration> calibration;
 

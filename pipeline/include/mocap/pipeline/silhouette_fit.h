@@ -1,0 +1,82 @@
+// Subject calibration against the cameras' masks: a likelihood::ShapeScorer whose frame score is
+// the IoU of the body's silhouettes with the masks,
+//
+//   IoU_f = Σ_c |S_c ∩ M_c| / Σ_c |S_c ∪ M_c|,   within each camera's view of the box B_f,
+//
+// S_c the body ray-cast into camera c (every pixel's ray through the lens model against each
+// part: closed form for an ellipsoid, a search of the convex inside-outside function along the
+// ray otherwise), M_c the mask, B_f the starting body's box in frame f widened by `margin` (what
+// lies farther away, a second person say, does not count). Unlike the carved hull, a mask has
+// no excess: a silhouette too wide is too wide in some camera. The masks are reduced to at most
+// `max_width` pixels across by point samples (every k-th pixel, the one whose ray is cast),
+// which is what makes a score of a few frames cheap enough for a pattern search.
+#pragma once
+
+#include "mocap/body_model.h"
+#include "mocap/camera.h"
+#include "mocap/likelihood/shape_fit.h"
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace mocap::pipeline {
+
+/// A camera's mask reduced for the scorer (keep these rather than full-size masks).
+cv::Mat reduced_mask(const cv::Mat& mask, int max_width);
+
+class SilhouetteScorer final : public likelihood::ShapeScorer {
+ public:
+  /// masks[f][c]: frame f's reduced mask of camera c (reduced_mask(), the same `max_width`;
+  /// an empty Mat: the camera sits that frame out).
+  SilhouetteScorer(const BodyModel& body, const std::vector<Camera>& cameras, std::span<const Eigen::VectorXd> poses,
+                   const std::vector<std::vector<cv::Mat>>& masks, int max_width = 320, double margin = 0.10);
+
+  std::size_t frames() const override { return frames_.size(); }
+  void per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
+                 std::vector<double>& out) override;
+  /// Counted on the pixels where no other part projects: an arm across the torso is judged
+  /// by what shows beside it.
+  double part_precision(std::size_t part, std::size_t frame, const std::vector<SuperEllipsoid>& shapes) override;
+  void frame_iou(const std::vector<SuperEllipsoid>& shapes, std::vector<double>& out) override {
+    per_frame(shapes, {}, out);
+  }
+
+ private:
+  struct View {                         // one camera at the reduced size
+    int w = 0, h = 0, k = 1;            // size, and full-size pixels per reduced pixel
+    std::vector<Eigen::Vector3f> rays;  // each pixel's ray direction (world, unit)
+    Eigen::Vector3d centre;
+  };
+  // A part's pixels in one camera for one shape: two of these per part, frame and camera, so
+  // that a fit's candidate and the shape it would replace are both kept (a step changes one
+  // part, and the others' pixels are reused).
+  struct PartPixels {
+    bool valid = false;
+    SuperEllipsoid shape;
+    cv::Rect r;
+    std::vector<std::uint8_t> hit;  // r.area() entries
+    std::uint64_t used = 0;
+  };
+  struct Frame {
+    std::vector<LinkPose> links;
+    std::vector<PartPixels> cache;     // [(c * parts + p) * 2 + slot]
+    std::vector<cv::Rect> roi;         // per camera: B_f's view (empty: no view)
+    std::vector<const cv::Mat*> mask;  // per camera (nullptr: none)
+    std::vector<std::int64_t> mask_in_roi;
+  };
+  // Part `part`'s pixels in camera c of frame fr, within the ROI (ray-cast, or from the cache).
+  const PartPixels& pixels(Frame& fr, std::size_t c, std::size_t part, const SuperEllipsoid& s);
+
+  std::vector<int> links_;
+  std::vector<Camera> cameras_;
+  std::vector<View> views_;
+  std::vector<Frame> frames_;
+  std::vector<std::vector<cv::Mat>> masks_;
+  std::vector<std::vector<std::uint8_t>> buffer_;  // per camera, the silhouette being drawn
+  std::uint64_t tick_ = 0;
+};
+
+}  // namespace mocap::pipeline

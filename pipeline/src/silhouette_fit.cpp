@@ -1,0 +1,251 @@
+#include "mocap/pipeline/silhouette_fit.h"
+
+#include "mocap/error.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace mocap::pipeline {
+
+namespace {
+
+int reduction(int width, int max_width) { return std::max(1, (width + max_width - 1) / max_width); }
+
+// The inside-outside function in the shape's normalised coordinates (q = diag(1/a) local).
+double normalised_F(const Eigen::Vector3d& q, double e1, double e2) {
+  const double x = std::abs(q.x()), y = std::abs(q.y()), z = std::abs(q.z());
+  const double xy = SuperEllipsoid::power(x, 2.0 / e2) + SuperEllipsoid::power(y, 2.0 / e2);
+  return (e1 == e2 ? xy : SuperEllipsoid::power(xy, e2 / e1)) + SuperEllipsoid::power(z, 2.0 / e1);
+}
+
+// Whether the ray o + t d (t > 0, normalised coordinates) meets the solid F <= 1.
+bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEllipsoid& s) {
+  const double dd = d.squaredNorm(), b = o.dot(d);
+  if (b >= 0 || dd <= 0) return false;                  // the shape is behind the camera
+  const double closest = o.squaredNorm() - b * b / dd;  // the ray's squared distance to 0
+  if (s.is_ellipsoid()) return closest <= 1.0;
+  // The solid lies in the cube |q|_inf <= 1 (so in the ball of radius sqrt 3) and, its
+  // exponents being at most 2, contains the octahedron |q|_1 <= 1 (so the ball of radius
+  // 1/sqrt 3). Between the two, F is convex along the ray (F^(e1/2) is a norm): a
+  // golden-section search for its smallest value on the chord of the outer ball.
+  if (closest > 3.0) return false;
+  if (closest <= 1.0 / 3.0) return true;
+  const double tc = -b / dd, h = std::sqrt((3.0 - closest) / dd);
+  double lo = tc - h, hi = tc + h;
+  constexpr double g = 0.6180339887498949;
+  double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+  double f1 = normalised_F(o + x1 * d, s.e1, s.e2), f2 = normalised_F(o + x2 * d, s.e1, s.e2);
+  for (int it = 0; it < 40; ++it) {
+    if (f1 <= 1.0 || f2 <= 1.0) return true;
+    if (f1 < f2) {
+      hi = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = hi - g * (hi - lo);
+      f1 = normalised_F(o + x1 * d, s.e1, s.e2);
+    } else {
+      lo = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = lo + g * (hi - lo);
+      f2 = normalised_F(o + x2 * d, s.e1, s.e2);
+    }
+  }
+  return f1 <= 1.0 || f2 <= 1.0;
+}
+
+// The reduced-image rectangle that holds the view of the world box [lo, hi] (all of the image
+// when a corner is behind the camera), widened by 2 pixels.
+cv::Rect box_view(const Camera& cam, int w, int h, int k, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d p(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+    if (cam.to_camera(p).z() <= 0.05) return {0, 0, w, h};
+    const Eigen::Vector2d px = (cam.project(p) + Eigen::Vector2d::Constant(0.5)) / double(k);
+    x0 = std::min(x0, px.x());
+    y0 = std::min(y0, px.y());
+    x1 = std::max(x1, px.x());
+    y1 = std::max(y1, px.y());
+  }
+  const int a = std::max(0, int(std::floor(x0)) - 2), c = std::min(w, int(std::ceil(x1)) + 3);
+  const int b = std::max(0, int(std::floor(y0)) - 2), d = std::min(h, int(std::ceil(y1)) + 3);
+  return a < c && b < d ? cv::Rect(a, b, c - a, d - b) : cv::Rect();
+}
+
+}  // namespace
+
+cv::Mat reduced_mask(const cv::Mat& mask, int max_width) {
+  if (mask.empty()) return {};
+  // Point samples: reduced pixel (u, v) is full-size pixel (u k + k/2, v k + k/2), the pixel
+  // whose ray the scorer casts (an area average would tie at half coverage and lean one way).
+  const int k = reduction(mask.cols, max_width), w = mask.cols / k, h = mask.rows / k;
+  cv::Mat out(h, w, CV_8U);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      out.at<std::uint8_t>(y, x) = mask.at<std::uint8_t>(y * k + k / 2, x * k + k / 2) ? 255 : 0;
+  return out;
+}
+
+SilhouetteScorer::SilhouetteScorer(const BodyModel& body, const std::vector<Camera>& cameras,
+                                   std::span<const Eigen::VectorXd> poses,
+                                   const std::vector<std::vector<cv::Mat>>& masks, int max_width, double margin)
+    : cameras_(cameras), masks_(masks) {
+  if (poses.size() != masks.size())
+    throw Error(fmt::format("silhouette fit: {} poses for {} frames of masks", poses.size(), masks.size()));
+  if (poses.empty()) throw Error("silhouette fit: no frames");
+  for (int l = 0; l < body.link_count(); ++l)
+    if (body.links()[std::size_t(l)].shape) links_.push_back(l);
+  for (const Camera& cam : cameras_) {
+    View v;
+    v.k = reduction(cam.width, max_width);
+    v.w = cam.width / v.k;
+    v.h = cam.height / v.k;
+    v.centre = cam.centre();
+    v.rays.resize(std::size_t(v.w) * std::size_t(v.h));
+    for (int y = 0; y < v.h; ++y)
+      for (int x = 0; x < v.w; ++x) {
+        const Eigen::Vector2d full(x * v.k + v.k / 2, y * v.k + v.k / 2);
+        v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)] =
+            cam.pixel_ray(full).direction.normalized().cast<float>();
+      }
+    views_.push_back(std::move(v));
+    buffer_.emplace_back(std::size_t(views_.back().w) * std::size_t(views_.back().h), 0);
+  }
+  for (std::size_t f = 0; f < poses.size(); ++f) {
+    body.check_pose(poses[f], "silhouette fit");
+    if (masks_[f].size() != cameras_.size())
+      throw Error(
+          fmt::format("silhouette fit: frame {} has {} masks for {} cameras", f, masks_[f].size(), cameras_.size()));
+    Frame fr;
+    fr.links = body.forward(poses[f]);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const int l : links_) {
+      const SuperEllipsoid& s = *body.links()[std::size_t(l)].shape;
+      const LinkPose& P = fr.links[std::size_t(l)];
+      const Eigen::Vector3d c = P.p + P.R * s.centre, e = P.R.cwiseAbs() * s.semi_axes;
+      lo = lo.cwiseMin(c - e);
+      hi = hi.cwiseMax(c + e);
+    }
+    lo -= Eigen::Vector3d::Constant(margin);
+    hi += Eigen::Vector3d::Constant(margin);
+    for (std::size_t c = 0; c < cameras_.size(); ++c) {
+      const View& v = views_[c];
+      const cv::Mat& m = masks_[f][c];
+      if (!m.empty() && (m.cols != v.w || m.rows != v.h || m.type() != CV_8U))
+        throw Error(fmt::format("silhouette fit: frame {} camera '{}': mask {}x{}, expected {}x{} (reduced_mask)", f,
+                                cameras_[c].name, m.cols, m.rows, v.w, v.h));
+      fr.mask.push_back(m.empty() ? nullptr : &m);
+      const cv::Rect roi = m.empty() ? cv::Rect() : box_view(cameras_[c], v.w, v.h, v.k, lo, hi);
+      fr.roi.push_back(roi);
+      fr.mask_in_roi.push_back(roi.area() > 0 ? cv::countNonZero(m(roi)) : 0);
+    }
+    fr.cache.resize(cameras_.size() * links_.size() * 2);
+    frames_.push_back(std::move(fr));
+  }
+}
+
+const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::size_t c, std::size_t part,
+                                                             const SuperEllipsoid& s) {
+  PartPixels* slot = &fr.cache[(c * links_.size() + part) * 2];
+  auto same = [&](const PartPixels& p) {
+    return p.valid && p.shape.centre == s.centre && p.shape.semi_axes == s.semi_axes && p.shape.e1 == s.e1 &&
+           p.shape.e2 == s.e2;
+  };
+  PartPixels& out = same(slot[0])   ? slot[0]
+                    : same(slot[1]) ? slot[1]
+                                    : (slot[0].used <= slot[1].used ? slot[0] : slot[1]);
+  out.used = ++tick_;
+  if (same(out)) return out;
+  const View& v = views_[c];
+  const LinkPose& P = fr.links[std::size_t(links_[part])];
+  const Eigen::Vector3d centre = P.p + P.R * s.centre, ext = P.R.cwiseAbs() * s.semi_axes;
+  out.valid = true;
+  out.shape = s;
+  out.r = box_view(cameras_[c], v.w, v.h, v.k, centre - ext, centre + ext) & fr.roi[c];
+  out.hit.assign(std::size_t(std::max(out.r.area(), 0)), 0);
+  if (out.r.area() <= 0) return out;
+  const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * P.R.transpose();
+  const Eigen::Vector3d o = A * (v.centre - centre);
+  std::size_t k = 0;
+  for (int y = out.r.y; y < out.r.y + out.r.height; ++y)
+    for (int x = out.r.x; x < out.r.x + out.r.width; ++x, ++k)
+      out.hit[k] = ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s);
+  return out;
+}
+
+void SilhouetteScorer::per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
+                                 std::vector<double>& out) {
+  out.clear();
+  const std::size_t n = subset.empty() ? frames_.size() : subset.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    Frame& fr = frames_[subset.empty() ? k : subset[k]];
+    double inter = 0, uni = 0;
+    for (std::size_t c = 0; c < cameras_.size(); ++c) {
+      const cv::Rect roi = fr.roi[c];
+      if (roi.area() <= 0) continue;
+      const View& v = views_[c];
+      std::uint8_t* buf = buffer_[c].data();
+      for (int y = roi.y; y < roi.y + roi.height; ++y)
+        std::fill_n(buf + std::size_t(y) * std::size_t(v.w) + std::size_t(roi.x), std::size_t(roi.width), 0);
+      for (std::size_t p = 0; p < shapes.size(); ++p) {
+        const PartPixels& px = pixels(fr, c, p, shapes[p]);
+        std::size_t i = 0;
+        for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+          std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w) + std::size_t(px.r.x);
+          for (int x = 0; x < px.r.width; ++x, ++i) b[x] |= px.hit[i];
+        }
+      }
+      std::int64_t s = 0, sm = 0;
+      const cv::Mat& m = *fr.mask[c];
+      for (int y = roi.y; y < roi.y + roi.height; ++y) {
+        const std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w);
+        const std::uint8_t* mm = m.ptr<std::uint8_t>(y);
+        for (int x = roi.x; x < roi.x + roi.width; ++x) {
+          s += b[x];
+          sm += b[x] & (mm[x] != 0);
+        }
+      }
+      inter += double(sm);
+      uni += double(s + fr.mask_in_roi[c] - sm);
+    }
+    out.push_back(uni > 0 ? inter / uni : 0.0);
+  }
+}
+
+double SilhouetteScorer::part_precision(std::size_t part, std::size_t frame,
+                                        const std::vector<SuperEllipsoid>& shapes) {
+  std::int64_t own = 0, in = 0;
+  Frame& fr = frames_[frame];
+  for (std::size_t c = 0; c < cameras_.size(); ++c) {
+    if (fr.roi[c].area() <= 0) continue;
+    const View& v = views_[c];
+    // The other parts' pixels first, then this part's where none of them is.
+    std::uint8_t* buf = buffer_[c].data();
+    const cv::Rect roi = fr.roi[c];
+    for (int y = roi.y; y < roi.y + roi.height; ++y)
+      std::fill_n(buf + std::size_t(y) * std::size_t(v.w) + std::size_t(roi.x), std::size_t(roi.width), 0);
+    for (std::size_t p = 0; p < shapes.size(); ++p) {
+      if (p == part) continue;
+      const PartPixels& px = pixels(fr, c, p, shapes[p]);
+      std::size_t i = 0;
+      for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+        std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w) + std::size_t(px.r.x);
+        for (int x = 0; x < px.r.width; ++x, ++i) b[x] |= px.hit[i];
+      }
+    }
+    const PartPixels& px = pixels(fr, c, part, shapes[part]);
+    const cv::Mat& m = *fr.mask[c];
+    std::size_t i = 0;
+    for (int y = px.r.y; y < px.r.y + px.r.height; ++y)
+      for (int x = px.r.x; x < px.r.x + px.r.width; ++x, ++i) {
+        const bool mine = px.hit[i] && !buf[std::size_t(y) * std::size_t(v.w) + std::size_t(x)];
+        own += mine;
+        in += mine & (m.at<std::uint8_t>(y, x) != 0);
+      }
+  }
+  return own > 0 ? double(in) / double(own) : 0.0;
+}
+
+}  // namespace mocap::pipeline

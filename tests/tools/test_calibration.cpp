@@ -1,0 +1,90 @@
+// Subject calibration against masks (pipeline/silhouette_fit.h): a known subject rendered by the
+// Embree renderer (an independent ray caster) into a rig; the silhouette fit, given the true
+// poses, must bring the body's shapes back to the subject's.
+#include "mocap/error.h"
+#include "mocap/pipeline/render.h"
+#include "mocap/pipeline/scene.h"
+#include "mocap/pipeline/silhouette_fit.h"
+#include "mocap/rng.h"
+#include "support/test_paths.h"
+
+#include <doctest/doctest.h>
+
+using namespace mocap;
+
+namespace {
+
+// The body with every shape changed: girth and each end along the link axis by up to ±12%.
+BodyModel varied_shapes(const BodyModel& body, std::uint64_t seed) {
+  Rng rng(seed, 0, 0, 0);
+  BodyModel s = body;
+  for (int l = 0; l < body.link_count(); ++l) {
+    if (!body.links()[std::size_t(l)].shape) continue;
+    SuperEllipsoid e = *body.links()[std::size_t(l)].shape;
+    const double g = 1 + 0.24 * (rng.uniform() - 0.5), top = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z(),
+                 bottom = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z();
+    e.semi_axes.x() *= g;
+    e.semi_axes.y() *= g;
+    e.semi_axes.z() += 0.5 * (top + bottom);
+    e.centre.z() += 0.5 * (top - bottom);
+    s = s.with_shape(l, e);
+  }
+  return s;
+}
+
+double shape_error(const SuperEllipsoid& a, const SuperEllipsoid& t) {
+  const double g = std::abs(a.semi_axes.x() / t.semi_axes.x() - 1);
+  const double top = std::abs((a.centre.z() + a.semi_axes.z()) - (t.centre.z() + t.semi_axes.z()));
+  const double bottom = std::abs((a.centre.z() - a.semi_axes.z()) - (t.centre.z() - t.semi_axes.z()));
+  return std::max(g, std::max(top, bottom) / t.semi_axes.z());
+}
+
+}  // namespace
+
+constexpr int kWidth = 320;  // the width the calibration reduces masks to
+TEST_CASE("silhouette calibration: a known subject's rendered masks bring the shapes back to the subject's") {
+  const BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
+  const BodyModel subject = varied_shapes(body, 9);
+  const auto cams = pipeline::room_rig();
+  pipeline::RenderOptions ro;
+  ro.room = false;
+  ro.noise_sigma = 0;
+  const pipeline::SubjectRenderer renderer(cams, ro);
+  std::vector<Eigen::VectorXd> poses;
+  std::vector<std::vector<cv::Mat>> masks;
+  for (int f = 0; f < 8; ++f) {
+    poses.push_back(pipeline::walking_motion(body, 4 * f));
+    masks.emplace_back();
+    for (const cv::Mat& m : renderer.render(subject, poses.back(), 0, f).masks)
+      masks.back().push_back(pipeline::reduced_mask(m, kWidth));
+  }
+  pipeline::SilhouetteScorer scorer(body, cams, poses, masks, kWidth);
+  likelihood::ShapeFitReport report;
+  const BodyModel fitted = likelihood::fit_shapes(body, scorer, likelihood::ShapeFitOptions{}, &report);
+  double before = 0, after = 0;
+  int parts = 0;
+  for (int l = 0; l < body.link_count(); ++l) {
+    if (!body.links()[std::size_t(l)].shape) continue;
+    const SuperEllipsoid& t = *subject.links()[std::size_t(l)].shape;
+    const double eb = shape_error(*body.links()[std::size_t(l)].shape, t),
+                 ea = shape_error(*fitted.links()[std::size_t(l)].shape, t);
+    MESSAGE(body.links()[std::size_t(l)].name << ": error " << 100 * eb << "% -> " << 100 * ea << "%");
+    CHECK(ea <= 0.06);
+    before += eb;
+    after += ea;
+    ++parts;
+  }
+  MESSAGE("mean shape error " << 100 * before / parts << "% -> " << 100 * after / parts << "%, silhouette IoU "
+                              << report.iou_before << " -> " << report.iou_after << ", " << report.frames_used
+                              << " frames used");
+  CHECK(after < before / 3);
+  CHECK(report.iou_after > report.iou_before);
+  CHECK(report.frames_used == 8);
+
+  SUBCASE("bad input") {
+    CHECK_THROWS_AS(pipeline::SilhouetteScorer(body, cams, std::span(poses).first(2), masks, 320), Error);
+    auto wrong = masks;
+    wrong[0][0] = pipeline::reduced_mask(masks[0][0], 100);  // another size than the scorer's
+    CHECK_THROWS_AS(pipeline::SilhouetteScorer(body, cams, poses, wrong, 320), Error);
+  }
+}
