@@ -40,6 +40,9 @@ start=$(date +%s)
 "$bin/mocap-eval" "$root/configs/eval/alpha-sweep.toml" --out "$out/alpha-sweep"
 "$bin/mocap-eval" "$root/configs/eval/motions.toml" --out "$out/motions"
 "$bin/mocap-eval" "$root/configs/eval/motion-models.toml" --out "$out/motion-models"
+"$bin/mocap-eval" "$root/configs/eval/calibration.toml" --out "$out/calibration"
+"$bin/mocap-eval" "$root/configs/eval/subject.toml" --out "$out/subject"
+"$bin/mocap-eval" "$root/configs/eval/budget.toml" --out "$out/budget"
 
 # The real frame: automatic initialisation and a 40-step fit with each tracker.
 for f in spf apf hsapf; do
@@ -76,6 +79,7 @@ for suite in table1 velocity motions; do
   for p in "$out/$suite"/*.png; do cp "$p" "$pics/${suite}_$(basename "$p")"; done
 done
 for p in "$out/alpha-sweep"/sweep_*.png; do cp "$p" "$pics/$(basename "$p")"; done
+for p in "$out/budget"/sweep_*.png; do cp "$p" "$pics/budget_$(basename "$p")"; done
 for c in 1 2 3 4; do cp "$out/bodytrack/hsapf/overlays/00000_CAM$c.png" "$pics/bodytrack_hsapf_CAM$c.png"; done
 for f in 00000 00050; do
   for c in 1 2 3 4; do cp "$out/pose2sim/run/overlays/${f}_cam0$c.png" "$pics/pose2sim_${f}_cam0$c.png"; done
@@ -101,6 +105,9 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/alpha-sweep.toml --out eval-out/alpha-sweep"
   echo "build/bin/mocap-eval configs/eval/motions.toml --out eval-out/motions            # every motion, the defaults"
   echo "build/bin/mocap-eval configs/eval/motion-models.toml --out eval-out/motion-models   # the motion models side by side"
+  echo "build/bin/mocap-eval configs/eval/calibration.toml --out eval-out/calibration        # every motion, subject calibration"
+  echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
+  echo "build/bin/mocap-eval configs/eval/budget.toml --out eval-out/budget                  # accuracy against budget"
   echo "mpirun -np 2 build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1-np2"
   echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
   echo '```'
@@ -143,6 +150,32 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   awk -F'|' '/^## /{ds=substr($0,4); next} /^\| (SPF|APF|HS-APF) [a-z]/ && !/→/{v[$2 "|" ds]=$3 "/" $5; if (!(($2) in seen)) {seen[$2]=1; order[++n]=$2}; if (!(ds in dseen)) {dseen[ds]=1; dorder[++m]=ds}}
     END {printf "| tracker |"; for (j=1;j<=m;j++) printf " %s |", dorder[j]; printf "\n|---|"; for (j=1;j<=m;j++) printf "---|"; printf "\n";
          for (i=1;i<=n;i++) {printf "|%s|", order[i]; for (j=1;j<=m;j++) printf " %s |", v[order[i] "|" dorder[j]]; printf "\n"}}' "$out/motion-models/results.md" | sed 's/ ± [0-9.]*//g'
+  echo
+  echo "## Subject calibration"
+  echo
+  echo "\`[body] calibrate = true\` (docs/calibration.md): each run first tracks 30 frames, fits the shapes"
+  echo "to their masks, three rounds, then tracks the sequence with the fitted body. On walk 02_01"
+  echo "(\`configs/eval/subject.toml\`, 5 seeds), against the dataset's retargeted body as it is and the"
+  echo "subject's true body (\`subject.toml\`, which rendered the data):"
+  echo
+  sed -n '/^| tracker |/,/^$/p' "$out/subject/results.md" | cut -d'|' -f1-6 | sed '/^$/!s/ *$/ |/'
+  echo
+  echo "Every motion (\`configs/eval/calibration.toml\`, 5 seeds), μ in mm / μθ in degrees, the defaults"
+  echo "(the suite above) against the same with calibration:"
+  echo
+  awk -F'|' 'FNR==1{file++} /^## /{ds=substr($0,4); next} /^\| (SPF|APF|HS-APF) \|/{gsub(/ /,"",$2); v[file "|" ds "|" $2]=$3 "/" $5; if (!(ds in seen)) {seen[ds]=1; order[++n]=ds}}
+    END {print "| motion | SPF | SPF calibrated | APF | APF calibrated | HS-APF | HS-APF calibrated |"; print "|---|---|---|---|---|---|---|";
+         for (i=1;i<=n;i++) {d=order[i]; printf "| %s |", d; split("SPF APF HS-APF", t, " "); for (j=1;j<=3;j++) printf " %s | %s |", v["1|" d "|" t[j]], v["2|" d "|" t[j]]; printf "\n"}}' \
+    "$out/motions/results.md" "$out/calibration/results.md" | sed 's/ ± [0-9.]*//g'
+  echo
+  echo "## Accuracy against budget"
+  echo
+  echo "\`configs/eval/budget.toml\`: each tracker with its defaults at 1000 to 20,000 likelihood evaluations a"
+  echo "frame (\`[filter] budget\`), 3 seeds, one thread per run. Frames per second are the tracking alone and"
+  echo "the whole run (carving and outputs included) on one thread."
+  echo
+  sed -e '1,/^## /{/^## /!d}' "$out/budget/results.md" | sed -n '/^## /p; /with `filter.budget` swept/,/^$/p; /^| filter.budget/,/^$/p; /!\[sweep\]/p' \
+    | sed -e 's/^## \(.*\)/### \1\n/' -e 's/](\(sweep_[^)]*\.png\))/](results\/budget_\1)\n/' | uniq
   echo
   echo "## HS-APF's alpha swept (eq. 6)"
   echo

@@ -9,6 +9,7 @@
 #include "mocap/likelihood/shape_fit.h"
 #include "mocap/likelihood/span_rasterizer.h"
 #include "mocap/rng.h"
+#include "support/shape_subjects.h"
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
@@ -387,38 +388,11 @@ std::vector<Eigen::VectorXd> calibration_poses(const BodyModel& body, int n) {
   return poses;
 }
 
-// A subject of the same kinematics whose shapes differ: girth, and each end along the link
-// axis, by up to ±12% (deterministic).
-BodyModel calibration_subject(const BodyModel& body) {
-  Rng rng(5, 0, 0, 0);
-  BodyModel s = body;
-  for (int l = 0; l < body.link_count(); ++l) {
-    if (!body.links()[std::size_t(l)].shape) continue;
-    SuperEllipsoid e = *body.links()[std::size_t(l)].shape;
-    const double g = 1 + 0.24 * (rng.uniform() - 0.5), top = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z(),
-                 bottom = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z();
-    e.semi_axes.x() *= g;
-    e.semi_axes.y() *= g;
-    e.semi_axes.z() += 0.5 * (top + bottom);
-    e.centre.z() += 0.5 * (top - bottom);
-    s = s.with_shape(l, e);
-  }
-  return s;
-}
-
-// Per part: |girth| relative error and each end's error relative to the long semi-axis.
-double shape_error(const SuperEllipsoid& a, const SuperEllipsoid& truth) {
-  const double g = std::abs(a.semi_axes.x() / truth.semi_axes.x() - 1);
-  const double top = std::abs((a.centre.z() + a.semi_axes.z()) - (truth.centre.z() + truth.semi_axes.z()));
-  const double bottom = std::abs((a.centre.z() - a.semi_axes.z()) - (truth.centre.z() - truth.semi_axes.z()));
-  return std::max(g, std::max(top, bottom) / truth.semi_axes.z());
-}
-
 }  // namespace
 
 TEST_CASE("subject calibration: shapes fitted to a known subject's voxels come back to the subject's") {
   const BodyModel& body = default_body();
-  const BodyModel subject = calibration_subject(body);
+  const BodyModel subject = test::varied_shapes(body, 5);
   const auto poses = calibration_poses(body, 8);
   // Z of each frame: the subject's voxels by the plain reference rasterizer (an exact hull).
   std::vector<VoxelGrid> grids;
@@ -440,7 +414,7 @@ TEST_CASE("subject calibration: shapes fitted to a known subject's voxels come b
   double before = 0, after = 0;
   for (const int l : links) {
     const SuperEllipsoid &t = *subject.links()[std::size_t(l)].shape, &a = *fitted.links()[std::size_t(l)].shape;
-    const double eb = shape_error(*body.links()[std::size_t(l)].shape, t), ea = shape_error(a, t);
+    const double eb = test::shape_error(*body.links()[std::size_t(l)].shape, t), ea = test::shape_error(a, t);
     MESSAGE(body.links()[std::size_t(l)].name << ": error " << 100 * eb << "% -> " << 100 * ea << "%");
     CHECK(ea <= 0.04);
     CHECK(a.e1 == 1.0);  // exponents stay unless asked
@@ -482,7 +456,7 @@ TEST_CASE("subject calibration: shapes fitted to a known subject's voxels come b
     for (const int l : links) {
       CHECK(f.links()[std::size_t(l)].shape->e1 > 0);
       CHECK(f.links()[std::size_t(l)].shape->e1 <= 2);
-      CHECK(shape_error(*f.links()[std::size_t(l)].shape, *subject.links()[std::size_t(l)].shape) <= 0.08);
+      CHECK(test::shape_error(*f.links()[std::size_t(l)].shape, *subject.links()[std::size_t(l)].shape) <= 0.08);
     }
   }
   SUBCASE("bad input") {

@@ -5,46 +5,17 @@
 #include "mocap/pipeline/render.h"
 #include "mocap/pipeline/scene.h"
 #include "mocap/pipeline/silhouette_fit.h"
-#include "mocap/rng.h"
+#include "support/shape_subjects.h"
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
 
 using namespace mocap;
 
-namespace {
-
-// The body with every shape changed: girth and each end along the link axis by up to ±12%.
-BodyModel varied_shapes(const BodyModel& body, std::uint64_t seed) {
-  Rng rng(seed, 0, 0, 0);
-  BodyModel s = body;
-  for (int l = 0; l < body.link_count(); ++l) {
-    if (!body.links()[std::size_t(l)].shape) continue;
-    SuperEllipsoid e = *body.links()[std::size_t(l)].shape;
-    const double g = 1 + 0.24 * (rng.uniform() - 0.5), top = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z(),
-                 bottom = 0.24 * (rng.uniform() - 0.5) * e.semi_axes.z();
-    e.semi_axes.x() *= g;
-    e.semi_axes.y() *= g;
-    e.semi_axes.z() += 0.5 * (top + bottom);
-    e.centre.z() += 0.5 * (top - bottom);
-    s = s.with_shape(l, e);
-  }
-  return s;
-}
-
-double shape_error(const SuperEllipsoid& a, const SuperEllipsoid& t) {
-  const double g = std::abs(a.semi_axes.x() / t.semi_axes.x() - 1);
-  const double top = std::abs((a.centre.z() + a.semi_axes.z()) - (t.centre.z() + t.semi_axes.z()));
-  const double bottom = std::abs((a.centre.z() - a.semi_axes.z()) - (t.centre.z() - t.semi_axes.z()));
-  return std::max(g, std::max(top, bottom) / t.semi_axes.z());
-}
-
-}  // namespace
-
 constexpr int kWidth = 320;  // the width the calibration reduces masks to
 TEST_CASE("silhouette calibration: a known subject's rendered masks bring the shapes back to the subject's") {
   const BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
-  const BodyModel subject = varied_shapes(body, 9);
+  const BodyModel subject = test::varied_shapes(body, 9);
   const auto cams = pipeline::room_rig();
   pipeline::RenderOptions ro;
   ro.room = false;
@@ -66,8 +37,8 @@ TEST_CASE("silhouette calibration: a known subject's rendered masks bring the sh
   for (int l = 0; l < body.link_count(); ++l) {
     if (!body.links()[std::size_t(l)].shape) continue;
     const SuperEllipsoid& t = *subject.links()[std::size_t(l)].shape;
-    const double eb = shape_error(*body.links()[std::size_t(l)].shape, t),
-                 ea = shape_error(*fitted.links()[std::size_t(l)].shape, t);
+    const double eb = test::shape_error(*body.links()[std::size_t(l)].shape, t),
+                 ea = test::shape_error(*fitted.links()[std::size_t(l)].shape, t);
     MESSAGE(body.links()[std::size_t(l)].name << ": error " << 100 * eb << "% -> " << 100 * ea << "%");
     CHECK(ea <= 0.06);
     before += eb;

@@ -1,26 +1,36 @@
-// Subject calibration: the body's shapes fitted to carved voxels at tracked poses.
+// Subject calibration: the body's shapes fitted to the data at tracked poses (docs/calibration.md).
 //
-// Given a few frames' carved grids Z_f and the poses q_f tracked on them, each shaped link's
-// super-ellipsoid is adjusted (its cross semi-axes, each end along the link's z axis and,
-// optionally, its exponents) to maximise the mean over frames of
+// Given a few frames' data and the poses tracked on them, each shaped link's super-ellipsoid is
+// adjusted (its cross semi-axes, each end along the link's z axis and, optionally, its
+// exponents) to maximise a score summed over frames. A ShapeScorer measures; fit_shapes()
+// searches. Two scorers exist: the voxel one here and, in mocap::pipeline, one against the
+// cameras' masks (silhouette_fit.h, the default of mocap-run). The voxel scorer's frame score is
 //
 //   S_f = (|D ∩ Z_f| - κ |D \ Z_f|) / |Z_f ∩ B_f|,
 //
-// D the voxels of the posed body (span rasterizer, exact), B_f the box around the starting
-// body's shapes in frame f widened by `margin` (foreground far from the subject, a ghost or
-// another person, does not count), κ = outside_cost. The carved hull contains the subject
-// (every camera's silhouette does), so a body voxel outside it is strong evidence of a part
-// too big, while foreground left uncovered may be hull excess (the space between an arm and
-// the torso that no camera sees through): hence κ > 1. Eq. 8 alone would always prefer a
-// smaller body; the IoU (κ = 1, reported beside) inflates parts into the hull's excess.
+// where:
+//   D     the voxels of the posed body (span rasterizer, exact);
+//   Z_f   the carved hull of frame f;
+//   B_f   the box around the starting body's shapes in frame f, widened by `margin` (foreground
+//         far from the subject, a ghost or another person, does not count);
+//   κ     outside_cost.
+// The hull contains the subject (every camera's silhouette does), so a body voxel outside it is
+// strong evidence of a part too big. Foreground left uncovered may be hull excess (the space
+// between an arm and the torso that no camera sees through): hence κ > 1. Eq. 8 alone would
+// always prefer a smaller body; the IoU (reported beside) inflates parts into the hull's excess.
 //
 // Robustness to the tracked poses' errors, whose misplaced parts would pull shapes thinner and
-// shorter: each part is fitted on the half of the frames where most of its own voxels are
-// foreground; a part for which even that half is below `min_precision` keeps its shape; and a
-// step is taken only if the per-frame gains summed without the top and bottom quarter of
-// frames are positive. The search is a pattern search (coordinate steps of ±8% halved down to
-// 1%), every value within `max_change` of the start. The kinematics (offsets, joint sites) are
-// not changed: bone lengths are the data's (retargeting) or the body file's.
+// shorter:
+//   - only the frames whose IoU is at least 0.9 of the best frame's are fitted (the tracker may
+//     have lost the subject in the others);
+//   - each part is fitted on the better half of those frames for it (where most of its core is
+//     foreground, the scorer's part_precision());
+//   - a part for which even that half is below `min_precision` keeps its shape;
+//   - a step is taken only if the per-frame gains, summed without the top and bottom quarter of
+//     frames, are positive.
+// The search is a pattern search: coordinate steps of ±8%, halved down to 1%, every value within
+// `max_change` of the start. The kinematics (offsets, joint sites) are not changed: bone lengths
+// are the data's (retargeting) or the body file's.
 #pragma once
 
 #include "mocap/body_model.h"
