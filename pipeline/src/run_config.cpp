@@ -40,6 +40,7 @@ RunConfig interpret(Config file) {
   r.seed = std::uint64_t(run.get_in_range("seed", std::int64_t(1), 0, std::numeric_limits<std::int64_t>::max()));
   r.threads = int(run.get_in_range("threads", std::int64_t(0), 0, 1024));
   r.iterations = int(run.get_in_range("iterations", std::int64_t(1), 1, 100'000));
+  r.smoothing = int(run.get_in_range("smoothing", std::int64_t(0), 0, 1000));
 
   const Config body = c.table("body");
   r.body_given = body.has("file");

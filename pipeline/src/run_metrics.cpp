@@ -82,6 +82,11 @@ std::string RunMetrics::to_json() const {
                   {"segment", r3(seconds.segment)},
                   {"carve", r3(seconds.carve)},
                   {"track", r3(seconds.track)}};
+  if (smoothed) {
+    j["smoothed"] = {{"lag", smoothed->lag}};
+    if (smoothed->mean_joint_error_mm) j["smoothed"]["mean_joint_error_mm"] = r3(*smoothed->mean_joint_error_mm);
+    if (smoothed->mean_angle_error_deg) j["smoothed"]["mean_angle_error_deg"] = r3(*smoothed->mean_angle_error_deg);
+  }
   if (calibration)
     j["calibration"] = {{"data", calibration->data},
                         {"frames", calibration->frames},
@@ -149,6 +154,14 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     if (j.contains("seconds")) {
       const json& s = j["seconds"];
       m.seconds = {s.value("decode", 0.0), s.value("segment", 0.0), s.value("carve", 0.0), s.value("track", 0.0)};
+    }
+    if (j.contains("smoothed")) {
+      const json& sm = j["smoothed"];
+      RunMetrics::Smoothed v;
+      v.lag = int(count(sm.at("lag"), "smoothed.lag", 1000));
+      if (sm.contains("mean_joint_error_mm")) v.mean_joint_error_mm = sm["mean_joint_error_mm"].get<double>();
+      if (sm.contains("mean_angle_error_deg")) v.mean_angle_error_deg = sm["mean_angle_error_deg"].get<double>();
+      m.smoothed = v;
     }
     if (j.contains("calibration")) {
       const json& c = j["calibration"];

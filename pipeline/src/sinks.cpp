@@ -194,6 +194,7 @@ class MetricsSink final : public Sink {
   }
   void frame(const FrameRecord& r) override {
     const std::size_t f = std::size_t(r.frame);
+    poses_.push_back(r.estimate.pose);
     if (truth_joints_) {
       double m = 0;
       for (std::size_t j = 0; j < kJointCount; ++j) {
@@ -259,7 +260,60 @@ class MetricsSink final : public Sink {
     m.tracker_evaluations_per_s = double(s.step_evaluations) / std::max(s.step_seconds, 1e-9);
     m.likelihood_share_of_steps = s.step_likelihood_seconds / std::max(s.step_seconds, 1e-9);
     m.seconds = {s.decode, s.segment, s.carve, s.track};
+    if (ctx_->config.smoothing > 0 && !poses_.empty()) m.smoothed = smoothed(ctx_->config.smoothing);
     m.write(ctx_->out / "metrics.json");
+  }
+
+  // Fixed-lag smoothing of the estimates: frame t's pose is the Gaussian-weighted mean
+  // (sigma = lag / 2) of the estimates of frames t - lag .. t + lag, angles averaged as offsets
+  // from frame t's (a wrap at ±180° does not average to 0). It needs lag frames after t: an
+  // online system reports frame t lag frames late. Writes poses_smoothed.csv and scores it.
+  RunMetrics::Smoothed smoothed(int lag) const {
+    const BodyModel& body = ctx_->body;
+    const int n = int(poses_.size());
+    const double sigma = std::max(0.5, 0.5 * lag);
+    std::vector<Eigen::VectorXd> smooth(poses_.size());
+    for (int t = 0; t < n; ++t) {
+      Eigen::VectorXd acc = Eigen::VectorXd::Zero(body.dof_count());
+      double wsum = 0;
+      for (int k = std::max(0, t - lag); k <= std::min(n - 1, t + lag); ++k) {
+        const double w = std::exp(-0.5 * double((k - t) * (k - t)) / (sigma * sigma));
+        for (int d = 0; d < body.dof_count(); ++d) {
+          const double diff = poses_[std::size_t(k)][d] - poses_[std::size_t(t)][d];
+          acc[d] += w * (body.dofs()[std::size_t(d)].rotational() ? std::remainder(diff, 2 * std::numbers::pi) : diff);
+        }
+        wsum += w;
+      }
+      smooth[std::size_t(t)] = body.clamp(poses_[std::size_t(t)] + acc / wsum);
+    }
+    write_poses_csv(ctx_->out / "poses_smoothed.csv", body, smooth);
+    RunMetrics::Smoothed sm;
+    sm.lag = lag;
+    if (truth_joints_) {
+      double sum = 0;
+      for (int t = 0; t < n; ++t) {
+        const JointPositions j = body.joint_positions(smooth[std::size_t(t)]);
+        for (std::size_t q = 0; q < kJointCount; ++q)
+          sum += (j[q] - (*truth_joints_)[std::size_t(t)][q]).norm() * 1000 / double(kJointCount);
+      }
+      sm.mean_joint_error_mm = sum / n;
+    }
+    if (truth_angles_) {
+      double sum = 0;
+      for (int t = 0; t < n; ++t) {
+        double e = 0;
+        int k = 0;
+        for (int d = 0; d < body.dof_count(); ++d) {
+          const Dof& dof = body.dofs()[std::size_t(d)];
+          if (!dof.rotational() || dof.link == 0) continue;
+          e += wrapped_deg(smooth[std::size_t(t)][d] - (*truth_angles_)[std::size_t(t)][d]);
+          ++k;
+        }
+        sum += e / std::max(k, 1);
+      }
+      sm.mean_angle_error_deg = sum / n;
+    }
+    return sm;
   }
 
  private:
@@ -267,6 +321,7 @@ class MetricsSink final : public Sink {
   std::optional<std::vector<JointPositions>> truth_joints_;
   std::optional<std::vector<Eigen::VectorXd>> truth_angles_;
   std::vector<double> per_joint_, per_dof_, joint_err_, angle_err_;
+  std::vector<Eigen::VectorXd> poses_;
 };
 
 }  // namespace

@@ -352,3 +352,28 @@ TEST_CASE("[filter] budget sets every tracker's evaluations per frame") {
   CHECK(run(fmt::format("--dataset {} --filter apf --set filter.budget=0", dataset().string())) == 1);
   CHECK(slurp("run.log").find("budget") != std::string::npos);
 }
+
+TEST_CASE("[run] smoothing: poses_smoothed.csv is the fixed-lag Gaussian mean of the estimates, scored apart") {
+  const auto out = test::scratch_dir("run-smoothing");
+  REQUIRE(run(fmt::format("--dataset {} --filter apf --out {} --set run.smoothing=2", dataset().string(),
+                          out.string())) == 0);
+  const auto online = read_poses_csv(out / "poses.csv", body(), kFrames);
+  const auto smooth = read_poses_csv(out / "poses_smoothed.csv", body(), kFrames);
+  REQUIRE(smooth.size() == online.size());
+  // The root's x by hand: weights exp(-k^2 / 2) for k = -2 .. 2 (sigma = lag / 2 = 1), cut at the ends.
+  const int x = body().dof_index("root_tx");
+  for (int t = 0; t < kFrames; ++t) {
+    double sum = 0, wsum = 0;
+    for (int k = std::max(0, t - 2); k <= std::min(kFrames - 1, t + 2); ++k) {
+      const double w = std::exp(-0.5 * (k - t) * (k - t));
+      sum += w * online[std::size_t(k)][x];
+      wsum += w;
+    }
+    CHECK(smooth[std::size_t(t)][x] == doctest::Approx(sum / wsum).epsilon(1e-6));  // the CSV's rounding
+  }
+  const auto m = nlohmann::json::parse(slurp(out / "metrics.json"));
+  REQUIRE(m.contains("smoothed"));
+  CHECK(m["smoothed"]["lag"] == 2);
+  CHECK(m["smoothed"]["mean_joint_error_mm"].get<double>() > 0);
+  CHECK(m["smoothed"]["mean_angle_error_deg"].get<double>() > 0);
+}

@@ -37,14 +37,15 @@ struct RunConfig {
   std::uint64_t seed = 1;                        // [run] seed
   int threads = 0;                               // [run] threads (0: all cores)
   int iterations = 1;                            // [run] iterations: filter steps per frame (a fit of a few frames)
-  likelihood::LikelihoodOptions likelihood;      // [likelihood]
-  carve::CarveOptions carve;                     // [carve]
-  carve::SegmentationOptions segmentation;       // [segmentation]
-  int overlay_every = 25;                        // [output] overlay_every (0: no overlays)
-  double overlay_scale = 1.0;                    // [output] overlay_scale: overlays resized by it (0.05 ..= 1)
-  int diagnostics_every = 0;                     // [output] diagnostics_every: masks and the carved hull (0: none)
-  BvhNames bvh_names = BvhNames::Mocap;          // [output] bvh_names: "mocap" or "cmu" (motion.bvh's joint names)
-  double voxel_size = 0.02;                      // [demo] voxel_size
+  int smoothing = 0;                         // [run] smoothing: fixed lag in frames of the smoothed estimates (0: none)
+  likelihood::LikelihoodOptions likelihood;  // [likelihood]
+  carve::CarveOptions carve;                 // [carve]
+  carve::SegmentationOptions segmentation;   // [segmentation]
+  int overlay_every = 25;                    // [output] overlay_every (0: no overlays)
+  double overlay_scale = 1.0;                // [output] overlay_scale: overlays resized by it (0.05 ..= 1)
+  int diagnostics_every = 0;                 // [output] diagnostics_every: masks and the carved hull (0: none)
+  BvhNames bvh_names = BvhNames::Mocap;      // [output] bvh_names: "mocap" or "cmu" (motion.bvh's joint names)
+  double voxel_size = 0.02;                  // [demo] voxel_size
 };
 
 /// Reads the run config; relative paths are taken from the config file's folder, and a body

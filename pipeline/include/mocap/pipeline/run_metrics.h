@@ -47,6 +47,13 @@ struct RunMetrics {
     std::string body;                      // the fitted body file, relative to the output folder
   };
   std::optional<Calibration> calibration;
+  // [run] smoothing: the estimates smoothed with that fixed lag (poses_smoothed.csv), scored
+  // like the online ones above.
+  struct Smoothed {
+    int lag = 0;
+    std::optional<double> mean_joint_error_mm, mean_angle_error_deg;
+  };
+  std::optional<Smoothed> smoothed;
 
   /// The JSON text (figures rounded as documented: mm, deg and frames/s to 0.001, IoU and
   /// shares to 0.0001).
