@@ -52,6 +52,26 @@ TEST_CASE("silhouette calibration: a known subject's rendered masks bring the sh
   CHECK(report.iou_after > report.iou_before);
   CHECK(report.frames_used == 8);
 
+  SUBCASE("the scorer's ray casting agrees with the renderer's, super-ellipsoids included") {
+    // The subject with flat-ended limbs and a box-like torso (the golden-section path): its
+    // own silhouettes, cast by the scorer, against the Embree renderer's masks of it.
+    BodyModel flat = subject;
+    for (int l = 0; l < flat.link_count(); ++l)
+      if (flat.links()[std::size_t(l)].shape) flat = flat.with_shape_exponents(l, 0.4, l % 2 ? 1.0 : 0.6);
+    std::vector<std::vector<cv::Mat>> flat_masks;
+    std::vector<SuperEllipsoid> shapes;
+    for (int l = 0; l < flat.link_count(); ++l)
+      if (flat.links()[std::size_t(l)].shape) shapes.push_back(*flat.links()[std::size_t(l)].shape);
+    for (std::size_t f = 0; f < poses.size(); ++f) {
+      flat_masks.emplace_back();
+      for (const cv::Mat& m : renderer.render(flat, poses[f], 0, int(f)).masks)
+        flat_masks.back().push_back(pipeline::reduced_mask(m, kWidth));
+    }
+    pipeline::SilhouetteScorer own(flat, cams, poses, flat_masks, kWidth);
+    std::vector<double> iou;
+    own.frame_iou(shapes, iou);
+    for (const double v : iou) CHECK(v >= 0.995);  // only pixels whose centre grazes a surface may differ
+  }
   SUBCASE("bad input") {
     CHECK_THROWS_AS(pipeline::SilhouetteScorer(body, cams, std::span(poses).first(2), masks, 320), Error);
     auto wrong = masks;
