@@ -390,30 +390,46 @@ std::vector<Eigen::VectorXd> calibration_poses(const BodyModel& body, int n) {
 
 }  // namespace
 
-TEST_CASE("subject calibration: shapes fitted to a known subject's voxels come back to the subject's") {
-  const BodyModel& body = default_body();
-  const BodyModel subject = test::varied_shapes(body, 5);
-  const auto poses = calibration_poses(body, 8);
-  // Z of each frame: the subject's voxels by the plain reference rasterizer (an exact hull).
+// The scene every calibration test shares (made once: the reference rasterizer at 1 cm is slow
+// under the sanitizers): a subject of known shapes at 8 poses, and each frame's Z, the subject's
+// voxels by the plain reference rasterizer (an exact hull).
+struct CalibrationScene {
+  BodyModel subject;
+  std::vector<Eigen::VectorXd> poses;
   std::vector<VoxelGrid> grids;
   std::vector<int> links;
-  for (int l = 0; l < body.link_count(); ++l)
-    if (body.links()[std::size_t(l)].shape) links.push_back(l);
-  std::vector<LinkPose> lp(std::size_t(body.link_count()));
-  for (const auto& q : poses) {
-    std::vector<PosedShape> shapes;
-    pose_shapes(subject, q.data(), links, lp, shapes);
-    const VoxelGrid volume = VoxelGrid::covering({-1.5, -1.5, -0.2}, {1.5, 1.5, 2.2}, 0.01);
-    grids.push_back(reference_rasterize(volume, shapes));
+  std::vector<const VoxelGrid*> gp() const {
+    std::vector<const VoxelGrid*> p;
+    for (const auto& g : grids) p.push_back(&g);
+    return p;
   }
-  std::vector<const VoxelGrid*> gp;
-  for (const auto& g : grids) gp.push_back(&g);
+};
 
+const CalibrationScene& calibration_scene() {
+  static const CalibrationScene scene = [] {
+    const BodyModel& body = default_body();
+    CalibrationScene c{test::varied_shapes(body, 5), calibration_poses(body, 8), {}, {}};
+    for (int l = 0; l < body.link_count(); ++l)
+      if (body.links()[std::size_t(l)].shape) c.links.push_back(l);
+    std::vector<LinkPose> lp(std::size_t(body.link_count()));
+    for (const auto& q : c.poses) {
+      std::vector<PosedShape> shapes;
+      pose_shapes(c.subject, q.data(), c.links, lp, shapes);
+      c.grids.push_back(reference_rasterize(VoxelGrid::covering({-1.5, -1.5, -0.2}, {1.5, 1.5, 2.2}, 0.01), shapes));
+    }
+    return c;
+  }();
+  return scene;
+}
+
+TEST_CASE("subject calibration: shapes fitted to a known subject's voxels come back to the subject's") {
+  const BodyModel& body = default_body();
+  const CalibrationScene& c = calibration_scene();
   ShapeFitReport report;
-  const BodyModel fitted = fit_shapes(body, poses, gp, ShapeFitOptions{}, &report);
+  const BodyModel fitted = fit_shapes(body, c.poses, c.gp(), ShapeFitOptions{}, &report);
   double before = 0, after = 0;
-  for (const int l : links) {
-    const SuperEllipsoid &t = *subject.links()[std::size_t(l)].shape, &a = *fitted.links()[std::size_t(l)].shape;
+  for (const int l : c.links) {
+    const SuperEllipsoid &t = *c.subject.links()[std::size_t(l)].shape, &a = *fitted.links()[std::size_t(l)].shape;
     const double eb = test::shape_error(*body.links()[std::size_t(l)].shape, t), ea = test::shape_error(a, t);
     MESSAGE(body.links()[std::size_t(l)].name << ": error " << 100 * eb << "% -> " << 100 * ea << "%");
     CHECK(ea <= 0.04);
@@ -421,49 +437,58 @@ TEST_CASE("subject calibration: shapes fitted to a known subject's voxels come b
     before += eb;
     after += ea;
   }
-  MESSAGE("mean shape error " << 100 * before / double(links.size()) << "% -> " << 100 * after / double(links.size())
-                              << "%, voxel IoU " << report.iou_before << " -> " << report.iou_after);
+  MESSAGE("mean shape error " << 100 * before / double(c.links.size()) << "% -> "
+                              << 100 * after / double(c.links.size()) << "%, voxel IoU " << report.iou_before << " -> "
+                              << report.iou_after);
   CHECK(after < before / 4);
   CHECK(report.iou_after > report.iou_before);
-  CHECK(report.iou_after == doctest::Approx(mean_voxel_iou(fitted, body, poses, gp, 0.10)));
+  CHECK(report.iou_after == doctest::Approx(mean_voxel_iou(fitted, body, c.poses, c.gp(), 0.10)));
   CHECK(fitted.name() == body.name() + " (calibrated)");
-  CHECK(report.parts.size() == links.size());
+  CHECK(report.parts.size() == c.links.size());
+}
 
-  SUBCASE("a part whose tracked pose is off keeps its shape; limits hold") {
-    // The right elbow's angle is wrong by 70 degrees in every frame: its forearm mostly lies
-    // outside the subject, and a fit would only shrink it.
-    auto wrong = poses;
-    const int elbow = body.dof_index("relbow_flex");
-    for (auto& q : wrong) q[elbow] = q[elbow] > 1.3 ? q[elbow] - 1.2 : q[elbow] + 1.2;
-    ShapeFitOptions o;
-    o.max_change = 0.05;
-    const BodyModel f = fit_shapes(body, wrong, gp, o);
-    const int fore = body.link_index("r_forearm");
-    CHECK(f.links()[std::size_t(fore)].shape->semi_axes == body.links()[std::size_t(fore)].shape->semi_axes);
-    CHECK(f.links()[std::size_t(fore)].shape->centre == body.links()[std::size_t(fore)].shape->centre);
-    for (const int l : links) {
-      const SuperEllipsoid &a = *f.links()[std::size_t(l)].shape, &b0 = *body.links()[std::size_t(l)].shape;
-      for (int k = 0; k < 3; ++k) {
-        CHECK(a.semi_axes[k] >= b0.semi_axes[k] * 0.95 - 1e-12);
-        CHECK(a.semi_axes[k] <= b0.semi_axes[k] * 1.05 + 1e-12);
-      }
+TEST_CASE("subject calibration: a part whose tracked pose is off keeps its shape; limits hold") {
+  const BodyModel& body = default_body();
+  const CalibrationScene& c = calibration_scene();
+  // The right elbow's angle is wrong by 70 degrees in every frame: its forearm mostly lies
+  // outside the subject, and a fit would only shrink it.
+  auto wrong = c.poses;
+  const int elbow = body.dof_index("relbow_flex");
+  for (auto& q : wrong) q[elbow] = q[elbow] > 1.3 ? q[elbow] - 1.2 : q[elbow] + 1.2;
+  ShapeFitOptions o;
+  o.max_change = 0.05;
+  const BodyModel f = fit_shapes(body, wrong, c.gp(), o);
+  const int fore = body.link_index("r_forearm");
+  CHECK(f.links()[std::size_t(fore)].shape->semi_axes == body.links()[std::size_t(fore)].shape->semi_axes);
+  CHECK(f.links()[std::size_t(fore)].shape->centre == body.links()[std::size_t(fore)].shape->centre);
+  for (const int l : c.links) {
+    const SuperEllipsoid &a = *f.links()[std::size_t(l)].shape, &b0 = *body.links()[std::size_t(l)].shape;
+    for (int k = 0; k < 3; ++k) {
+      CHECK(a.semi_axes[k] >= b0.semi_axes[k] * 0.95 - 1e-12);
+      CHECK(a.semi_axes[k] <= b0.semi_axes[k] * 1.05 + 1e-12);
     }
   }
-  SUBCASE("exponents are fitted when asked, within (0, 2]") {
-    ShapeFitOptions o;
-    o.exponents = true;
-    const BodyModel f = fit_shapes(body, poses, gp, o);
-    for (const int l : links) {
-      CHECK(f.links()[std::size_t(l)].shape->e1 > 0);
-      CHECK(f.links()[std::size_t(l)].shape->e1 <= 2);
-      CHECK(test::shape_error(*f.links()[std::size_t(l)].shape, *subject.links()[std::size_t(l)].shape) <= 0.08);
-    }
+}
+
+TEST_CASE("subject calibration: exponents are fitted when asked, within (0, 2]") {
+  const BodyModel& body = default_body();
+  const CalibrationScene& c = calibration_scene();
+  ShapeFitOptions o;
+  o.exponents = true;
+  const BodyModel f = fit_shapes(body, c.poses, c.gp(), o);
+  for (const int l : c.links) {
+    CHECK(f.links()[std::size_t(l)].shape->e1 > 0);
+    CHECK(f.links()[std::size_t(l)].shape->e1 <= 2);
+    CHECK(test::shape_error(*f.links()[std::size_t(l)].shape, *c.subject.links()[std::size_t(l)].shape) <= 0.08);
   }
-  SUBCASE("bad input") {
-    CHECK_THROWS_AS(fit_shapes(body, std::span(poses).first(3), gp, ShapeFitOptions{}), Error);
-    CHECK_THROWS_AS(fit_shapes(body, {}, {}, ShapeFitOptions{}), Error);
-    ShapeFitOptions o;
-    o.max_change = 2;
-    CHECK_THROWS_AS(fit_shapes(body, poses, gp, o), Error);
-  }
+}
+
+TEST_CASE("subject calibration: bad input is refused") {
+  const BodyModel& body = default_body();
+  const CalibrationScene& c = calibration_scene();
+  CHECK_THROWS_AS(fit_shapes(body, std::span(c.poses).first(3), c.gp(), ShapeFitOptions{}), Error);
+  CHECK_THROWS_AS(fit_shapes(body, {}, {}, ShapeFitOptions{}), Error);
+  ShapeFitOptions o;
+  o.max_change = 2;
+  CHECK_THROWS_AS(fit_shapes(body, c.poses, c.gp(), o), Error);
 }

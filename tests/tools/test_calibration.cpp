@@ -12,24 +12,50 @@
 
 using namespace mocap;
 
+namespace {
+
 constexpr int kWidth = 320;  // the width the calibration reduces masks to
-TEST_CASE("silhouette calibration: a known subject's rendered masks bring the shapes back to the subject's") {
-  const BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
-  const BodyModel subject = test::varied_shapes(body, 9);
-  const auto cams = pipeline::room_rig();
-  pipeline::RenderOptions ro;
-  ro.room = false;
-  ro.noise_sigma = 0;
-  const pipeline::SubjectRenderer renderer(cams, ro);
-  std::vector<Eigen::VectorXd> poses;
-  std::vector<std::vector<cv::Mat>> masks;
-  for (int f = 0; f < 8; ++f) {
-    poses.push_back(pipeline::walking_motion(body, 4 * f));
-    masks.emplace_back();
-    for (const cv::Mat& m : renderer.render(subject, poses.back(), 0, f).masks)
-      masks.back().push_back(pipeline::reduced_mask(m, kWidth));
+
+// What the tests share (rendered once): the default body, the room rig, its renderer, and 8
+// poses of a walk.
+struct Scene {
+  BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
+  std::vector<Camera> cams = pipeline::room_rig();
+  pipeline::SubjectRenderer renderer{cams, [] {
+                                       pipeline::RenderOptions ro;
+                                       ro.room = false;
+                                       ro.noise_sigma = 0;
+                                       return ro;
+                                     }()};
+  std::vector<Eigen::VectorXd> poses = [this] {
+    std::vector<Eigen::VectorXd> p;
+    for (int f = 0; f < 8; ++f) p.push_back(pipeline::walking_motion(body, 4 * f));
+    return p;
+  }();
+  // `subject`'s masks at the poses, reduced as the calibration reduces them.
+  std::vector<std::vector<cv::Mat>> masks_of(const BodyModel& subject) const {
+    std::vector<std::vector<cv::Mat>> masks;
+    for (std::size_t f = 0; f < poses.size(); ++f) {
+      masks.emplace_back();
+      for (const cv::Mat& m : renderer.render(subject, poses[f], 0, int(f)).masks)
+        masks.back().push_back(pipeline::reduced_mask(m, kWidth));
+    }
+    return masks;
   }
-  pipeline::SilhouetteScorer scorer(body, cams, poses, masks, kWidth);
+};
+
+const Scene& scene() {
+  static const Scene s;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("silhouette calibration: a known subject's rendered masks bring the shapes back to the subject's") {
+  const Scene& sc = scene();
+  const BodyModel& body = sc.body;
+  const BodyModel subject = test::varied_shapes(body, 9);
+  pipeline::SilhouetteScorer scorer(body, sc.cams, sc.poses, sc.masks_of(subject), kWidth);
   likelihood::ShapeFitReport report;
   const BodyModel fitted = likelihood::fit_shapes(body, scorer, likelihood::ShapeFitOptions{}, &report);
   double before = 0, after = 0;
@@ -51,31 +77,31 @@ TEST_CASE("silhouette calibration: a known subject's rendered masks bring the sh
   CHECK(after < before / 3);
   CHECK(report.iou_after > report.iou_before);
   CHECK(report.frames_used == 8);
+}
 
-  SUBCASE("the scorer's ray casting agrees with the renderer's, super-ellipsoids included") {
-    // The subject with flat-ended limbs and a box-like torso (the golden-section path): its
-    // own silhouettes, cast by the scorer, against the Embree renderer's masks of it.
-    BodyModel flat = subject;
-    for (int l = 0; l < flat.link_count(); ++l)
-      if (flat.links()[std::size_t(l)].shape) flat = flat.with_shape_exponents(l, 0.4, l % 2 ? 1.0 : 0.6);
-    std::vector<std::vector<cv::Mat>> flat_masks;
-    std::vector<SuperEllipsoid> shapes;
-    for (int l = 0; l < flat.link_count(); ++l)
-      if (flat.links()[std::size_t(l)].shape) shapes.push_back(*flat.links()[std::size_t(l)].shape);
-    for (std::size_t f = 0; f < poses.size(); ++f) {
-      flat_masks.emplace_back();
-      for (const cv::Mat& m : renderer.render(flat, poses[f], 0, int(f)).masks)
-        flat_masks.back().push_back(pipeline::reduced_mask(m, kWidth));
+TEST_CASE("silhouette calibration: the scorer's ray casting agrees with the renderer's, super-ellipsoids included") {
+  // A subject with flat-ended limbs and box-like parts (the golden-section path): its own
+  // silhouettes, cast by the scorer, against the Embree renderer's masks of it.
+  const Scene& sc = scene();
+  BodyModel flat = test::varied_shapes(sc.body, 9);
+  std::vector<SuperEllipsoid> shapes;
+  for (int l = 0; l < flat.link_count(); ++l)
+    if (flat.links()[std::size_t(l)].shape) {
+      flat = flat.with_shape_exponents(l, 0.4, l % 2 ? 1.0 : 0.6);
+      shapes.push_back(*flat.links()[std::size_t(l)].shape);
     }
-    pipeline::SilhouetteScorer own(flat, cams, poses, flat_masks, kWidth);
-    std::vector<double> iou;
-    own.frame_iou(shapes, iou);
-    for (const double v : iou) CHECK(v >= 0.995);  // only pixels whose centre grazes a surface may differ
-  }
-  SUBCASE("bad input") {
-    CHECK_THROWS_AS(pipeline::SilhouetteScorer(body, cams, std::span(poses).first(2), masks, 320), Error);
-    auto wrong = masks;
-    wrong[0][0] = pipeline::reduced_mask(masks[0][0], 100);  // another size than the scorer's
-    CHECK_THROWS_AS(pipeline::SilhouetteScorer(body, cams, poses, wrong, 320), Error);
-  }
+  pipeline::SilhouetteScorer own(flat, sc.cams, sc.poses, sc.masks_of(flat), kWidth);
+  std::vector<double> iou;
+  own.frame_iou(shapes, iou);
+  REQUIRE(iou.size() == sc.poses.size());
+  for (const double v : iou) CHECK(v >= 0.995);  // only pixels whose centre grazes a surface may differ
+}
+
+TEST_CASE("silhouette calibration: bad input is refused") {
+  const Scene& sc = scene();
+  const auto masks = sc.masks_of(sc.body);
+  CHECK_THROWS_AS(pipeline::SilhouetteScorer(sc.body, sc.cams, std::span(sc.poses).first(2), masks, kWidth), Error);
+  auto wrong = masks;
+  wrong[0][0] = cv::Mat(10, 10, CV_8U, cv::Scalar(0));  // another size than the scorer's
+  CHECK_THROWS_AS(pipeline::SilhouetteScorer(sc.body, sc.cams, sc.poses, wrong, kWidth), Error);
 }

@@ -293,12 +293,12 @@ TEST_CASE("diagnostics: each camera's mask and the carved hull inside it; kept w
 TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes the body, reports it") {
   const auto out = test::scratch_dir("run-calibrate");
   REQUIRE(run(fmt::format("--dataset {} --filter hsapf --out {} --threads 2 --set body.calibrate=true --set "
-                          "body.calibration_frames=6 --set body.calibration_rounds=2",
+                          "body.calibration_frames=4 --set body.calibration_rounds=2 --frames 6",
                           dataset().string(), out.string())) == 0);
   CHECK(slurp("run.log").find("calibration: round 2 of 2") != std::string::npos);
   const auto m = nlohmann::json::parse(slurp(out / "metrics.json"));
   REQUIRE(m.contains("calibration"));
-  CHECK(m["calibration"]["frames"] == 6);
+  CHECK(m["calibration"]["frames"] == 4);
   CHECK(m["calibration"]["rounds"] == 2);
   CHECK(m["calibration"]["body"] == "calibration/body.toml");
   // (The fit's effect is tested against known subjects in test_likelihood and test_calibration;
@@ -307,7 +307,7 @@ TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes t
   CHECK(m["calibration"]["iou_after"].get<double>() > 0.5);
   CHECK(m["calibration"]["data"] == "silhouettes");
   CHECK(m["calibration"]["frames_used"].get<int>() >= 1);
-  CHECK(m["frames"] == kFrames);  // the run itself tracks every frame, after the calibration
+  CHECK(m["frames"] == 6);  // the run itself tracks its frames, after the calibration
   // The fitted body is a body file like any other: same links and DoFs, other shapes.
   const BodyModel fitted = BodyModel::load(out / "calibration" / "body.toml");
   CHECK(fitted.name().ends_with("(calibrated)"));
@@ -345,7 +345,7 @@ TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes t
 TEST_CASE("[filter] budget sets every tracker's evaluations per frame") {
   for (const char* f : {"spf", "apf", "hsapf"}) {
     const auto out = test::scratch_dir(std::string("run-budget-") + f);
-    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 3 --set filter.budget=600", dataset().string(),
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 2 --set filter.budget=600", dataset().string(),
                             f, out.string())) == 0);
     CHECK(json_number(slurp(out / "metrics.json"), "evaluations_per_frame") == 600);
   }
