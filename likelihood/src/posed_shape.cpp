@@ -2,6 +2,14 @@
 
 namespace mocap::likelihood {
 
+PosedShape posed(const SuperEllipsoid& shape, const LinkPose& link) {
+  PosedShape s;
+  s.shape = &shape;
+  s.Rt = link.R.transpose();
+  s.c = link.p + link.R * shape.centre;
+  return s;
+}
+
 void pose_shapes(const BodyModel& body, const double* q, std::span<const int> links, std::span<LinkPose> link_poses,
                  std::vector<PosedShape>& out) {
   body.forward(q, link_poses.data());
@@ -9,12 +17,7 @@ void pose_shapes(const BodyModel& body, const double* q, std::span<const int> li
   for (const int l : links) {
     const Link& link = body.links()[std::size_t(l)];
     if (!link.shape) continue;
-    const LinkPose& P = link_poses[std::size_t(l)];
-    PosedShape s;
-    s.shape = &*link.shape;
-    s.Rt = P.R.transpose();
-    s.c = P.p + P.R * link.shape->centre;
-    out.push_back(s);
+    out.push_back(posed(*link.shape, link_poses[std::size_t(l)]));
   }
 }
 

@@ -128,13 +128,6 @@ class VoxelScorer final : public ShapeScorer {
     rasterizer_ = std::make_unique<SpanRasterizer>(Z);
     grid_words_ = Z.words().size();
   }
-  static PosedShape posed(const SuperEllipsoid& shape, const LinkPose& P) {
-    PosedShape s;
-    s.shape = &shape;
-    s.Rt = P.R.transpose();
-    s.c = P.p + P.R * shape.centre;
-    return s;
-  }
   double outside_cost_;
   std::vector<int> links_;
   std::vector<Frame> frames_;
@@ -318,7 +311,8 @@ BodyModel fit_shapes(const BodyModel& body, ShapeScorer& score, const ShapeFitOp
     }
   }
   const double best = score.mean(cur);
-  BodyModel fitted = body.renamed(body.name() + " (calibrated)");
+  const std::string suffix = " (calibrated)";  // once, however many rounds
+  BodyModel fitted = body.name().ends_with(suffix) ? body : body.renamed(body.name() + suffix);
   for (std::size_t i = 0; i < links.size(); ++i) fitted = fitted.with_shape(links[i], cur[i]);
   if (report) {
     report->score_before = before;

@@ -102,7 +102,6 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
   rc.frames = std::min(rc_.calibration_frames, rc_.frames > 0 ? rc_.frames : dataset_->frames);
   const std::filesystem::path dir = out_ / "calibration";
   likelihood::ShapeFitReport report;
-  calibration_iou_.clear();
   const BodyModel original = *body_;
   for (int round = 0; round < rc_.calibration_rounds; ++round) {
     log_.info(fmt::format("calibration: round {} of {}, tracking frames 0-{}", round + 1, rc_.calibration_rounds,
@@ -129,19 +128,16 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
     }
     if (round == 0) {
       report = rr;
-      calibration_iou_.push_back(rr.iou_before);
     } else {
       for (std::size_t i = 0; i < report.parts.size(); ++i) report.parts[i].after = rr.parts[i].after;
       report.iou_after = rr.iou_after;
       report.evaluations += rr.evaluations;
       report.frames_used = rr.frames_used;
     }
-    calibration_iou_.push_back(rr.iou_after);
     log_.info(fmt::format("calibration: round {}: {} IoU {:.4f} -> {:.4f} ({} bodies scored)", round + 1,
                           rc_.calibrate_on_silhouettes ? "silhouette" : "voxel", rr.iou_before, rr.iou_after,
                           rr.evaluations));
     // The new body first, then what refers to it; the old ones go last.
-    fitted = std::make_unique<BodyModel>(fitted->renamed(original.name() + " (calibrated)"));
     auto shbm = std::make_unique<Shbm>(rc_.shbm_file ? Shbm::load(*rc_.shbm_file, *fitted) : fitted->shbm());
     auto main_filter = make_filter(*fitted, *shbm);
     filter_ = std::move(main_filter);
@@ -195,8 +191,8 @@ PipelineResult Session::run(const std::atomic<bool>& stop) {
     c.rounds = rc_.calibration_rounds;
     c.frames_used = calibration_->frames_used;
     c.seconds = calibration_seconds_;
-    c.iou_before = calibration_iou_.front();
-    c.iou_after = calibration_iou_.back();
+    c.iou_before = calibration_->iou_before;  // before the first round's fit
+    c.iou_after = calibration_->iou_after;    // after the last
     c.body = "calibration/body.toml";
     m.calibration = c;
     m.write(file);

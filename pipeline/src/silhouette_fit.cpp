@@ -1,6 +1,7 @@
 #include "mocap/pipeline/silhouette_fit.h"
 
 #include "mocap/error.h"
+#include "mocap/likelihood/posed_shape.h"
 
 #include <fmt/format.h>
 
@@ -122,11 +123,9 @@ SilhouetteScorer::SilhouetteScorer(const BodyModel& body, const std::vector<Came
     fr.links = body.forward(poses[f]);
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (const int l : links_) {
-      const SuperEllipsoid& s = *body.links()[std::size_t(l)].shape;
-      const LinkPose& P = fr.links[std::size_t(l)];
-      const Eigen::Vector3d c = P.p + P.R * s.centre, e = P.R.cwiseAbs() * s.semi_axes;
-      lo = lo.cwiseMin(c - e);
-      hi = hi.cwiseMax(c + e);
+      const likelihood::PosedShape s = likelihood::posed(*body.links()[std::size_t(l)].shape, fr.links[std::size_t(l)]);
+      lo = lo.cwiseMin(s.c - s.half_extent());
+      hi = hi.cwiseMax(s.c + s.half_extent());
     }
     lo -= Eigen::Vector3d::Constant(margin);
     hi += Eigen::Vector3d::Constant(margin);
@@ -159,20 +158,39 @@ const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::siz
   out.used = ++tick_;
   if (same(out)) return out;
   const View& v = views_[c];
-  const LinkPose& P = fr.links[std::size_t(links_[part])];
-  const Eigen::Vector3d centre = P.p + P.R * s.centre, ext = P.R.cwiseAbs() * s.semi_axes;
+  const likelihood::PosedShape ps = likelihood::posed(s, fr.links[std::size_t(links_[part])]);
+  const Eigen::Vector3d ext = ps.half_extent();
   out.valid = true;
   out.shape = s;
-  out.r = box_view(cameras_[c], v.w, v.h, v.k, centre - ext, centre + ext) & fr.roi[c];
+  out.r = box_view(cameras_[c], v.w, v.h, v.k, ps.c - ext, ps.c + ext) & fr.roi[c];
   out.hit.assign(std::size_t(std::max(out.r.area(), 0)), 0);
   if (out.r.area() <= 0) return out;
-  const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * P.R.transpose();
-  const Eigen::Vector3d o = A * (v.centre - centre);
+  const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * ps.Rt;
+  const Eigen::Vector3d o = A * (v.centre - ps.c);
   std::size_t k = 0;
   for (int y = out.r.y; y < out.r.y + out.r.height; ++y)
     for (int x = out.r.x; x < out.r.x + out.r.width; ++x, ++k)
       out.hit[k] = ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s);
   return out;
+}
+
+const std::uint8_t* SilhouetteScorer::draw(Frame& fr, std::size_t c, const std::vector<SuperEllipsoid>& shapes,
+                                           std::size_t skip) {
+  const View& v = views_[c];
+  const cv::Rect roi = fr.roi[c];
+  std::uint8_t* buf = buffer_[c].data();
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    std::fill_n(buf + std::size_t(y) * std::size_t(v.w) + std::size_t(roi.x), std::size_t(roi.width), 0);
+  for (std::size_t p = 0; p < shapes.size(); ++p) {
+    if (p == skip) continue;
+    const PartPixels& px = pixels(fr, c, p, shapes[p]);
+    std::size_t i = 0;
+    for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+      std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w) + std::size_t(px.r.x);
+      for (int x = 0; x < px.r.width; ++x, ++i) b[x] |= px.hit[i];
+    }
+  }
+  return buf;
 }
 
 void SilhouetteScorer::per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
@@ -186,17 +204,7 @@ void SilhouetteScorer::per_frame(const std::vector<SuperEllipsoid>& shapes, cons
       const cv::Rect roi = fr.roi[c];
       if (roi.area() <= 0) continue;
       const View& v = views_[c];
-      std::uint8_t* buf = buffer_[c].data();
-      for (int y = roi.y; y < roi.y + roi.height; ++y)
-        std::fill_n(buf + std::size_t(y) * std::size_t(v.w) + std::size_t(roi.x), std::size_t(roi.width), 0);
-      for (std::size_t p = 0; p < shapes.size(); ++p) {
-        const PartPixels& px = pixels(fr, c, p, shapes[p]);
-        std::size_t i = 0;
-        for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-          std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w) + std::size_t(px.r.x);
-          for (int x = 0; x < px.r.width; ++x, ++i) b[x] |= px.hit[i];
-        }
-      }
+      const std::uint8_t* buf = draw(fr, c, shapes, shapes.size());
       std::int64_t s = 0, sm = 0;
       const cv::Mat& m = *fr.mask[c];
       for (int y = roi.y; y < roi.y + roi.height; ++y) {
@@ -222,19 +230,7 @@ double SilhouetteScorer::part_precision(std::size_t part, std::size_t frame,
     if (fr.roi[c].area() <= 0) continue;
     const View& v = views_[c];
     // The other parts' pixels first, then this part's where none of them is.
-    std::uint8_t* buf = buffer_[c].data();
-    const cv::Rect roi = fr.roi[c];
-    for (int y = roi.y; y < roi.y + roi.height; ++y)
-      std::fill_n(buf + std::size_t(y) * std::size_t(v.w) + std::size_t(roi.x), std::size_t(roi.width), 0);
-    for (std::size_t p = 0; p < shapes.size(); ++p) {
-      if (p == part) continue;
-      const PartPixels& px = pixels(fr, c, p, shapes[p]);
-      std::size_t i = 0;
-      for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-        std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w) + std::size_t(px.r.x);
-        for (int x = 0; x < px.r.width; ++x, ++i) b[x] |= px.hit[i];
-      }
-    }
+    const std::uint8_t* buf = draw(fr, c, shapes, part);
     const PartPixels& px = pixels(fr, c, part, shapes[part]);
     const cv::Mat& m = *fr.mask[c];
     std::size_t i = 0;

@@ -195,29 +195,36 @@ class MetricsSink final : public Sink {
   void frame(const FrameRecord& r) override {
     const std::size_t f = std::size_t(r.frame);
     poses_.push_back(r.estimate.pose);
-    if (truth_joints_) {
-      double m = 0;
-      for (std::size_t j = 0; j < kJointCount; ++j) {
-        const double d = (r.joints[j] - (*truth_joints_)[f][j]).norm() * 1000;
-        m += d / double(kJointCount);
-        per_joint_[j] += d;
-      }
-      joint_err_.push_back(m);
+    if (truth_joints_) joint_err_.push_back(joint_error_mm(r.joints, (*truth_joints_)[f], &per_joint_));
+    if (truth_angles_) angle_err_.push_back(angle_error_deg(r.estimate.pose, (*truth_angles_)[f], &per_dof_));
+  }
+
+  // The mean distance of the 15 joints to the truth, mm (each joint's added to `per_joint`).
+  static double joint_error_mm(const JointPositions& joints, const JointPositions& truth,
+                               std::vector<double>* per_joint) {
+    double m = 0;
+    for (std::size_t j = 0; j < kJointCount; ++j) {
+      const double d = (joints[j] - truth[j]).norm() * 1000;
+      m += d / double(kJointCount);
+      if (per_joint) (*per_joint)[j] += d;
     }
-    if (truth_angles_) {
-      const BodyModel& body = ctx_->body;
-      double m = 0;
-      int n = 0;
-      for (int d = 0; d < body.dof_count(); ++d) {
-        const Dof& dof = body.dofs()[std::size_t(d)];
-        if (!dof.rotational() || dof.link == 0) continue;  // joint angles, not the root
-        const double e = wrapped_deg(r.estimate.pose[d] - (*truth_angles_)[f][d]);
-        per_dof_[std::size_t(d)] += e;
-        m += e;
-        ++n;
-      }
-      angle_err_.push_back(m / std::max(n, 1));
+    return m;
+  }
+  // The mean wrapped difference of the joint angles (rotational DoFs below the root) to the
+  // truth, deg (each DoF's added to `per_dof`).
+  double angle_error_deg(const Eigen::VectorXd& q, const Eigen::VectorXd& truth, std::vector<double>* per_dof) const {
+    const BodyModel& body = ctx_->body;
+    double m = 0;
+    int n = 0;
+    for (int d = 0; d < body.dof_count(); ++d) {
+      const Dof& dof = body.dofs()[std::size_t(d)];
+      if (!dof.rotational() || dof.link == 0) continue;  // joint angles, not the root
+      const double e = wrapped_deg(q[d] - truth[d]);
+      if (per_dof) (*per_dof)[std::size_t(d)] += e;
+      m += e;
+      ++n;
     }
+    return m / std::max(n, 1);
   }
   void finish(RunSummary& s) override {
     const int n = s.frames;
@@ -289,30 +296,14 @@ class MetricsSink final : public Sink {
     write_poses_csv(ctx_->out / "poses_smoothed.csv", body, smooth);
     RunMetrics::Smoothed sm;
     sm.lag = lag;
-    if (truth_joints_) {
-      double sum = 0;
-      for (int t = 0; t < n; ++t) {
-        const JointPositions j = body.joint_positions(smooth[std::size_t(t)]);
-        for (std::size_t q = 0; q < kJointCount; ++q)
-          sum += (j[q] - (*truth_joints_)[std::size_t(t)][q]).norm() * 1000 / double(kJointCount);
-      }
-      sm.mean_joint_error_mm = sum / n;
+    double joints = 0, angles = 0;
+    for (int t = 0; t < n; ++t) {
+      const std::size_t f = std::size_t(t);
+      if (truth_joints_) joints += joint_error_mm(body.joint_positions(smooth[f]), (*truth_joints_)[f], nullptr);
+      if (truth_angles_) angles += angle_error_deg(smooth[f], (*truth_angles_)[f], nullptr);
     }
-    if (truth_angles_) {
-      double sum = 0;
-      for (int t = 0; t < n; ++t) {
-        double e = 0;
-        int k = 0;
-        for (int d = 0; d < body.dof_count(); ++d) {
-          const Dof& dof = body.dofs()[std::size_t(d)];
-          if (!dof.rotational() || dof.link == 0) continue;
-          e += wrapped_deg(smooth[std::size_t(t)][d] - (*truth_angles_)[std::size_t(t)][d]);
-          ++k;
-        }
-        sum += e / std::max(k, 1);
-      }
-      sm.mean_angle_error_deg = sum / n;
-    }
+    if (truth_joints_) sm.mean_joint_error_mm = joints / n;
+    if (truth_angles_) sm.mean_angle_error_deg = angles / n;
     return sm;
   }
 

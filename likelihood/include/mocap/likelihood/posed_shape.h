@@ -24,6 +24,9 @@ struct PosedShape {
   Eigen::Vector3d half_extent() const { return Rt.transpose().cwiseAbs() * shape->semi_axes; }
 };
 
+/// `shape` (in its link's frame) placed by the link's world pose.
+PosedShape posed(const SuperEllipsoid& shape, const LinkPose& link);
+
 /// Poses the shapes of `links` (links without a shape are skipped). `link_poses` is scratch
 /// with BodyModel::link_count() entries.
 void pose_shapes(const BodyModel& body, const double* q, std::span<const int> links, std::span<LinkPose> link_poses,

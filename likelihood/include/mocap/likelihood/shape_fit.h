@@ -93,9 +93,9 @@ BodyModel fit_shapes(const BodyModel& body, ShapeScorer& scorer, const ShapeFitO
                      ShapeFitReport* report = nullptr, const BodyModel* bounds_from = nullptr);
 
 /// Fits `body`'s shapes to `grids` at `poses` (one per grid). Returns the fitted body, named
-/// after `body` with " (calibrated)". The limits of max_change are around `bounds_from`'s
-/// shapes (a body with the same links; default `body`), so that repeated fits stay near the
-/// body they began from.
+/// after `body` with " (calibrated)" (once: a body already so named keeps its name). The limits of max_change are
+/// around `bounds_from`'s shapes (a body with the same links; default `body`), so that repeated fits stay near the body
+/// they began from.
 BodyModel fit_shapes(const BodyModel& body, std::span<const Eigen::VectorXd> poses,
                      std::span<const VoxelGrid* const> grids, const ShapeFitOptions& options,
                      ShapeFitReport* report = nullptr, const BodyModel* bounds_from = nullptr);

@@ -62,7 +62,6 @@ class Session {
   std::optional<likelihood::ShapeFitReport> calibration_;
   double calibration_seconds_ = 0;
   int calibration_frames_ = 0;
-  std::vector<double> calibration_iou_;  // the mean voxel IoU before the fit and after each round
 
   std::unique_ptr<FilterHandle> make_filter(const BodyModel& body, const Shbm& shbm);
 };

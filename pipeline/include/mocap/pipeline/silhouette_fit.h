@@ -69,6 +69,9 @@ class SilhouetteScorer final : public likelihood::ShapeScorer {
   };
   // Part `part`'s pixels in camera c of frame fr, within the ROI (ray-cast, or from the cache).
   const PartPixels& pixels(Frame& fr, std::size_t c, std::size_t part, const SuperEllipsoid& s);
+  // Camera c's buffer with the silhouette of every part but `skip` (shapes.size(): none
+  // skipped), cleared over the ROI first.
+  const std::uint8_t* draw(Frame& fr, std::size_t c, const std::vector<SuperEllipsoid>& shapes, std::size_t skip);
 
   std::vector<int> links_;
   std::vector<Camera> cameras_;
