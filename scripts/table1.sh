@@ -43,6 +43,7 @@ start=$(date +%s)
 "$bin/mocap-eval" "$root/configs/eval/calibration.toml" --out "$out/calibration"
 "$bin/mocap-eval" "$root/configs/eval/subject.toml" --out "$out/subject"
 "$bin/mocap-eval" "$root/configs/eval/budget.toml" --out "$out/budget"
+"$bin/mocap-eval" "$root/configs/eval/coarse-to-fine.toml" --out "$out/coarse-to-fine"
 
 # The real frame: automatic initialisation and a 40-step fit with each tracker.
 for f in spf apf hsapf; do
@@ -108,6 +109,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/calibration.toml --out eval-out/calibration        # every motion, subject calibration"
   echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
   echo "build/bin/mocap-eval configs/eval/budget.toml --out eval-out/budget                  # accuracy against budget"
+  echo "build/bin/mocap-eval configs/eval/coarse-to-fine.toml --out eval-out/coarse-to-fine  # coarse-to-fine scoring"
   echo "mpirun -np 2 build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1-np2"
   echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
   echo '```'
@@ -176,6 +178,23 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   sed -e '1,/^## /{/^## /!d}' "$out/budget/results.md" | sed -n '/^## /p; /with `filter.budget` swept/,/^$/p; /^| filter.budget/,/^$/p; /!\[sweep\]/p' \
     | sed -e 's/^## \(.*\)/### \1\n/' -e 's/](\(sweep_[^)]*\.png\))/](results\/budget_\1)\n/' | uniq
+  echo
+  echo "## Coarse-to-fine scoring"
+  echo
+  echo "\`[likelihood] coarse_to_fine = true\` (docs/likelihood.md): APF and HS-APF score every layer but a"
+  echo "frame's last on the frame's grid coarsened to 4 cm. \`configs/eval/coarse-to-fine.toml\`, 5 seeds, one"
+  echo "thread per run, each tracker with and without, with the shipped defaults and with Table 1's settings"
+  echo "(the eq. 3 random walk). μ in mm, μθ in degrees, frames per second of tracking alone:"
+  echo
+  awk -F'|' '/^## /{ds=substr($0,4); next} /^\| [A-Z]/ && !/→/ && $3 ~ /±/ {
+      t=$2; gsub(/^ +| +$/, "", t); c=0; if (t ~ /, coarse-to-fine$/) {c=1; sub(/, coarse-to-fine$/, "", t)}
+      mu[ds "|" t "|" c]=$3; th[ds "|" t "|" c]=$5; fps[ds "|" t "|" c]=$7
+      if (!((ds "|" t) in seen)) {seen[ds "|" t]=1; order[++n]=ds "|" t} }
+    END {print "| motion | tracker | μ | μ coarse-to-fine | μθ | μθ coarse-to-fine | frames/s | frames/s coarse-to-fine |"
+         print "|---|---|---|---|---|---|---|---|"
+         for (i=1;i<=n;i++) {k=order[i]; split(k, p, "|"); if (!((k "|1") in mu)) continue
+           printf "| %s | %s | %s | %s | %s | %s | %s | %s |\n", p[1], p[2], mu[k "|0"], mu[k "|1"], th[k "|0"], th[k "|1"], fps[k "|0"], fps[k "|1"]}}' \
+    "$out/coarse-to-fine/results.md" | sed 's/  */ /g'
   echo
   echo "## HS-APF's alpha swept (eq. 6)"
   echo

@@ -15,6 +15,7 @@ LikelihoodOptions LikelihoodOptions::from_config(const Config& t) {
   o.mode = mode == "eq8" ? Mode::Eq8 : Mode::Bidirectional;
   o.lambda = t.get_in_range("lambda", o.lambda, 0.0, 100.0);
   o.margin = t.get_in_range("margin", o.margin, 0.0, 2.0);
+  o.coarse_to_fine = t.get<bool>("coarse_to_fine", false);
   return o;
 }
 

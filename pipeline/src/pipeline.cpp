@@ -47,7 +47,9 @@ Tracking::Tracking(const RunConfig& rc, const Dataset& ds, const BodyModel& body
       shbm_(shbm),
       filter_(filter),
       lik_(body, shbm, rc.likelihood),
-      evaluator_(rc.threads) {}
+      evaluator_(rc.threads),
+      coarse_lik_(body, shbm, rc.likelihood),
+      coarse_evaluator_(rc.likelihood.coarse_to_fine ? rc.threads : 1) {}
 
 Estimate Tracking::step(int f, const VoxelGrid& grid) {
   const auto t0 = Clock::now();
@@ -62,21 +64,28 @@ Estimate Tracking::step(int f, const VoxelGrid& grid) {
   }
   // Several steps on one frame (a fit): each its own random streams, frame f * iterations + k.
   Estimate e;
-  const std::int64_t evals0 = evaluator_.evaluations();
-  const double lik0 = evaluator_.seconds();
+  const std::int64_t evals0 = evaluations();
+  const double lik0 = likelihood_seconds();
   const auto ts = Clock::now();
-  for (int k = 0; k < rc_.iterations; ++k) e = filter_.step({f * rc_.iterations + k, &evaluator_});
+  ParticleEvaluator* coarse = nullptr;
+  if (rc_.likelihood.coarse_to_fine) {  // made once a frame, part of the tracker's time
+    grid.coarsen_into(coarse_grid_);
+    coarse_lik_.set_grid(&coarse_grid_);
+    coarse_evaluator_.set_likelihood(&coarse_lik_);
+    coarse = &coarse_evaluator_;
+  }
+  for (int k = 0; k < rc_.iterations; ++k) e = filter_.step({f * rc_.iterations + k, &evaluator_, coarse});
   step_seconds_ += since(ts);
   steps_ += rc_.iterations;
-  step_evals_ += evaluator_.evaluations() - evals0;
-  step_likelihood_ += evaluator_.seconds() - lik0;
+  step_evals_ += evaluations() - evals0;
+  step_likelihood_ += likelihood_seconds() - lik0;
   seconds_ += since(t0);
   return e;
 }
 
 void Tracking::report(RunSummary& s) const {
   s.track = seconds_;
-  s.evaluations = evaluator_.evaluations();
+  s.evaluations = evaluations();
   s.steps = steps_;
   s.step_evaluations = step_evals_;
   s.step_seconds = step_seconds_;

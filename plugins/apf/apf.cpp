@@ -54,7 +54,7 @@ class AnnealedParticleFilter final : public Filter {
       if (m == 0) p_.motion.predict(Y);
       propagate(Y, p_.sigma * (p_.recovery.factor() * std::pow(shrink_, m)), p_.body, p_.seed, std::uint64_t(f.frame),
                 rng_stage(RngStep::Propagate, std::uint32_t(m)));
-      f.evaluator->evaluate(Y, -1, lw);
+      f.for_layer(m + 1 == layers_)->evaluate(Y, -1, lw);
       p_.X = std::move(Y);
       p_.w = normalized_weights(lw, beta_for_survival(lw, survival_));
       e.evaluations += p_.n;

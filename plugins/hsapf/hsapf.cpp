@@ -95,7 +95,7 @@ class HierarchicalAnnealedFilter final : public Filter {
       motion_.predict(Y, &shbm_.level(i).new_dofs);
       propagate(Y, hsapf::level_sigma(shbm_, i, sigma_, alpha_) * recovery_.factor(), body_, seed_, frame,
                 rng_stage(RngStep::Propagate, std::uint32_t(i)));
-      f.evaluator->evaluate(Y, i, lw);
+      f.for_layer(i + 1 == m)->evaluate(Y, i, lw);
       X_[std::size_t(i)] = std::move(Y);
       w_[std::size_t(i)] = normalized_weights(lw, beta_for_survival(lw, survival_));
       e.evaluations += n;

@@ -59,3 +59,47 @@ TEST_CASE("a grid of zero size or a non-positive voxel is refused") {
   CHECK_THROWS_AS(mocap::VoxelGrid({0, 0, 0}, 0.01, {0, 10, 10}), mocap::Error);
   CHECK_THROWS_AS(mocap::VoxelGrid::covering({0, 0, 0}, {1, 0, 1}, 0.02), mocap::Error);
 }
+
+TEST_CASE("coarsening counts each 2 x 2 x 2 block voxel by voxel, odd sizes and every threshold") {
+  // Odd dims in every axis (edge blocks hang over the grid), and nz across word boundaries:
+  // 129 fine voxels = 3 words per row, 65 coarse = 2 words.
+  for (const Eigen::Vector3i& dims :
+       {Eigen::Vector3i(7, 5, 129), Eigen::Vector3i(4, 3, 64), Eigen::Vector3i(3, 1, 1)}) {
+    mocap::VoxelGrid g({0.1, -0.2, 0.3}, 0.02, dims);
+    unsigned seed = 7;
+    auto rnd = [&](int n) {
+      seed = seed * 1103515245u + 12345u;
+      return int((seed >> 8) % unsigned(n));
+    };
+    // Dense, sparse and blocky regions, so that every count 0..8 occurs.
+    for (int x = 0; x < g.nx(); ++x)
+      for (int y = 0; y < g.ny(); ++y)
+        for (int z = 0; z < g.nz(); ++z) {
+          const int density = (z / 16) % 4;  // 0, 1/3, 2/3, all
+          g.set(x, y, z, density == 3 || (density > 0 && rnd(3) < density));
+        }
+    for (int t = 1; t <= 8; ++t) {
+      const mocap::VoxelGrid c = g.coarsened(t);
+      REQUIRE(c.dims() == Eigen::Vector3i((dims.x() + 1) / 2, (dims.y() + 1) / 2, (dims.z() + 1) / 2));
+      CHECK(c.voxel_size() == 0.04);
+      CHECK(c.origin() == g.origin());
+      std::int64_t expected_total = 0;
+      bool all_equal = true;
+      for (int X = 0; X < c.nx(); ++X)
+        for (int Y = 0; Y < c.ny(); ++Y)
+          for (int Z = 0; Z < c.nz(); ++Z) {
+            int n = 0;
+            for (int d = 0; d < 8; ++d) {
+              const int x = 2 * X + (d & 1), y = 2 * Y + ((d >> 1) & 1), z = 2 * Z + (d >> 2);
+              if (x < g.nx() && y < g.ny() && z < g.nz()) n += g.get(x, y, z);
+            }
+            all_equal = all_equal && c.get(X, Y, Z) == (n >= t);
+            expected_total += n >= t;
+          }
+      CHECK(all_equal);
+      CHECK(c.count() == expected_total);  // and nothing set in the rows' padding
+    }
+  }
+  CHECK_THROWS_AS((void)mocap::VoxelGrid({0, 0, 0}, 0.01, {4, 4, 4}).coarsened(0), mocap::Error);
+  CHECK_THROWS_AS((void)mocap::VoxelGrid({0, 0, 0}, 0.01, {4, 4, 4}).coarsened(9), mocap::Error);
+}

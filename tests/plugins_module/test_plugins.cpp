@@ -27,10 +27,12 @@ const BodyModel& body() {
 struct Run {
   double mean_error_mm = 0;
   std::vector<Eigen::VectorXd> poses;
+  std::int64_t fine_evaluations = 0, coarse_evaluations = 0;
 };
 
-// Tracks `frames` frames of the built-in walking scene with the plugin file `name`.so.
-Run track(const std::string& name, int frames, int threads, const std::string& options = "") {
+// Tracks `frames` frames of the built-in walking scene with the plugin file `name`.so; with
+// `coarse`, the host also offers the frame at twice the voxel size (coarse-to-fine).
+Run track(const std::string& name, int frames, int threads, const std::string& options = "", bool coarse = false) {
   const BodyModel subject = body().varied(7, 0.10);
   const Config cfg = Config::parse("type = \"" + name + "\"\n" + options, "test [filter]");
   StderrLogger log(LogLevel::Error);
@@ -43,22 +45,27 @@ Run track(const std::string& name, int frames, int threads, const std::string& o
   PluginLoader loader({test::plugin_dir()});
   auto filter = loader.create((test::plugin_dir() / (cfg.require<std::string>("type") + ".so")).string(), setup);
   cfg.check_unused();
-  likelihood::OverlapLikelihood lik(body(), body().shbm());
-  ParticleEvaluator ev(threads);
+  likelihood::OverlapLikelihood lik(body(), body().shbm()), coarse_lik(body(), body().shbm());
+  ParticleEvaluator ev(threads), coarse_ev(threads);
   filter->reset(pipeline::walking_motion(body(), 0));
   Run r;
   for (int f = 0; f < frames; ++f) {
     const Eigen::VectorXd truth = pipeline::walking_motion(body(), f);
     const VoxelGrid grid = pipeline::person_grid(subject, truth, 0.02, 7, 100 + std::uint64_t(f));
+    const VoxelGrid coarse_grid = grid.coarsened();
     lik.set_grid(&grid);
     ev.set_likelihood(&lik);
-    const Estimate e = filter->step({f, &ev});
+    coarse_lik.set_grid(&coarse_grid);
+    coarse_ev.set_likelihood(&coarse_lik);
+    const Estimate e = filter->step({f, &ev, coarse ? &coarse_ev : nullptr});
     r.poses.push_back(e.pose);
     const auto est = body().joint_positions(e.pose), ref = subject.joint_positions(truth);
     double m = 0;
     for (std::size_t j = 0; j < est.size(); ++j) m += (est[j] - ref[j]).norm() * 1000 / 15.0;
     r.mean_error_mm += m / frames;
   }
+  r.fine_evaluations = ev.evaluations();
+  r.coarse_evaluations = coarse_ev.evaluations();
   return r;
 }
 
@@ -139,6 +146,27 @@ TEST_CASE("every tracker follows a walking person far better than holding still"
                               << " mm over 20 frames (hold: " << hold.mean_error_mm << ")");
     CHECK(r.mean_error_mm < 150);
     CHECK(r.mean_error_mm < hold.mean_error_mm / 3);
+  }
+}
+
+TEST_CASE("coarse-to-fine: every layer but a frame's last is scored on the coarse grid, and the walk is followed") {
+  // APF's 4 layers of 250: 3 coarse, 1 fine; HS-APF's models of 250, 500, 250: the last fine.
+  // SPF has one layer a frame, its last: it never uses the coarse grid.
+  const int frames = 12;
+  struct Expect {
+    const char* name;
+    std::int64_t coarse, fine;
+  };
+  for (const Expect x : {Expect{"apf", 750, 250}, Expect{"hsapf", 750, 250}, Expect{"spf", 0, 1000}}) {
+    const Run fine = track(x.name, frames, 2);
+    const Run c2f = track(x.name, frames, 2, "", true);
+    MESSAGE(std::string(x.name) << ": mean joint error " << c2f.mean_error_mm << " mm coarse-to-fine, "
+                                << fine.mean_error_mm << " mm on the fine grid alone");
+    CHECK(c2f.coarse_evaluations == x.coarse * frames);
+    CHECK(c2f.fine_evaluations == x.fine * frames);
+    CHECK(fine.coarse_evaluations == 0);
+    CHECK(c2f.mean_error_mm < 150);
+    CHECK(c2f.mean_error_mm < 1.5 * fine.mean_error_mm + 10);
   }
 }
 

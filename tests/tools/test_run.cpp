@@ -353,6 +353,26 @@ TEST_CASE("[filter] budget sets every tracker's evaluations per frame") {
   CHECK(slurp("run.log").find("budget") != std::string::npos);
 }
 
+TEST_CASE("[likelihood] coarse_to_fine: the same evaluations, tracked as well, on a grid coarsened once a frame") {
+  // The rendered walk, HS-APF and APF, 8 frames, with and without; a bad value is refused.
+  for (const char* f : {"apf", "hsapf"}) {
+    double error[2] = {0, 0};
+    for (int c2f = 0; c2f < 2; ++c2f) {
+      const auto out = test::scratch_dir(fmt::format("run-c2f-{}-{}", f, c2f));
+      REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 8 --set likelihood.coarse_to_fine={}",
+                              dataset().string(), f, out.string(), c2f ? "true" : "false")) == 0);
+      const std::string m = slurp(out / "metrics.json");
+      CHECK(json_number(m, "evaluations_per_frame") == 1000);
+      error[c2f] = json_number(m, "mean_joint_error_mm");
+    }
+    MESSAGE(std::string(f) << ": mean joint error " << error[1] << " mm coarse-to-fine, " << error[0] << " mm without");
+    CHECK(error[1] < 1.5 * error[0] + 10);
+  }
+  CHECK(run(fmt::format("--dataset {} --filter apf --frames 1 --set likelihood.coarse_to_fine=2",
+                        dataset().string())) == 1);
+  CHECK(slurp("run.log").find("coarse_to_fine") != std::string::npos);
+}
+
 TEST_CASE("[run] smoothing: poses_smoothed.csv is the fixed-lag Gaussian mean of the estimates, scored apart") {
   const auto out = test::scratch_dir("run-smoothing");
   REQUIRE(run(fmt::format("--dataset {} --filter apf --out {} --set run.smoothing=2", dataset().string(),

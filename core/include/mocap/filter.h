@@ -31,6 +31,13 @@ struct FilterSetup {
 struct FrameContext {
   int frame = 0;
   ParticleEvaluator* evaluator = nullptr;  // bound to this frame's data
+  // The same frame at twice the voxel size, or null. The host sets it when the run asks for
+  // coarse-to-fine scoring ([likelihood] coarse_to_fine); a filter may score its early,
+  // broad annealing layers there (8x fewer voxels) and must score the frame's last layer, the
+  // one its estimate comes from, with `evaluator`.
+  ParticleEvaluator* coarse = nullptr;
+  /// `coarse` where there is one and the layer is not the frame's last, else `evaluator`.
+  ParticleEvaluator* for_layer(bool last_layer) const { return coarse && !last_layer ? coarse : evaluator; }
 };
 
 struct Estimate {

@@ -25,7 +25,7 @@
 #include <stdexcept>
 #include <string>
 
-#define MOCAP_PLUGIN_ABI_VERSION 1u
+#define MOCAP_PLUGIN_ABI_VERSION 2u
 #define MOCAP_PLUGIN_KIND_FILTER 1u
 #define MOCAP_PLUGIN_ENTRY_SYMBOL "mocap_plugin_entry"
 

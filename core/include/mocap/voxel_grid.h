@@ -60,6 +60,12 @@ class VoxelGrid {
   int count_span(int ix, int iy, int z0, int z1) const;
   std::int64_t count() const;
   void clear();
+  /// The same volume at twice the voxel size (coarse-to-fine scoring): voxel (I, J, K) covers
+  /// the 2 x 2 x 2 voxels (2I..2I+1, 2J..2J+1, 2K..2K+1) and is set when at least `min_set` of
+  /// them are (voxels past the grid's edge count as empty). Same origin; dims rounded up.
+  VoxelGrid coarsened(int min_set = 4) const;
+  /// Writes coarsened(min_set) into `out`, reusing its memory when it already has that shape.
+  void coarsen_into(VoxelGrid& out, int min_set = 4) const;
 
   bool same_shape(const VoxelGrid& o) const {
     return dims_ == o.dims_ && origin_ == o.origin_ && voxel_size_ == o.voxel_size_;
