@@ -44,6 +44,7 @@ start=$(date +%s)
 "$bin/mocap-eval" "$root/configs/eval/subject.toml" --out "$out/subject"
 "$bin/mocap-eval" "$root/configs/eval/budget.toml" --out "$out/budget"
 "$bin/mocap-eval" "$root/configs/eval/coarse-to-fine.toml" --out "$out/coarse-to-fine"
+"$bin/mocap-eval" "$root/configs/eval/likelihood.toml" --out "$out/likelihood"
 
 # The real frame: automatic initialisation and a 40-step fit with each tracker.
 for f in spf apf hsapf; do
@@ -110,6 +111,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
   echo "build/bin/mocap-eval configs/eval/budget.toml --out eval-out/budget                  # accuracy against budget"
   echo "build/bin/mocap-eval configs/eval/coarse-to-fine.toml --out eval-out/coarse-to-fine  # coarse-to-fine scoring"
+  echo "build/bin/mocap-eval configs/eval/likelihood.toml --out eval-out/likelihood          # eq. 8 against bidirectional"
   echo "mpirun -np 2 build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1-np2"
   echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
   echo '```'
@@ -132,8 +134,9 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "## Every motion with the default settings"
   echo
   echo "The shipped defaults (\`configs/eval/motions.toml\`, the paper's budgets): the damped constant-velocity"
-  echo "motion model and the twist prior (docs/trackers.md), on every CMU motion in \`../shared/data\`. Each"
-  echo "dataset's body is its subject's, fitted to the BVH by mocap-synth."
+  echo "motion model and the twist prior (docs/trackers.md) and the bidirectional likelihood (docs/likelihood.md),"
+  echo "on every CMU motion in \`../shared/data\`. Each dataset's body is its subject's, fitted to the BVH by"
+  echo "mocap-synth."
   echo
   sed -e '1,/^## /{/^## /!d}' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/motions_\1)/' "$out/motions/results.md"
   echo
@@ -142,6 +145,23 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "| motion | μ (mm) | μθ (deg) | worst frame (mm) | frames over 200 mm |"
   echo "|---|---|---|---|---|"
   awk '/^## /{ds=substr($0,4)} /^\| HS-APF \|/{split($0,a,"|"); mu[ds]=a[3]; mt[ds]=a[5]} /^\| worst frame \(mm\)/{split($0,a,"|"); w[ds]=a[5]} /^\| frames over 200 mm/{split($0,a,"|"); print "| " ds " |" mu[ds] "|" mt[ds] "|" w[ds] "|" a[5] "|"}' "$out/motions/results.md"
+  echo
+  echo "## Eq. 8 against the bidirectional likelihood"
+  echo
+  echo "\`configs/eval/likelihood.toml\`: each tracker with the shipped defaults and the paper's eq. 8 alone"
+  echo "(\`[likelihood] mode = \"eq8\"\`) or with the bidirectional term (\`\"bidirectional\"\`, the default since"
+  echo "session 9; docs/likelihood.md), 5 seeds. μ in mm, μθ in degrees, frames per second of tracking alone:"
+  echo
+  awk -F'|' '/^## /{ds=substr($0,4); next} /^\| [A-Z]/ && !/→/ && $3 ~ /±/ {
+      t=$2; gsub(/^ +| +$/, "", t); c=-1; if (t ~ /, bidirectional$/) {c=1; sub(/, bidirectional$/, "", t)} else if (t ~ /, eq\. 8$/) {c=0; sub(/, eq\. 8$/, "", t)}
+      if (c < 0) next
+      mu[ds "|" t "|" c]=$3; th[ds "|" t "|" c]=$5; fps[ds "|" t "|" c]=$7
+      if (!((ds "|" t) in seen)) {seen[ds "|" t]=1; order[++n]=ds "|" t} }
+    END {print "| motion | tracker | μ eq. 8 | μ bidirectional | μθ eq. 8 | μθ bidirectional | frames/s eq. 8 | frames/s bidirectional |"
+         print "|---|---|---|---|---|---|---|---|"
+         for (i=1;i<=n;i++) {k=order[i]; split(k, p, "|"); if (!((k "|1") in mu) || !((k "|0") in mu)) continue
+           printf "| %s | %s | %s | %s | %s | %s | %s | %s |\n", p[1], p[2], mu[k "|0"], mu[k "|1"], th[k "|0"], th[k "|1"], fps[k "|0"], fps[k "|1"]}}' \
+    "$out/likelihood/results.md" | sed 's/  */ /g'
   echo
   echo "## The motion models side by side"
   echo

@@ -11,7 +11,7 @@ namespace mocap::likelihood {
 
 LikelihoodOptions LikelihoodOptions::from_config(const Config& t) {
   LikelihoodOptions o;
-  const std::string mode = t.get_choice("mode", "eq8", {"eq8", "bidirectional"});
+  const std::string mode = t.get_choice("mode", "bidirectional", {"eq8", "bidirectional"});
   o.mode = mode == "eq8" ? Mode::Eq8 : Mode::Bidirectional;
   o.lambda = t.get_in_range("lambda", o.lambda, 0.0, 100.0);
   o.margin = t.get_in_range("margin", o.margin, 0.0, 2.0);
@@ -71,25 +71,40 @@ void OverlapLikelihood::set_grid(const VoxelGrid* grid) {
   grid_ = grid;
   summed_.clear();
   if (grid_ && options_.mode == LikelihoodOptions::Mode::Bidirectional) {
-    const int nx = grid_->nx(), ny = grid_->ny(), nz = grid_->nz();
-    summed_.assign(std::size_t(nx + 1) * std::size_t(ny + 1) * std::size_t(nz + 1), 0);
-    auto at = [&](int x, int y, int z) -> std::int32_t& {
-      return summed_[(std::size_t(z) * std::size_t(ny + 1) + std::size_t(y)) * std::size_t(nx + 1) + std::size_t(x)];
-    };
-    for (int z = 1; z <= nz; ++z)
-      for (int y = 1; y <= ny; ++y)
-        for (int x = 1; x <= nx; ++x)
-          at(x, y, z) = std::int32_t(grid_->get(x - 1, y - 1, z - 1)) + at(x - 1, y, z) + at(x, y - 1, z) +
-                        at(x, y, z - 1) - at(x - 1, y - 1, z) - at(x - 1, y, z - 1) - at(x, y - 1, z - 1) +
-                        at(x - 1, y - 1, z - 1);
+    // S(x, y, z) = the foreground among voxels [0, x) x [0, y) x [0, z), laid out like the grid
+    // (z fastest): a running count along each z-row from its bits, then prefix sums over y and
+    // over x, each a loop over contiguous arrays.
+    const std::size_t nx = std::size_t(grid_->nx()), ny = std::size_t(grid_->ny()), nz = std::size_t(grid_->nz());
+    const std::size_t sz = nz + 1, sy = (ny + 1) * sz;
+    summed_.assign((nx + 1) * sy, 0);
+    for (std::size_t x = 0; x < nx; ++x)
+      for (std::size_t y = 0; y < ny; ++y) {
+        const std::uint64_t* row = grid_->row(int(x), int(y));
+        std::int32_t* out = summed_.data() + (x + 1) * sy + (y + 1) * sz;
+        std::int32_t run = 0;
+        for (std::size_t z = 0; z < nz; ++z) {
+          run += std::int32_t((row[z >> 6] >> (z & 63)) & 1u);
+          out[z + 1] = run;
+        }
+      }
+    for (std::size_t x = 1; x <= nx; ++x)
+      for (std::size_t y = 1; y <= ny; ++y) {
+        std::int32_t* __restrict cur = summed_.data() + x * sy + y * sz;
+        const std::int32_t* __restrict prev = cur - sz;
+        for (std::size_t z = 0; z < sz; ++z) cur[z] += prev[z];
+      }
+    for (std::size_t x = 1; x <= nx; ++x) {
+      std::int32_t* __restrict cur = summed_.data() + x * sy;
+      const std::int32_t* __restrict prev = cur - sy;
+      for (std::size_t i = 0; i < sy; ++i) cur[i] += prev[i];
+    }
   }
 }
 
 std::int64_t OverlapLikelihood::foreground_in_box(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {
-  const int nx = grid_->nx(), ny = grid_->ny();
+  const std::size_t sz = std::size_t(grid_->nz()) + 1, sy = (std::size_t(grid_->ny()) + 1) * sz;
   auto at = [&](int x, int y, int z) {
-    return std::int64_t(
-        summed_[(std::size_t(z) * std::size_t(ny + 1) + std::size_t(y)) * std::size_t(nx + 1) + std::size_t(x)]);
+    return std::int64_t(summed_[std::size_t(x) * sy + std::size_t(y) * sz + std::size_t(z)]);
   };
   const int x0 = lo.x(), y0 = lo.y(), z0 = lo.z(), x1 = hi.x() + 1, y1 = hi.y() + 1, z1 = hi.z() + 1;
   return at(x1, y1, z1) - at(x0, y1, z1) - at(x1, y0, z1) - at(x1, y1, z0) + at(x0, y0, z1) + at(x0, y1, z0) +

@@ -8,7 +8,9 @@
 //
 // mode = "bidirectional" also penalises foreground that no part explains, within `margin`
 // metres of D_x's bounding box B:  log w = -(1 - |D∩Z|/|D|) - λ (1 - |D∩Z| / |Z ∩ B|)
-// (the second term is 0 when Z ∩ B is empty). Eq. 8 ("eq8") is the default.
+// (the second term is 0 when Z ∩ B is empty). A run config's [likelihood] table defaults to
+// "bidirectional" (better on every motion of the suite, docs/RESULTS.md); LikelihoodOptions{}
+// itself is eq. 8, the paper's, which Table 1's configs name.
 #pragma once
 
 #include "mocap/body_model.h"
