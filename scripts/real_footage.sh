@@ -17,8 +17,10 @@ mkdir -p "$out"
 "$bin/mocap-import" --calib "$p2s/Calib.qca.txt" --video "$p2s"/cam01.mp4 "$p2s"/cam02.mp4 "$p2s"/cam03.mp4 "$p2s"/cam04.mp4 \
   --out "$out/dataset" --force > "$out/import.txt" 2>&1
 rm -rf "$out/run"
-"$bin/mocap-run" --dataset "$out/dataset" --filter hsapf --set carve.tolerance=1 --set output.overlay_every=10 \
-  --set output.overlay_scale=0.25 --out "$out/run" > "$out/run.log" 2>&1
+# Eq. 8 here: on this clip the default bidirectional term pulls the model toward the ghost figure
+# that the clip's median leaves in the masks (the model's IoU 0.111 against eq. 8's 0.239).
+"$bin/mocap-run" --dataset "$out/dataset" --filter hsapf --set carve.tolerance=1 --set 'likelihood.mode="eq8"' \
+  --set output.overlay_every=10 --set output.overlay_scale=0.25 --out "$out/run" > "$out/run.log" 2>&1
 m="$out/run/metrics.json"
 num() { grep -o "\"$1\": [-0-9.e]*" "$m" | head -1 | awk '{print $2}'; }
 per_camera() {  # the per-camera values of a {"cam01": v, ...} block
@@ -37,7 +39,7 @@ fps=$(num fps_whole_run)
   echo '```sh'
   echo "P=../shared/data/mocap/pose2sim"
   echo "build/bin/mocap-import --calib \$P/Calib.qca.txt --video \$P/cam01.mp4 \$P/cam02.mp4 \$P/cam03.mp4 \$P/cam04.mp4 --out pose2sim"
-  echo "build/bin/mocap-run --dataset pose2sim --filter hsapf --set carve.tolerance=1 --set output.overlay_every=10 --set output.overlay_scale=0.25"
+  echo "build/bin/mocap-run --dataset pose2sim --filter hsapf --set carve.tolerance=1 --set 'likelihood.mode=\"eq8\"' --set output.overlay_every=10 --set output.overlay_scale=0.25"
   echo '```'
   echo
   echo "What mocap-import found:"
