@@ -48,8 +48,18 @@ Tracking::Tracking(const RunConfig& rc, const Dataset& ds, const BodyModel& body
       filter_(filter),
       lik_(body, shbm, rc.likelihood),
       evaluator_(rc.threads),
-      coarse_lik_(body, shbm, rc.likelihood),
-      coarse_evaluator_(rc.likelihood.coarse_to_fine ? rc.threads : 1) {}
+      coarse_(rc.likelihood.coarse_to_fine ? std::make_unique<Coarse>(body, shbm, rc) : nullptr) {}
+
+Tracking::Coarse::Coarse(const BodyModel& body, const Shbm& shbm, const RunConfig& rc)
+    : lik(body, shbm, rc.likelihood), evaluator(rc.threads) {}
+
+std::int64_t Tracking::evaluations() const {
+  return evaluator_.evaluations() + (coarse_ ? coarse_->evaluator.evaluations() : 0);
+}
+
+double Tracking::likelihood_seconds() const {
+  return evaluator_.seconds() + (coarse_ ? coarse_->evaluator.seconds() : 0.0);
+}
 
 Estimate Tracking::step(int f, const VoxelGrid& grid) {
   const auto t0 = Clock::now();
@@ -68,11 +78,11 @@ Estimate Tracking::step(int f, const VoxelGrid& grid) {
   const double lik0 = likelihood_seconds();
   const auto ts = Clock::now();
   ParticleEvaluator* coarse = nullptr;
-  if (rc_.likelihood.coarse_to_fine) {  // made once a frame, part of the tracker's time
-    grid.coarsen_into(coarse_grid_);
-    coarse_lik_.set_grid(&coarse_grid_);
-    coarse_evaluator_.set_likelihood(&coarse_lik_);
-    coarse = &coarse_evaluator_;
+  if (coarse_) {  // made once a frame, part of the tracker's time
+    grid.coarsen_into(coarse_->grid);
+    coarse_->lik.set_grid(&coarse_->grid);
+    coarse_->evaluator.set_likelihood(&coarse_->lik);
+    coarse = &coarse_->evaluator;
   }
   for (int k = 0; k < rc_.iterations; ++k) e = filter_.step({f * rc_.iterations + k, &evaluator_, coarse});
   step_seconds_ += since(ts);

@@ -52,11 +52,14 @@ Run track(const std::string& name, int frames, int threads, const std::string& o
   for (int f = 0; f < frames; ++f) {
     const Eigen::VectorXd truth = pipeline::walking_motion(body(), f);
     const VoxelGrid grid = pipeline::person_grid(subject, truth, 0.02, 7, 100 + std::uint64_t(f));
-    const VoxelGrid coarse_grid = grid.coarsened();
     lik.set_grid(&grid);
     ev.set_likelihood(&lik);
-    coarse_lik.set_grid(&coarse_grid);
-    coarse_ev.set_likelihood(&coarse_lik);
+    VoxelGrid coarse_grid;
+    if (coarse) {
+      coarse_grid = grid.coarsened();
+      coarse_lik.set_grid(&coarse_grid);
+      coarse_ev.set_likelihood(&coarse_lik);
+    }
     const Estimate e = filter->step({f, &ev, coarse ? &coarse_ev : nullptr});
     r.poses.push_back(e.pose);
     const auto est = body().joint_positions(e.pose), ref = subject.joint_positions(truth);

@@ -45,12 +45,17 @@ class Tracking {
   FilterHandle& filter_;
   likelihood::OverlapLikelihood lik_;
   ParticleEvaluator evaluator_;
-  // Coarse-to-fine ([likelihood] coarse_to_fine): the frame's grid at twice the voxel size.
-  VoxelGrid coarse_grid_;
-  likelihood::OverlapLikelihood coarse_lik_;
-  ParticleEvaluator coarse_evaluator_;
-  std::int64_t evaluations() const { return evaluator_.evaluations() + coarse_evaluator_.evaluations(); }
-  double likelihood_seconds() const { return evaluator_.seconds() + coarse_evaluator_.seconds(); }
+  // Coarse-to-fine ([likelihood] coarse_to_fine), made only then: the frame's grid at twice
+  // the voxel size and its scoring.
+  struct Coarse {
+    Coarse(const BodyModel& body, const Shbm& shbm, const RunConfig& rc);
+    VoxelGrid grid;
+    likelihood::OverlapLikelihood lik;
+    ParticleEvaluator evaluator;
+  };
+  std::unique_ptr<Coarse> coarse_;
+  std::int64_t evaluations() const;
+  double likelihood_seconds() const;
   double seconds_ = 0, step_seconds_ = 0, step_likelihood_ = 0;
   std::int64_t steps_ = 0, step_evals_ = 0;
 };
