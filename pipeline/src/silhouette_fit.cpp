@@ -4,6 +4,7 @@
 #include "mocap/likelihood/posed_shape.h"
 
 #include <fmt/format.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -112,7 +113,6 @@ SilhouetteScorer::SilhouetteScorer(const BodyModel& body, const std::vector<Came
             cam.pixel_ray(full).direction.normalized().cast<float>();
       }
     views_.push_back(std::move(v));
-    buffer_.emplace_back(std::size_t(views_.back().w) * std::size_t(views_.back().h), 0);
   }
   for (std::size_t f = 0; f < poses.size(); ++f) {
     body.check_pose(poses[f], "silhouette fit");
@@ -145,17 +145,22 @@ SilhouetteScorer::SilhouetteScorer(const BodyModel& body, const std::vector<Came
   }
 }
 
+namespace {
+
+bool same_shape(const SuperEllipsoid& a, const SuperEllipsoid& b) {
+  return a.centre == b.centre && a.semi_axes == b.semi_axes && a.e1 == b.e1 && a.e2 == b.e2;
+}
+
+}  // namespace
+
 const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::size_t c, std::size_t part,
                                                              const SuperEllipsoid& s) {
   PartPixels* slot = &fr.cache[(c * links_.size() + part) * 2];
-  auto same = [&](const PartPixels& p) {
-    return p.valid && p.shape.centre == s.centre && p.shape.semi_axes == s.semi_axes && p.shape.e1 == s.e1 &&
-           p.shape.e2 == s.e2;
-  };
+  auto same = [&](const PartPixels& p) { return p.valid && same_shape(p.shape, s); };
   PartPixels& out = same(slot[0])   ? slot[0]
                     : same(slot[1]) ? slot[1]
                                     : (slot[0].used <= slot[1].used ? slot[0] : slot[1]);
-  out.used = ++tick_;
+  out.used = ++fr.tick;
   if (same(out)) return out;
   const View& v = views_[c];
   const likelihood::PosedShape ps = likelihood::posed(s, fr.links[std::size_t(links_[part])]);
@@ -174,69 +179,170 @@ const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::siz
   return out;
 }
 
-const std::uint8_t* SilhouetteScorer::draw(Frame& fr, std::size_t c, const std::vector<SuperEllipsoid>& shapes,
-                                           std::size_t skip) {
-  const View& v = views_[c];
-  const cv::Rect roi = fr.roi[c];
-  std::uint8_t* buf = buffer_[c].data();
-  for (int y = roi.y; y < roi.y + roi.height; ++y)
-    std::fill_n(buf + std::size_t(y) * std::size_t(v.w) + std::size_t(roi.x), std::size_t(roi.width), 0);
-  for (std::size_t p = 0; p < shapes.size(); ++p) {
-    if (p == skip) continue;
-    const PartPixels& px = pixels(fr, c, p, shapes[p]);
-    std::size_t i = 0;
-    for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-      std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w) + std::size_t(px.r.x);
-      for (int x = 0; x < px.r.width; ++x, ++i) b[x] |= px.hit[i];
+void SilhouetteScorer::commit(Frame& fr, std::size_t part, const SuperEllipsoid& s) {
+  for (std::size_t c = 0; c < cameras_.size(); ++c) {
+    const cv::Rect roi = fr.roi[c];
+    if (roi.area() <= 0) continue;
+    Coverage& cov = fr.cover[c];
+    const cv::Mat& m = *fr.mask[c];
+    // The old shape's pixels leave, the new one's come; a pixel's state changes only where
+    // its count goes from or to 0.
+    for (int sign : {-1, 1}) {
+      const PartPixels& px = pixels(fr, c, part, sign < 0 ? fr.base[part] : s);
+      std::size_t i = 0;
+      for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+        std::uint8_t* n =
+            cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
+        const std::uint8_t* mm = m.ptr<std::uint8_t>(y) + px.r.x;
+        for (int x = 0; x < px.r.width; ++x, ++i) {
+          if (!px.hit[i]) continue;
+          const bool was = n[x] != 0;
+          n[x] = std::uint8_t(n[x] + sign);
+          const int d = int(n[x] != 0) - int(was);
+          cov.s += d;
+          cov.sm += d * (mm[x] != 0);
+        }
+      }
     }
   }
-  return buf;
+  fr.base[part] = s;
+}
+
+void SilhouetteScorer::sync(Frame& fr, const std::vector<SuperEllipsoid>& shapes) {
+  if (fr.base.size() != shapes.size()) {
+    // The first score: the whole body drawn.
+    fr.base = shapes;
+    fr.cover.assign(cameras_.size(), Coverage{});
+    for (std::size_t c = 0; c < cameras_.size(); ++c) {
+      const cv::Rect roi = fr.roi[c];
+      if (roi.area() <= 0) continue;
+      Coverage& cov = fr.cover[c];
+      cov.count.assign(std::size_t(roi.area()), 0);
+      for (std::size_t p = 0; p < shapes.size(); ++p) {
+        const PartPixels& px = pixels(fr, c, p, shapes[p]);
+        std::size_t i = 0;
+        for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+          std::uint8_t* n =
+              cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
+          for (int x = 0; x < px.r.width; ++x, ++i) n[x] = std::uint8_t(n[x] + px.hit[i]);
+        }
+      }
+      const cv::Mat& m = *fr.mask[c];
+      std::size_t i = 0;
+      for (int y = roi.y; y < roi.y + roi.height; ++y) {
+        const std::uint8_t* mm = m.ptr<std::uint8_t>(y);
+        for (int x = roi.x; x < roi.x + roi.width; ++x, ++i) {
+          const bool on = cov.count[i] != 0;
+          cov.s += on;
+          cov.sm += on & (mm[x] != 0);
+        }
+      }
+    }
+    return;
+  }
+  for (std::size_t p = 0; p < shapes.size(); ++p)
+    if (!same_shape(fr.base[p], shapes[p])) commit(fr, p, shapes[p]);
+}
+
+double SilhouetteScorer::score(Frame& fr, const std::vector<SuperEllipsoid>& shapes) {
+  if (fr.base.empty()) sync(fr, shapes);
+  // A part asked for with the same shape as last time, not the base's, joins the base (a
+  // fit's step that was kept); so does every change but the last few of a body changed whole.
+  std::vector<std::size_t> changed;
+  for (std::size_t p = 0; p < shapes.size(); ++p) {
+    if (same_shape(fr.base[p], shapes[p])) continue;
+    if (fr.last.size() == shapes.size() && same_shape(fr.last[p], shapes[p])) commit(fr, p, shapes[p]);
+    else changed.push_back(p);
+  }
+  constexpr std::size_t kMaxChanged = 2;
+  while (changed.size() > kMaxChanged) {
+    commit(fr, changed.front(), shapes[changed.front()]);
+    changed.erase(changed.begin());
+  }
+  fr.last = shapes;
+  double inter = 0, uni = 0;
+  for (std::size_t c = 0; c < cameras_.size(); ++c) {
+    const cv::Rect roi = fr.roi[c];
+    if (roi.area() <= 0) continue;
+    const Coverage& cov = fr.cover[c];
+    std::int64_t s = cov.s, sm = cov.sm;
+    if (!changed.empty()) {
+      // Over the changed parts' old and new pixels: each pixel's count with the changes.
+      cv::Rect u;
+      const PartPixels* old_px[kMaxChanged];
+      const PartPixels* new_px[kMaxChanged];
+      for (std::size_t k = 0; k < changed.size(); ++k) {
+        old_px[k] = &pixels(fr, c, changed[k], fr.base[changed[k]]);  // the base first: it stays cached
+        new_px[k] = &pixels(fr, c, changed[k], shapes[changed[k]]);
+        u |= old_px[k]->r;
+        u |= new_px[k]->r;
+      }
+      if (u.area() > 0) {
+        thread_local std::vector<int> delta;
+        delta.assign(std::size_t(u.area()), 0);
+        for (std::size_t k = 0; k < changed.size(); ++k)
+          for (const auto& [px, sign] : {std::pair{old_px[k], -1}, std::pair{new_px[k], 1}}) {
+            std::size_t i = 0;
+            for (int y = px->r.y; y < px->r.y + px->r.height; ++y) {
+              int* d = delta.data() + std::size_t(y - u.y) * std::size_t(u.width) + std::size_t(px->r.x - u.x);
+              for (int x = 0; x < px->r.width; ++x, ++i) d[x] += sign * px->hit[i];
+            }
+          }
+        const cv::Mat& m = *fr.mask[c];
+        std::size_t i = 0;
+        for (int y = u.y; y < u.y + u.height; ++y) {
+          const std::uint8_t* n =
+              cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(u.x - roi.x);
+          const std::uint8_t* mm = m.ptr<std::uint8_t>(y) + u.x;
+          for (int x = 0; x < u.width; ++x, ++i) {
+            if (!delta[i]) continue;
+            const int d = int(n[x] + delta[i] != 0) - int(n[x] != 0);
+            s += d;
+            sm += d * (mm[x] != 0);
+          }
+        }
+      }
+    }
+    inter += double(sm);
+    uni += double(s + fr.mask_in_roi[c] - sm);
+  }
+  return uni > 0 ? inter / uni : 0.0;
 }
 
 void SilhouetteScorer::per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
                                  std::vector<double>& out) {
-  out.clear();
+  if (shapes.size() != links_.size())
+    throw Error(fmt::format("silhouette fit: {} shapes for a body of {} shaped links", shapes.size(), links_.size()));
   const std::size_t n = subset.empty() ? frames_.size() : subset.size();
-  for (std::size_t k = 0; k < n; ++k) {
-    Frame& fr = frames_[subset.empty() ? k : subset[k]];
-    double inter = 0, uni = 0;
-    for (std::size_t c = 0; c < cameras_.size(); ++c) {
-      const cv::Rect roi = fr.roi[c];
-      if (roi.area() <= 0) continue;
-      const View& v = views_[c];
-      const std::uint8_t* buf = draw(fr, c, shapes, shapes.size());
-      std::int64_t s = 0, sm = 0;
-      const cv::Mat& m = *fr.mask[c];
-      for (int y = roi.y; y < roi.y + roi.height; ++y) {
-        const std::uint8_t* b = buf + std::size_t(y) * std::size_t(v.w);
-        const std::uint8_t* mm = m.ptr<std::uint8_t>(y);
-        for (int x = roi.x; x < roi.x + roi.width; ++x) {
-          s += b[x];
-          sm += b[x] & (mm[x] != 0);
-        }
-      }
-      inter += double(sm);
-      uni += double(s + fr.mask_in_roi[c] - sm);
-    }
-    out.push_back(uni > 0 ? inter / uni : 0.0);
-  }
+  for (const std::size_t f : subset)
+    if (f >= frames_.size()) throw Error(fmt::format("silhouette fit: frame {} of {}", f, frames_.size()));
+  out.assign(n, 0.0);
+  // Frames are independent (each has its own caches and counts); out[k] in subset's order.
+  tbb::parallel_for(std::size_t(0), n,
+                    [&](std::size_t k) { out[k] = score(frames_[subset.empty() ? k : subset[k]], shapes); });
 }
 
 double SilhouetteScorer::part_precision(std::size_t part, std::size_t frame,
                                         const std::vector<SuperEllipsoid>& shapes) {
+  if (frame >= frames_.size()) throw Error(fmt::format("silhouette fit: frame {} of {}", frame, frames_.size()));
+  if (part >= links_.size()) throw Error(fmt::format("silhouette fit: part {} of {}", part, links_.size()));
+  if (shapes.size() != links_.size())
+    throw Error(fmt::format("silhouette fit: {} shapes for a body of {} shaped links", shapes.size(), links_.size()));
   std::int64_t own = 0, in = 0;
   Frame& fr = frames_[frame];
+  sync(fr, shapes);
   for (std::size_t c = 0; c < cameras_.size(); ++c) {
-    if (fr.roi[c].area() <= 0) continue;
-    const View& v = views_[c];
-    // The other parts' pixels first, then this part's where none of them is.
-    const std::uint8_t* buf = draw(fr, c, shapes, part);
+    const cv::Rect roi = fr.roi[c];
+    if (roi.area() <= 0) continue;
+    // This part's pixels where no other part projects: its count there is 1.
     const PartPixels& px = pixels(fr, c, part, shapes[part]);
+    const std::uint8_t* count = fr.cover[c].count.data();
     const cv::Mat& m = *fr.mask[c];
     std::size_t i = 0;
     for (int y = px.r.y; y < px.r.y + px.r.height; ++y)
       for (int x = px.r.x; x < px.r.x + px.r.width; ++x, ++i) {
-        const bool mine = px.hit[i] && !buf[std::size_t(y) * std::size_t(v.w) + std::size_t(x)];
+        const bool mine =
+            px.hit[i] && count[std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(x - roi.x)] == 1;
         own += mine;
         in += mine & (m.at<std::uint8_t>(y, x) != 0);
       }

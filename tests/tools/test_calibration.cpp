@@ -10,6 +10,8 @@
 
 #include <doctest/doctest.h>
 
+#include <random>
+
 using namespace mocap;
 
 namespace {
@@ -95,6 +97,55 @@ TEST_CASE("silhouette calibration: the scorer's ray casting agrees with the rend
   own.frame_iou(shapes, iou);
   REQUIRE(iou.size() == sc.poses.size());
   for (const double v : iou) CHECK(v >= 0.995);  // only pixels whose centre grazes a surface may differ
+}
+
+TEST_CASE("silhouette calibration: incremental scores equal the whole body drawn again") {
+  // A fit's calls, at random: one part stepped and then kept or put back, several parts changed at
+  // once, subsets of frames, precision queries. After each, one scorer that has followed every
+  // call must give exactly (the same counts) what a new scorer gives, which draws the body whole
+  // (and which the test above checks against the renderer).
+  const Scene& sc = scene();
+  const BodyModel subject = test::varied_shapes(sc.body, 4);
+  const auto masks = sc.masks_of(subject);
+  std::vector<SuperEllipsoid> cur;
+  for (int l = 0; l < sc.body.link_count(); ++l)
+    if (sc.body.links()[std::size_t(l)].shape) cur.push_back(*sc.body.links()[std::size_t(l)].shape);
+  pipeline::SilhouetteScorer inc(sc.body, sc.cams, sc.poses, masks, kWidth);
+  std::mt19937 rng(11);
+  auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  auto pick = [&](std::size_t n) { return std::size_t(std::uniform_int_distribution<std::size_t>(0, n - 1)(rng)); };
+  int checked = 0;
+  for (int op = 0; op < 120; ++op) {
+    std::vector<SuperEllipsoid> cand = cur;
+    const std::size_t changes = op % 7 == 0 ? 2 + pick(3) : 1;  // now and then several parts at once
+    for (std::size_t k = 0; k < changes; ++k) {
+      SuperEllipsoid& s = cand[pick(cand.size())];
+      s.semi_axes =
+          s.semi_axes.cwiseProduct(Eigen::Vector3d(uniform(0.85, 1.15), uniform(0.85, 1.15), uniform(0.85, 1.15)));
+      s.centre.z() += uniform(-0.03, 0.03);
+      if (op % 11 == 0) s.e1 = uniform(0.4, 1.0);  // the golden-section path too
+    }
+    std::vector<std::size_t> subset;
+    if (op % 3 != 0)
+      for (std::size_t f = 0; f < sc.poses.size(); ++f)
+        if (rng() % 2) subset.push_back(f);
+    std::vector<double> got, want;
+    inc.per_frame(cand, subset, got);
+    pipeline::SilhouetteScorer fresh(sc.body, sc.cams, sc.poses, masks, kWidth);
+    fresh.per_frame(cand, subset, want);
+    REQUIRE(got.size() == want.size());
+    for (std::size_t k = 0; k < got.size(); ++k) CHECK(got[k] == want[k]);
+    if (rng() % 2) cur = cand;  // kept, or put back
+    if (op % 10 == 5) {
+      const std::size_t part = pick(cur.size()), frame = pick(sc.poses.size());
+      CHECK(inc.part_precision(part, frame, cand) == fresh.part_precision(part, frame, cand));
+    }
+    ++checked;
+  }
+  CHECK(checked == 120);
+  std::vector<double> out;
+  CHECK_THROWS_AS(inc.per_frame(std::vector<SuperEllipsoid>(cur.begin(), cur.end() - 1), {}, out), Error);
+  CHECK_THROWS_AS(inc.per_frame(cur, {sc.poses.size()}, out), Error);
 }
 
 TEST_CASE("silhouette calibration: bad input is refused") {

@@ -9,7 +9,10 @@
 // lies farther away, a second person say, does not count). Unlike the carved hull, a mask has
 // no excess: a silhouette too wide is too wide in some camera. The masks are reduced to at most
 // `max_width` pixels across by point samples (every k-th pixel, the one whose ray is cast),
-// which is what makes a score of a few frames cheap enough for a pattern search.
+// which is what makes a score of a few frames cheap enough for a pattern search. Scores are
+// incremental: each frame keeps how many parts cover each pixel for a base set of shapes, and a
+// candidate that changes a part is counted over that part's old and new pixels only (the counts,
+// so the IoU, are exactly those of drawing the whole body again). Frames are scored in parallel.
 #pragma once
 
 #include "mocap/body_model.h"
@@ -60,26 +63,38 @@ class SilhouetteScorer final : public likelihood::ShapeScorer {
     std::vector<std::uint8_t> hit;  // r.area() entries
     std::uint64_t used = 0;
   };
+  // One camera's silhouette of a frame's base shapes: how many parts cover each pixel of the
+  // ROI, and the silhouette's pixel count and its count within the mask.
+  struct Coverage {
+    std::vector<std::uint8_t> count;  // roi.area() entries
+    std::int64_t s = 0, sm = 0;
+  };
   struct Frame {
     std::vector<LinkPose> links;
     std::vector<PartPixels> cache;     // [(c * parts + p) * 2 + slot]
     std::vector<cv::Rect> roi;         // per camera: B_f's view (empty: no view)
     std::vector<const cv::Mat*> mask;  // per camera (nullptr: none)
     std::vector<std::int64_t> mask_in_roi;
+    // The shapes `cover` holds (empty before the first score), and those of the last score: a
+    // part whose shape is asked for twice in a row (a fit's step that was kept) joins the base.
+    std::vector<SuperEllipsoid> base, last;
+    std::vector<Coverage> cover;  // per camera
+    std::uint64_t tick = 0;
   };
   // Part `part`'s pixels in camera c of frame fr, within the ROI (ray-cast, or from the cache).
   const PartPixels& pixels(Frame& fr, std::size_t c, std::size_t part, const SuperEllipsoid& s);
-  // Camera c's buffer with the silhouette of every part but `skip` (shapes.size(): none
-  // skipped), cleared over the ROI first.
-  const std::uint8_t* draw(Frame& fr, std::size_t c, const std::vector<SuperEllipsoid>& shapes, std::size_t skip);
+  // Moves part `part` of fr's base to shape s, updating every camera's coverage.
+  void commit(Frame& fr, std::size_t part, const SuperEllipsoid& s);
+  // fr's base made equal to `shapes` (built whole the first time, else part by part).
+  void sync(Frame& fr, const std::vector<SuperEllipsoid>& shapes);
+  // Frame fr's IoU with `shapes`: the base's counts, changed over the parts that differ.
+  double score(Frame& fr, const std::vector<SuperEllipsoid>& shapes);
 
   std::vector<int> links_;
   std::vector<Camera> cameras_;
   std::vector<View> views_;
   std::vector<Frame> frames_;
   std::vector<std::vector<cv::Mat>> masks_;
-  std::vector<std::vector<std::uint8_t>> buffer_;  // per camera, the silhouette being drawn
-  std::uint64_t tick_ = 0;
 };
 
 }  // namespace mocap::pipeline
