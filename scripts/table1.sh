@@ -39,6 +39,7 @@ start=$(date +%s)
 "$bin/mocap-eval" "$root/configs/eval/velocity.toml" --out "$out/velocity"
 "$bin/mocap-eval" "$root/configs/eval/alpha-sweep.toml" --out "$out/alpha-sweep"
 "$bin/mocap-eval" "$root/configs/eval/motions.toml" --out "$out/motions"
+"$bin/mocap-eval" "$root/configs/eval/limb-search.toml" --out "$out/limb-search"
 "$bin/mocap-eval" "$root/configs/eval/motion-models.toml" --out "$out/motion-models"
 "$bin/mocap-eval" "$root/configs/eval/calibration.toml" --out "$out/calibration"
 "$bin/mocap-eval" "$root/configs/eval/subject.toml" --out "$out/subject"
@@ -106,6 +107,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/velocity.toml --out eval-out/velocity"
   echo "build/bin/mocap-eval configs/eval/alpha-sweep.toml --out eval-out/alpha-sweep"
   echo "build/bin/mocap-eval configs/eval/motions.toml --out eval-out/motions            # every motion, the defaults"
+  echo "build/bin/mocap-eval configs/eval/limb-search.toml --out eval-out/limb-search    # the same without the limb search"
   echo "build/bin/mocap-eval configs/eval/motion-models.toml --out eval-out/motion-models   # the motion models side by side"
   echo "build/bin/mocap-eval configs/eval/calibration.toml --out eval-out/calibration        # every motion, subject calibration"
   echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
@@ -134,7 +136,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "## Every motion with the default settings"
   echo
   echo "The shipped defaults (\`configs/eval/motions.toml\`, the paper's budgets): the damped constant-velocity"
-  echo "motion model and the twist prior (docs/trackers.md) and the bidirectional likelihood (docs/likelihood.md),"
+  echo "motion model, the twist prior and the limb search (docs/trackers.md) and the bidirectional likelihood (docs/likelihood.md),"
   echo "on every CMU motion in \`../shared/data\`. Each dataset's body is its subject's, fitted to the BVH by"
   echo "mocap-synth."
   echo
@@ -145,6 +147,20 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "| motion | μ (mm) | μθ (deg) | worst frame (mm) | frames over 200 mm |"
   echo "|---|---|---|---|---|"
   awk '/^## /{ds=substr($0,4)} /^\| HS-APF \|/{split($0,a,"|"); mu[ds]=a[3]; mt[ds]=a[5]} /^\| worst frame \(mm\)/{split($0,a,"|"); w[ds]=a[5]} /^\| frames over 200 mm/{split($0,a,"|"); print "| " ds " |" mu[ds] "|" mt[ds] "|" w[ds] "|" a[5] "|"}' "$out/motions/results.md"
+  echo
+  echo "## The limb search"
+  echo
+  echo "\`[filter] limb_search = 1\` (the default since session 10, docs/trackers.md): after each frame, every"
+  echo "shoulder and hip tries its flexion and abduction on a 7 x 7 grid over half their range around the"
+  echo "estimate (197 evaluations a frame on top of the paper's 1000), and the best limb that scores better"
+  echo "by 0.01 moves there. The defaults (the suite above) against the same without it"
+  echo "(\`configs/eval/limb-search.toml\`), 5 seeds, μ in mm / μθ in degrees:"
+  echo
+  awk -F'|' 'FNR==1{file++} /^## /{ds=substr($0,4); next} /^\| (SPF|APF|HS-APF) \|/{gsub(/ /,"",$2); v[file "|" ds "|" $2]=$3 "/" $5; if (!(ds in seen)) {seen[ds]=1; order[++n]=ds}}
+    /^\| worst frame \(mm\)/{w[file "|" ds]=$3 "/" $4 "/" $5} /^\| frames over 200 mm/{o[file "|" ds]=$3 "/" $4 "/" $5}
+    END {print "| motion | SPF without | SPF | APF without | APF | HS-APF without | HS-APF | frames over 200 mm (SPF/APF/HS-APF) without, with |"; print "|---|---|---|---|---|---|---|---|";
+         for (i=1;i<=n;i++) {d=order[i]; printf "| %s |", d; split("SPF APF HS-APF", t, " "); for (j=1;j<=3;j++) printf " %s | %s |", v["1|" d "|" t[j]], v["2|" d "|" t[j]]; printf " %s; %s |\n", o["1|" d], o["2|" d]}}' \
+    "$out/limb-search/results.md" "$out/motions/results.md" | sed 's/ ± [0-9.]*//g; s/  */ /g'
   echo
   echo "## Eq. 8 against the bidirectional likelihood"
   echo

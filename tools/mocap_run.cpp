@@ -35,8 +35,8 @@ int list_plugins() {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
 
-int run(pipeline::RunConfig rc, const std::string& config_name, const std::string& out) {
-  StderrLogger log;
+int run(pipeline::RunConfig rc, const std::string& config_name, const std::string& out, bool verbose) {
+  StderrLogger log(verbose ? LogLevel::Debug : LogLevel::Info);
   pipeline::Session session(std::move(rc), config_name, out, log);
   fmt::print("{}", session.banner());
   std::fflush(stdout);
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
   return pipeline::guarded_main("mocap-run", [&]() -> int {
     CLI::App app{"mocap-run: markerless multi-camera motion capture with particle filters"};
     std::string config, out, dataset, filter_name, bvh_names;
-    bool demo = false, list = false;
+    bool demo = false, list = false, verbose = false;
     std::optional<int> threads, frames;
     std::optional<std::uint64_t> seed;
     std::vector<std::string> sets;
@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
     app.add_option("--filter,-f", filter_name, "filter plugin for --dataset (spf, apf, hsapf, ...)");
     app.add_flag("--demo", demo, "run the built-in demo (configs/demo.toml)");
     app.add_flag("--list-plugins", list, "list the filter plugins that can be loaded");
+    app.add_flag("--verbose,-v", verbose, "also log the trackers' details (each limb search move)");
     app.add_option("--out,-o", out, "output folder");
     app.add_option("--threads,-j", threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
     app.add_option("--seed", seed, "random seed (overrides [run] seed)");
@@ -103,6 +104,6 @@ int main(int argc, char** argv) {
     if (threads) rc.threads = *threads;
     if (seed) rc.seed = *seed;
     if (!bvh_names.empty()) rc.bvh_names = bvh_names == "cmu" ? BvhNames::Cmu : BvhNames::Mocap;
-    return run(std::move(rc), name, out);
+    return run(std::move(rc), name, out, verbose);
   });
 }

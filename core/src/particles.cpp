@@ -1,6 +1,8 @@
 #include "mocap/particles.h"
 
 #include "mocap/error.h"
+#include "mocap/evaluator.h"
+#include "mocap/log.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -184,6 +186,103 @@ void MotionModel::update(const Eigen::VectorXd& estimate, bool held) {
   last_ = estimate;
 }
 
+void MotionModel::moved(const Eigen::VectorXd& estimate, const std::vector<int>& dofs) {
+  if (last_.size() != estimate.size()) return;
+  for (const int d : dofs) {
+    last_[d] = estimate[d];
+    velocity_[d] = 0;
+  }
+}
+
+LimbSearch::LimbSearch(const BodyModel& body, const Config& o, Logger* log)
+    : body_(&body),
+      log_(log),
+      every_(int(o.get_in_range("limb_search", std::int64_t(kDefaultLimbSearch), 0, 1'000'000))),
+      steps_(int(o.get_in_range("limb_search_steps", std::int64_t(7), 2, 41))),
+      margin_(o.get_in_range("limb_search_margin", 0.01, 0.0, 10.0)),
+      share_(o.get_in_range("limb_search_share", 1.0, 0.0, 1.0)) {
+  // Every link below the root with three or more DoFs (shoulders and hips), or those named.
+  if (o.has("limb_search_links")) {
+    for (const auto& name : o.get<std::vector<std::string>>("limb_search_links", {})) {
+      int link = -1;
+      for (int l = 1; l < body.link_count(); ++l)
+        if (body.links()[std::size_t(l)].name == name) link = l;
+      if (link < 0)
+        o.fail("limb_search_links", fmt::format("body '{}' has no link '{}' below its root", body.name(), name));
+      if (body.links()[std::size_t(link)].dofs.size() < 2)
+        o.fail("limb_search_links", fmt::format("link '{}' has fewer than two DoFs to search", name));
+      links_.push_back(link);
+    }
+  } else {
+    for (int l = 1; l < body.link_count(); ++l)
+      if (body.links()[std::size_t(l)].dofs.size() >= 3) links_.push_back(l);
+  }
+  window_ = o.get_in_range("limb_search_window", window_, 0.01, 1.0);
+}
+
+double LimbSearch::grid_value(const Dof& d, double current, int i) const {
+  // steps_ values across a window of `window_` of the DoF's range around its current value,
+  // shifted to stay within the limits.
+  const double half = 0.5 * window_ * (d.max - d.min);
+  const double lo = std::clamp(current - half, d.min, d.max - 2 * half);
+  return lo + 2 * half * i / (steps_ - 1);
+}
+
+std::vector<int> LimbSearch::run(const FrameContext& f, Eigen::VectorXd& estimate, Estimate& e) const {
+  if (every_ <= 0 || links_.empty() || e.degenerate || f.frame % every_ != 0) return {};
+  const BodyModel& body = *body_;
+  const int per = steps_ * steps_;
+  Eigen::MatrixXd Q(body.dof_count(), 1 + Eigen::Index(links_.size()) * per);
+  Q.col(0) = estimate;
+  for (std::size_t k = 0; k < links_.size(); ++k) {
+    const auto& dofs = body.links()[std::size_t(links_[k])].dofs;
+    const Dof &a = body.dofs()[std::size_t(dofs[0])], &b = body.dofs()[std::size_t(dofs[1])];
+    for (int i = 0; i < steps_; ++i)
+      for (int j = 0; j < steps_; ++j) {
+        Eigen::VectorXd q = estimate;
+        q[dofs[0]] = grid_value(a, estimate[dofs[0]], i);
+        q[dofs[1]] = grid_value(b, estimate[dofs[1]], j);
+        Q.col(1 + Eigen::Index(k) * per + i * steps_ + j) = q;
+      }
+  }
+  Eigen::VectorXd lw;
+  f.evaluator->evaluate(Q, -1, lw);
+  e.evaluations += Q.cols();
+  // Each limb's best candidate, kept where it clears the margin.
+  struct Win {
+    std::size_t link;
+    Eigen::Index col;
+    double gain;
+  };
+  std::vector<Win> wins;
+  for (std::size_t k = 0; k < links_.size(); ++k) {
+    Eigen::Index best = 0;
+    lw.segment(1 + Eigen::Index(k) * per, per).maxCoeff(&best);
+    const Eigen::Index col = 1 + Eigen::Index(k) * per + best;
+    if (lw[col] - lw[0] > margin_) wins.push_back({k, col, lw[col] - lw[0]});
+  }
+  if (wins.empty()) return {};
+  // The best one alone: the others, if still lost, are found on the next search (limbs moved
+  // together can interfere, and checking that would cost a variable number of evaluations).
+  const Win& w =
+      *std::max_element(wins.begin(), wins.end(), [](const Win& x, const Win& y) { return x.gain < y.gain; });
+  const Link& link = body.links()[std::size_t(links_[w.link])];
+  const std::vector<int> changed = {link.dofs[0], link.dofs[1]};
+  for (const int d : changed) estimate[d] = Q(d, w.col);
+  e.pose = estimate;
+  e.limbs_moved += 1;
+  if (log_) log_->debug(fmt::format("frame {}: limb search moved {} (+{:.3f})", f.frame, link.name, w.gain));
+  return changed;
+}
+
+void LimbSearch::apply(Eigen::MatrixXd& X, const Eigen::VectorXd& estimate, const std::vector<int>& dofs) const {
+  // Column j is moved when floor((j + 1) share) > floor(j share): round(share n) of them, evenly.
+  for (Eigen::Index j = 0; j < X.cols(); ++j) {
+    if (!(std::floor(double(j + 1) * share_) > std::floor(double(j) * share_))) continue;
+    for (const int d : dofs) X(d, j) = estimate[d];
+  }
+}
+
 Eigen::VectorXd default_sigma(const BodyModel& body) {
   Eigen::VectorXd s(body.dof_count());
   for (int i = 0; i < body.dof_count(); ++i) s[i] = 0.5 * body.dofs()[std::size_t(i)].motion;
@@ -275,7 +374,8 @@ Population::Population(const BodyModel& b, const Config& o, std::int64_t default
       seed(s),
       n(particle_count(o, default_n, evaluations_per_particle)),
       sigma(default_sigma(b) * o.get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
-      motion(MotionModel::from_options(b, o, kDefaultMotion)) {}
+      motion(MotionModel::from_options(b, o, kDefaultMotion)),
+      limbs(b, o) {}
 
 void Population::reset(const Eigen::VectorXd& q, const char* who) {
   body.check_pose(q, std::string(who) + ": initial pose");

@@ -84,7 +84,10 @@ Estimate Tracking::step(int f, const VoxelGrid& grid) {
     coarse_->evaluator.set_likelihood(&coarse_->lik);
     coarse = &coarse_->evaluator;
   }
-  for (int k = 0; k < rc_.iterations; ++k) e = filter_.step({f * rc_.iterations + k, &evaluator_, coarse});
+  for (int k = 0; k < rc_.iterations; ++k) {
+    e = filter_.step({f * rc_.iterations + k, &evaluator_, coarse});
+    limb_moves_ += e.limbs_moved;
+  }
   step_seconds_ += since(ts);
   steps_ += rc_.iterations;
   step_evals_ += evaluations() - evals0;
@@ -98,6 +101,7 @@ void Tracking::report(RunSummary& s) const {
   s.evaluations = evaluations();
   s.steps = steps_;
   s.step_evaluations = step_evals_;
+  s.limb_search_moves = limb_moves_;
   s.step_seconds = step_seconds_;
   s.step_likelihood_seconds = step_likelihood_;
 }

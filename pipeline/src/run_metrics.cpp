@@ -76,6 +76,7 @@ std::string RunMetrics::to_json() const {
   j["filter_steps"] = filter_steps;
   j["seconds_per_step"] = round_to(seconds_per_step, 6);
   j["evaluations_per_step"] = evaluations_per_step;
+  j["limb_search_moves"] = limb_search_moves;
   j["tracker_evaluations_per_s"] = round_to(tracker_evaluations_per_s, 1);
   j["likelihood_share_of_steps"] = r4(likelihood_share_of_steps);
   j["seconds"] = {{"decode", r3(seconds.decode)},
@@ -150,6 +151,7 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     m.seconds_per_step = j.value("seconds_per_step", 0.0);
     m.evaluations_per_step = count_or("evaluations_per_step", std::numeric_limits<std::int64_t>::max());
     m.tracker_evaluations_per_s = j.value("tracker_evaluations_per_s", 0.0);
+    m.limb_search_moves = count_or("limb_search_moves", std::numeric_limits<std::int64_t>::max());
     m.likelihood_share_of_steps = j.value("likelihood_share_of_steps", 0.0);
     if (j.contains("seconds")) {
       const json& s = j["seconds"];

@@ -225,6 +225,9 @@ std::string Session::summary(const PipelineResult& r) const {
       s += fmt::format(", mean joint-angle error {:.2f} deg (sd {:.2f})", *m.mean_angle_error_deg,
                        m.std_angle_error_deg.value_or(0));
     if (m.mean_joint_error_mm) s += "\n";
+    if (m.limb_search_moves > 0)
+      s += fmt::format("limbs     the limb search moved a limb on {} of {} filter steps (-v logs each)\n",
+                       m.limb_search_moves, m.filter_steps);
     if (m.smoothed && m.smoothed->mean_joint_error_mm)
       s += fmt::format("smoothed  with a lag of {} frames (poses_smoothed.csv): {:.1f} mm, {:.2f} deg\n",
                        m.smoothed->lag, *m.smoothed->mean_joint_error_mm, m.smoothed->mean_angle_error_deg.value_or(0));

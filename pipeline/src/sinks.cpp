@@ -262,6 +262,7 @@ class MetricsSink final : public Sink {
     // The filter steps alone (initialisation aside): what a step costs, and how much of it the
     // likelihood (posing and scoring) takes; the rest is the tracker's own work.
     m.filter_steps = s.steps;
+    m.limb_search_moves = s.limb_search_moves;
     m.seconds_per_step = s.step_seconds / double(std::max<std::int64_t>(s.steps, 1));
     m.evaluations_per_step = s.steps ? s.step_evaluations / s.steps : 0;
     m.tracker_evaluations_per_s = double(s.step_evaluations) / std::max(s.step_seconds, 1e-9);

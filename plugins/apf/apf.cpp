@@ -40,7 +40,9 @@ class AnnealedParticleFilter final : public Filter {
       : layers_(int(s.options->get_in_range("layers", std::int64_t(4), 1, 100))),
         p_(*s.body, *s.options, 250, s.seed, layers_),
         survival_(s.options->get_in_range("survival", 0.5, 0.01, 1.0)),
-        shrink_(s.options->get_in_range("shrink", 0.5, 0.01, 1.0)) {}
+        shrink_(s.options->get_in_range("shrink", 0.5, 0.01, 1.0)) {
+    p_.limbs.set_log(s.log);
+  }
 
   void reset(const Eigen::VectorXd& q) override { p_.reset(q, "apf"); }
 
@@ -61,6 +63,10 @@ class AnnealedParticleFilter final : public Filter {
     }
     finish_frame(e, lw.maxCoeff(), p_.X, p_.w, p_.estimate, p_.recovery, p_.body);
     p_.motion.update(p_.estimate, e.degenerate);
+    if (const auto moved = p_.limbs.run(f, p_.estimate, e); !moved.empty()) {
+      p_.limbs.apply(p_.X, p_.estimate, moved);
+      p_.motion.moved(p_.estimate, moved);
+    }
     return e;
   }
 

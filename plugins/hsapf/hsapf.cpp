@@ -56,7 +56,8 @@ class HierarchicalAnnealedFilter final : public Filter {
         survival_(s.options->get_in_range("survival", 0.2, 0.01, 1.0)),
         high_(s.options->get_in_range("high_pairing", 0.95, 0.0, 1.0)),
         sigma_(default_sigma(body_) * s.options->get_in_range("sigma_scale", 1.0, 0.0, 100.0)),
-        motion_(MotionModel::from_options(body_, *s.options, kDefaultMotion)) {
+        motion_(MotionModel::from_options(body_, *s.options, kDefaultMotion)),
+        limbs_(body_, *s.options, s.log) {
     for (const double c : particle_counts(*s.options, shbm_.size())) n_.push_back(int(c));
   }
 
@@ -116,6 +117,10 @@ class HierarchicalAnnealedFilter final : public Filter {
                                             rng_stage(RngStep::Crossover, std::uint32_t(100 + i)));
       w_[std::size_t(i)].setConstant(1.0 / n_[std::size_t(i)]);
     }
+    if (const auto moved = limbs_.run(f, estimate_, e); !moved.empty()) {
+      for (auto& X : X_) limbs_.apply(X, estimate_, moved);
+      motion_.moved(estimate_, moved);
+    }
     return e;
   }
 
@@ -163,6 +168,7 @@ class HierarchicalAnnealedFilter final : public Filter {
   Eigen::VectorXd estimate_;
   Recovery recovery_;
   MotionModel motion_;
+  LimbSearch limbs_;
 };
 
 }  // namespace

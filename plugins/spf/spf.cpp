@@ -31,7 +31,9 @@ using namespace mocap;
 class StandardParticleFilter final : public Filter {
  public:
   explicit StandardParticleFilter(const FilterSetup& s)
-      : p_(*s.body, *s.options, 1000, s.seed), beta_(s.options->get_in_range("beta", 20.0, 1e-3, 1e5)) {}
+      : p_(*s.body, *s.options, 1000, s.seed), beta_(s.options->get_in_range("beta", 20.0, 1e-3, 1e5)) {
+    p_.limbs.set_log(s.log);
+  }
 
   void reset(const Eigen::VectorXd& q) override { p_.reset(q, "spf"); }
 
@@ -50,6 +52,10 @@ class StandardParticleFilter final : public Filter {
     e.evaluations = p_.n;
     finish_frame(e, lw.maxCoeff(), p_.X, p_.w, p_.estimate, p_.recovery, p_.body);
     p_.motion.update(p_.estimate, e.degenerate);
+    if (const auto moved = p_.limbs.run(f, p_.estimate, e); !moved.empty()) {
+      p_.limbs.apply(p_.X, p_.estimate, moved);
+      p_.motion.moved(p_.estimate, moved);
+    }
     return e;
   }
 

@@ -333,8 +333,8 @@ TEST_CASE("bidirectional mode penalises unexplained foreground near the body") {
     lo = lo.cwiseMin(p.c - p.half_extent());
     hi = hi.cwiseMax(p.c + p.half_extent());
   }
-  const Eigen::Array3d flo = ((lo.array() - 0.1 - Z.origin().array()) / Z.voxel_size()).floor();
-  const Eigen::Array3d fhi = ((hi.array() + 0.1 - Z.origin().array()) / Z.voxel_size()).floor();
+  const Eigen::Array3d flo = ((lo.array() - bi.margin - Z.origin().array()) / Z.voxel_size()).floor();
+  const Eigen::Array3d fhi = ((hi.array() + bi.margin - Z.origin().array()) / Z.voxel_size()).floor();
   std::int64_t near = 0;
   for (int x = 0; x < Z.nx(); ++x)
     for (int y = 0; y < Z.ny(); ++y)

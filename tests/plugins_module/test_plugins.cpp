@@ -8,12 +8,17 @@
 #include "mocap/evaluator.h"
 #include "mocap/likelihood/overlap_likelihood.h"
 #include "mocap/log.h"
+#include "mocap/particles.h"
 #include "mocap/plugin_loader.h"
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
 
 #include <cstring>
+#include <numbers>
+#include <tuple>
+
+#include <fmt/format.h>
 
 using namespace mocap;
 
@@ -161,8 +166,8 @@ TEST_CASE("coarse-to-fine: every layer but a frame's last is scored on the coars
     std::int64_t coarse, fine;
   };
   for (const Expect x : {Expect{"apf", 750, 250}, Expect{"hsapf", 750, 250}, Expect{"spf", 0, 1000}}) {
-    const Run fine = track(x.name, frames, 2);
-    const Run c2f = track(x.name, frames, 2, "", true);
+    const Run fine = track(x.name, frames, 2, "limb_search = 0\n");
+    const Run c2f = track(x.name, frames, 2, "limb_search = 0\n", true);
     MESSAGE(std::string(x.name) << ": mean joint error " << c2f.mean_error_mm << " mm coarse-to-fine, "
                                 << fine.mean_error_mm << " mm on the fine grid alone");
     CHECK(c2f.coarse_evaluations == x.coarse * frames);
@@ -170,6 +175,127 @@ TEST_CASE("coarse-to-fine: every layer but a frame's last is scored on the coars
     CHECK(fine.coarse_evaluations == 0);
     CHECK(c2f.mean_error_mm < 150);
     CHECK(c2f.mean_error_mm < 1.5 * fine.mean_error_mm + 10);
+  }
+}
+
+namespace {
+
+// The walk's frame 10 with the right arm raised forward and out, and the same pose with the arm
+// where the walk has it: a tracker that lost the arm.
+struct RaisedArm {
+  Eigen::VectorXd truth, lost;
+  int flex = body().dof_index("rshoulder_flex"), abduct = body().dof_index("rshoulder_abduct");
+  RaisedArm() {
+    lost = pipeline::walking_motion(body(), 10);
+    truth = lost;
+    truth[flex] += 50 * std::numbers::pi / 180;
+    truth[abduct] += 30 * std::numbers::pi / 180;
+  }
+  double wrist_error_mm(const Eigen::VectorXd& q) const {
+    const std::size_t j = 8;  // kJointNames: rwrist
+    return (body().joint_positions(q)[j] - body().joint_positions(truth)[j]).norm() * 1000;
+  }
+};
+
+}  // namespace
+
+TEST_CASE("limb search: a lost arm is found again, the rest of the body is left as it was") {
+  const RaisedArm arm;
+  REQUIRE(arm.flex >= 0);
+  REQUIRE(arm.abduct >= 0);
+  const VoxelGrid grid = pipeline::person_grid(body(), arm.truth, 0.02, 7, 42);
+  likelihood::OverlapLikelihood lik(body(), body().shbm(), [] {
+    likelihood::LikelihoodOptions o;
+    o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
+    return o;
+  }());
+  lik.set_grid(&grid);
+  ParticleEvaluator ev(2);
+  ev.set_likelihood(&lik);
+  auto search = [&](const std::string& options, int frame, Eigen::VectorXd& q, Estimate& e) {
+    const Config cfg = Config::parse(options, "test [filter]");
+    const LimbSearch ls(body(), cfg);
+    cfg.check_unused();
+    return ls.run({frame, &ev, nullptr}, q, e);
+  };
+  // The lost arm: moved, the wrist near the truth, every other DoF untouched.
+  Eigen::VectorXd q = arm.lost;
+  Estimate e;
+  const auto moved = search("limb_search = 1\n", 0, q, e);
+  MESSAGE("wrist error " << arm.wrist_error_mm(arm.lost) << " mm lost, " << arm.wrist_error_mm(q)
+                         << " mm after the search");
+  REQUIRE(moved.size() == 2);
+  CHECK(((moved[0] == arm.flex && moved[1] == arm.abduct)));
+  CHECK(arm.wrist_error_mm(q) < 0.3 * arm.wrist_error_mm(arm.lost));
+  for (int d = 0; d < body().dof_count(); ++d)
+    if (d != arm.flex && d != arm.abduct) CHECK(q[d] == arm.lost[d]);
+  CHECK(e.pose == q);
+  CHECK(e.limbs_moved == 1);
+  // 4 limbs (shoulders, hips) x 7 x 7, and the estimate itself.
+  CHECK(e.evaluations == 1 + 4 * 49);
+  // Where nothing is lost, nothing moves; nor when the margin is out of reach, or the frame
+  // is not due (and then nothing is scored).
+  for (const auto& [options, frame, truth] :
+       {std::tuple{std::string("limb_search = 1\n"), 0, true},
+        std::tuple{std::string("limb_search = 1\nlimb_search_margin = 5.0\n"), 0, false},
+        std::tuple{std::string("limb_search = 3\n"), 4, false},
+        std::tuple{std::string("limb_search = 0\n"), 0, false}}) {
+    Eigen::VectorXd p = truth ? arm.truth : arm.lost;
+    Estimate none;
+    CHECK(search(options, frame, p, none).empty());
+    CHECK(p == (truth ? arm.truth : arm.lost));
+    CHECK(none.limbs_moved == 0);
+    if (frame == 4 || options == "limb_search = 0\n") CHECK(none.evaluations == 0);
+  }
+  CHECK_THROWS_WITH_AS(search("limb_search = 1\nlimb_search_links = [\"tail\"]\n", 0, q, e),
+                       doctest::Contains("has no link 'tail'"), Error);
+}
+
+TEST_CASE("limb search: every tracker started with a lost arm finds it, and does not without the search") {
+  // The walk with the right arm raised throughout; each tracker starts from the arm as walked.
+  const RaisedArm arm;
+  const Eigen::VectorXd raise = arm.truth - arm.lost;
+  for (const char* name : {"spf", "apf", "hsapf"}) {
+    double error[2] = {0, 0};
+    int moves[2] = {0, 0};
+    for (const int on : {0, 1}) {
+      const Config cfg = Config::parse(fmt::format("type = \"{}\"\nlimb_search = {}\n", name, on), "test [filter]");
+      StderrLogger log(LogLevel::Error);
+      FilterSetup setup;
+      setup.body = &body();
+      setup.shbm = &body().shbm();
+      setup.options = &cfg;
+      setup.seed = 3;
+      setup.log = &log;
+      PluginLoader loader({test::plugin_dir()});
+      auto filter = loader.create((test::plugin_dir() / (std::string(name) + ".so")).string(), setup);
+      likelihood::OverlapLikelihood lik(body(), body().shbm(), [] {
+        likelihood::LikelihoodOptions o;
+        o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
+        return o;
+      }());
+      ParticleEvaluator ev(2);
+      filter->reset(pipeline::walking_motion(body(), 0));
+      const int frames = 8;
+      for (int f = 0; f < frames; ++f) {
+        const Eigen::VectorXd truth = pipeline::walking_motion(body(), f) + raise;
+        const VoxelGrid grid = pipeline::person_grid(body(), truth, 0.02, 7, 100 + std::uint64_t(f));
+        lik.set_grid(&grid);
+        ev.set_likelihood(&lik);
+        const Estimate e = filter->step({f, &ev, nullptr});
+        moves[on] += e.limbs_moved;  // across the plugin boundary
+        if (f == frames - 1) {
+          const std::size_t j = 8;  // kJointNames: rwrist
+          error[on] = (body().joint_positions(e.pose)[j] - body().joint_positions(truth)[j]).norm() * 1000;
+        }
+      }
+    }
+    MESSAGE(std::string(name) << ": right wrist error at frame 7: " << error[0] << " mm without the limb search, "
+                              << error[1] << " mm with it");
+    CHECK(moves[0] == 0);
+    CHECK(moves[1] >= 1);
+    CHECK(error[1] < 150);
+    CHECK(error[1] < 0.25 * error[0]);
   }
 }
 

@@ -160,9 +160,10 @@ TEST_CASE("a budget sweep: every tracker's error against its evaluations a frame
         std::string::npos);
   CHECK(md.find("![sweep](sweep_walk_filter-budget.png)") != std::string::npos);
   CHECK(std::filesystem::exists(d / "out" / "sweep_walk_filter-budget.png"));
-  // Each point ran at its budget: 100 and 1000 evaluations a frame.
+  // Each point ran at its budget: 100 and 1000 evaluations a frame, and the limb search's 197 on
+  // top (1 + 4 limbs x 49).
   const auto r = nlohmann::json::parse(slurp(d / "out" / "results.json"));
   std::vector<double> evals;
   for (const auto& t : r["datasets"][0]["trackers"]) evals.push_back(t["evaluations_per_frame"].get<double>());
-  CHECK(evals == std::vector<double>{100, 1000, 100, 1000});
+  CHECK(evals == std::vector<double>{297, 1197, 297, 1197});
 }

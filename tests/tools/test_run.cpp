@@ -223,9 +223,10 @@ TEST_CASE("--set applies with --dataset --filter, and the banner shows what runs
   const std::string log = slurp(d / "log");
   CHECK(log.find("particles = 37") != std::string::npos);
   CHECK(log.find("beta = 20 (default)") != std::string::npos);
-  // SPF evaluates each particle once a frame: the override reached the plugin.
+  // SPF evaluates each particle once a frame (and the limb search its 1 + 4 x 49): the override
+  // reached the plugin.
   const auto m = nlohmann::json::parse(slurp(d / "out" / "metrics.json"));
-  CHECK(m["evaluations_per_frame"].get<int>() == 37);
+  CHECK(m["evaluations_per_frame"].get<int>() == 37 + 197);
   // A misspelt key is refused, named, with no output.
   CHECK(std::system(fmt::format("{} --dataset {} --filter spf --set filter.partcles=37 --out {} > /dev/null 2> {}", bin,
                                 dataset().string(), (d / "bad").string(), (d / "bad.log").string())
@@ -347,7 +348,13 @@ TEST_CASE("[filter] budget sets every tracker's evaluations per frame") {
     const auto out = test::scratch_dir(std::string("run-budget-") + f);
     REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 2 --set filter.budget=600", dataset().string(),
                             f, out.string())) == 0);
-    CHECK(json_number(slurp(out / "metrics.json"), "evaluations_per_frame") == 600);
+    // The budget is the filter's; the limb search's 1 + 4 x 49 evaluations come on top.
+    CHECK(json_number(slurp(out / "metrics.json"), "evaluations_per_frame") == 600 + 197);
+    const auto off = test::scratch_dir(std::string("run-budget-off-") + f);
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 2 --set filter.budget=600 --set "
+                            "filter.limb_search=0",
+                            dataset().string(), f, off.string())) == 0);
+    CHECK(json_number(slurp(off / "metrics.json"), "evaluations_per_frame") == 600);
   }
   CHECK(run(fmt::format("--dataset {} --filter apf --set filter.budget=0", dataset().string())) == 1);
   CHECK(slurp("run.log").find("budget") != std::string::npos);
@@ -362,7 +369,7 @@ TEST_CASE("[likelihood] coarse_to_fine: the same evaluations, tracked as well, o
       REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 8 --set likelihood.coarse_to_fine={}",
                               dataset().string(), f, out.string(), c2f ? "true" : "false")) == 0);
       const std::string m = slurp(out / "metrics.json");
-      CHECK(json_number(m, "evaluations_per_frame") == 1000);
+      CHECK(json_number(m, "evaluations_per_frame") == 1000 + 197);  // with the limb search's
       error[c2f] = json_number(m, "mean_joint_error_mm");
     }
     MESSAGE(std::string(f) << ": mean joint error " << error[1] << " mm coarse-to-fine, " << error[0] << " mm without");

@@ -45,6 +45,7 @@ struct Estimate {
   std::int64_t evaluations = 0;  // likelihood evaluations spent on this frame
   double best_log_weight = 0;    // log w of the best particle (of the most detailed model)
   bool degenerate = false;       // every weight vanished; the filter recovered (see note)
+  int limbs_moved = 0;           // limbs the limb search (mocap/particles.h) moved this frame
   std::string note;              // anything the user should hear about this frame
 };
 

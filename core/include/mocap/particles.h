@@ -21,6 +21,8 @@
 
 namespace mocap {
 
+class Logger;
+
 /// w_j ∝ exp(beta * logw_j), normalised to sum 1, computed stably (the largest term is 1). If
 /// every log weight is -inf or NaN the weights are uniform and `degenerate` is set.
 Eigen::VectorXd normalized_weights(const Eigen::VectorXd& log_weights, double beta, bool* degenerate = nullptr);
@@ -102,6 +104,9 @@ class MotionModel {
   void predict(Eigen::MatrixXd& particles, const std::vector<int>* dofs = nullptr) const;
   /// After a frame: the estimate, and whether the frame was held (lost).
   void update(const Eigen::VectorXd& estimate, bool held);
+  /// After update(): the estimate's `dofs` were moved (a LimbSearch jump), which is not motion:
+  /// those DoFs start again from `estimate` with no velocity.
+  void moved(const Eigen::VectorXd& estimate, const std::vector<int>& dofs);
 
  private:
   const BodyModel* body_;
@@ -113,6 +118,40 @@ class MotionModel {
   Eigen::VectorXd last_, velocity_;
 };
 
+/// Limb search: a tracker that has lost a limb seldom finds it again by local steps (an arm
+/// held inside the torso's hull while the arm swings 90 degrees away). Every `limb_search`
+/// frames (a [filter] option, 0: never), after the frame's estimate, each limb link (every link
+/// but the root with three or more DoFs: shoulders and hips) has its first two DoFs tried on a
+/// `limb_search_steps` x `limb_search_steps` grid across their limits, the rest of the body as
+/// estimated, all in one batch scored with the whole body. A limb whose best candidate beats the
+/// estimate's log weight by more than `limb_search_margin` is a win, and the best win is taken
+/// (one limb a frame: 1 + 49 x limbs evaluations, always). The particles then carry the new values (the next frame's
+/// propagation spreads them), and the motion model starts those DoFs again. Deterministic: no
+/// random numbers. Its evaluations count in the frame's.
+class LimbSearch {
+ public:
+  /// `log` (may be null) hears each move at debug level.
+  LimbSearch(const BodyModel& body, const Config& options, Logger* log = nullptr);
+  bool enabled() const { return every_ > 0; }
+  void set_log(Logger* log) { log_ = log; }
+  /// On frame f (when due and the frame was not lost): searches around `estimate` and moves it.
+  /// Returns the DoFs it changed (empty: none); adds its evaluations to `e` (and the move to
+  /// e.limbs_moved, e.pose).
+  std::vector<int> run(const FrameContext& f, Eigen::VectorXd& estimate, Estimate& e) const;
+  /// Sets `dofs` of a share (`limb_search_share`, every particle at 1) of X's particles, spread
+  /// evenly over its columns, to estimate's values; the others keep theirs, so the next frame
+  /// weighs both.
+  void apply(Eigen::MatrixXd& X, const Eigen::VectorXd& estimate, const std::vector<int>& dofs) const;
+
+ private:
+  const BodyModel* body_;
+  Logger* log_ = nullptr;
+  int every_ = 0, steps_ = 7;
+  double margin_ = 0.01, share_ = 1.0, window_ = 0.5;
+  std::vector<int> links_;
+  double grid_value(const Dof& d, double current, int i) const;
+};
+
 /// The shipped trackers' defaults: the damped constant-velocity model (the root's velocity keeps
 /// every tracker on the runs; the angles' damped share helps the runs further at no cost on the
 /// walks) and the twist prior; chosen on every CMU motion in ../shared/data
@@ -120,6 +159,9 @@ class MotionModel {
 inline constexpr MotionModel::Kind kDefaultMotion = MotionModel::Kind::Velocity;
 inline constexpr double kDefaultDamping = 0.3;
 inline constexpr double kDefaultTwistReversion = 0.2;
+/// Frames between limb searches (0: none): every frame, which lowers every tracker's error on
+/// every CMU motion in ../shared/data (configs/eval/limb-search.toml, docs/RESULTS.md).
+inline constexpr int kDefaultLimbSearch = 1;
 
 /// Adds N(0, sigma_i^2) to every DoF i with sigma_i > 0, each particle from its own stream
 /// Rng(seed, frame, stage, j), then clamps into the joint limits.
@@ -161,6 +203,7 @@ struct Population {
   Eigen::VectorXd w, estimate;
   Recovery recovery;
   MotionModel motion;
+  LimbSearch limbs;
 };
 
 }  // namespace mocap

@@ -25,7 +25,7 @@
 #include <stdexcept>
 #include <string>
 
-#define MOCAP_PLUGIN_ABI_VERSION 2u
+#define MOCAP_PLUGIN_ABI_VERSION 3u
 #define MOCAP_PLUGIN_KIND_FILTER 1u
 #define MOCAP_PLUGIN_ENTRY_SYMBOL "mocap_plugin_entry"
 
@@ -104,6 +104,7 @@ class FilterAdapter final : public FilterInterface {
       out.evaluations = e.evaluations;
       out.best_log_weight = e.best_log_weight;
       out.degenerate = e.degenerate;
+      out.limbs_moved = e.limbs_moved;
       out.note = e.note;
     });
   }

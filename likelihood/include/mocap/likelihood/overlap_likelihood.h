@@ -32,7 +32,7 @@ namespace mocap::likelihood {
 struct LikelihoodOptions {
   enum class Mode { Eq8, Bidirectional } mode = Mode::Eq8;
   double lambda = 1.0;   // weight of the unexplained-foreground term (bidirectional)
-  double margin = 0.10;  // metres around D's bounding box that count as "near" (bidirectional)
+  double margin = 0.30;  // metres around D's bounding box that count as "near" (bidirectional)
   /// Coarse-to-fine: the host also scores on the frame's grid at twice the voxel size
   /// (VoxelGrid::coarsened), and APF and HS-APF weigh every layer but a frame's last there.
   bool coarse_to_fine = false;

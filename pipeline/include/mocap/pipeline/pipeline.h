@@ -57,7 +57,7 @@ class Tracking {
   std::int64_t evaluations() const;
   double likelihood_seconds() const;
   double seconds_ = 0, step_seconds_ = 0, step_likelihood_ = 0;
-  std::int64_t steps_ = 0, step_evals_ = 0;
+  std::int64_t steps_ = 0, step_evals_ = 0, limb_moves_ = 0;
 };
 
 class Pipeline {

@@ -33,6 +33,7 @@ struct RunMetrics {
   std::optional<double> mean_hull_iou;
   // The filter steps alone.
   std::int64_t filter_steps = 0, evaluations_per_step = 0;
+  std::int64_t limb_search_moves = 0;  // filter steps on which the limb search moved a limb
   double seconds_per_step = 0, tracker_evaluations_per_s = 0, likelihood_share_of_steps = 0;
   struct Seconds {
     double decode = 0, segment = 0, carve = 0, track = 0;

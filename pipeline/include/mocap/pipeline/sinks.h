@@ -47,6 +47,7 @@ struct RunSummary {
   bool interrupted = false;
   double decode = 0, segment = 0, carve = 0, track = 0, sinks = 0, total = 0;  // seconds
   std::int64_t evaluations = 0, steps = 0, step_evaluations = 0;
+  std::int64_t limb_search_moves = 0;  // frames on which the limb search moved a limb
   double step_seconds = 0, step_likelihood_seconds = 0;
   /// The model's silhouette against each camera's mask (the overlay sink fills it).
   std::vector<std::pair<std::string, double>> silhouette_iou;
