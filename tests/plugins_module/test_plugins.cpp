@@ -29,6 +29,26 @@ const BodyModel& body() {
   return b;
 }
 
+// A tracker loaded from its .so with a [filter] table's text (`type` names the plugin); the
+// table, the logger and the setup live as long as the filter.
+struct Loaded {
+  Loaded(const std::string& filter_table, std::uint64_t seed)
+      : cfg(Config::parse(filter_table, "test [filter]")), log(LogLevel::Error) {
+    setup.body = &body();
+    setup.shbm = &body().shbm();
+    setup.options = &cfg;
+    setup.seed = seed;
+    setup.log = &log;
+    PluginLoader loader({test::plugin_dir()});
+    filter = loader.create((test::plugin_dir() / (cfg.require<std::string>("type") + ".so")).string(), setup);
+    cfg.check_unused();
+  }
+  Config cfg;
+  StderrLogger log;
+  FilterSetup setup;
+  std::unique_ptr<FilterHandle> filter;
+};
+
 struct Run {
   double mean_error_mm = 0;
   std::vector<Eigen::VectorXd> poses;
@@ -39,17 +59,8 @@ struct Run {
 // `coarse`, the host also offers the frame at twice the voxel size (coarse-to-fine).
 Run track(const std::string& name, int frames, int threads, const std::string& options = "", bool coarse = false) {
   const BodyModel subject = body().varied(7, 0.10);
-  const Config cfg = Config::parse("type = \"" + name + "\"\n" + options, "test [filter]");
-  StderrLogger log(LogLevel::Error);
-  FilterSetup setup;
-  setup.body = &body();
-  setup.shbm = &body().shbm();
-  setup.options = &cfg;
-  setup.seed = 3;
-  setup.log = &log;
-  PluginLoader loader({test::plugin_dir()});
-  auto filter = loader.create((test::plugin_dir() / (cfg.require<std::string>("type") + ".so")).string(), setup);
-  cfg.check_unused();
+  Loaded loaded("type = \"" + name + "\"\n" + options, 3);
+  FilterHandle* filter = loaded.filter.get();
   likelihood::OverlapLikelihood lik(body(), body().shbm()), coarse_lik(body(), body().shbm());
   ParticleEvaluator ev(threads), coarse_ev(threads);
   filter->reset(pipeline::walking_motion(body(), 0));
@@ -259,16 +270,8 @@ TEST_CASE("limb search: every tracker started with a lost arm finds it, and does
     double error[2] = {0, 0};
     int moves[2] = {0, 0};
     for (const int on : {0, 1}) {
-      const Config cfg = Config::parse(fmt::format("type = \"{}\"\nlimb_search = {}\n", name, on), "test [filter]");
-      StderrLogger log(LogLevel::Error);
-      FilterSetup setup;
-      setup.body = &body();
-      setup.shbm = &body().shbm();
-      setup.options = &cfg;
-      setup.seed = 3;
-      setup.log = &log;
-      PluginLoader loader({test::plugin_dir()});
-      auto filter = loader.create((test::plugin_dir() / (std::string(name) + ".so")).string(), setup);
+      Loaded loaded(fmt::format("type = \"{}\"\nlimb_search = {}\n", name, on), 3);
+      FilterHandle* filter = loaded.filter.get();
       likelihood::OverlapLikelihood lik(body(), body().shbm(), [] {
         likelihood::LikelihoodOptions o;
         o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
