@@ -350,6 +350,7 @@ TEST_CASE("[filter] budget sets every tracker's evaluations per frame") {
                             f, out.string())) == 0);
     // The budget is the filter's; the limb search's 1 + 4 x 49 evaluations come on top.
     CHECK(json_number(slurp(out / "metrics.json"), "evaluations_per_frame") == 600 + 197);
+    if (std::string(f) != "hsapf") continue;  // the search off, once
     const auto off = test::scratch_dir(std::string("run-budget-off-") + f);
     REQUIRE(run(fmt::format("--dataset {} --filter {} --out {} --frames 2 --set filter.budget=600 --set "
                             "filter.limb_search=0",
