@@ -200,14 +200,13 @@ LimbSearch::LimbSearch(const BodyModel& body, const Config& o, Logger* log)
       every_(int(o.get_in_range("limb_search", std::int64_t(kDefaultLimbSearch), 0, 1'000'000))),
       steps_(int(o.get_in_range("limb_search_steps", std::int64_t(7), 2, 41))),
       margin_(o.get_in_range("limb_search_margin", 0.01, 0.0, 10.0)),
-      share_(o.get_in_range("limb_search_share", 1.0, 0.0, 1.0)) {
+      share_(o.get_in_range("limb_search_share", 1.0, 0.0, 1.0)),
+      window_(o.get_in_range("limb_search_window", 0.5, 0.01, 1.0)) {
   // Every link below the root with three or more DoFs (shoulders and hips), or those named.
   if (o.has("limb_search_links")) {
     for (const auto& name : o.get<std::vector<std::string>>("limb_search_links", {})) {
-      int link = -1;
-      for (int l = 1; l < body.link_count(); ++l)
-        if (body.links()[std::size_t(l)].name == name) link = l;
-      if (link < 0)
+      const int link = body.link_index(name);
+      if (link <= 0)
         o.fail("limb_search_links", fmt::format("body '{}' has no link '{}' below its root", body.name(), name));
       if (body.links()[std::size_t(link)].dofs.size() < 2)
         o.fail("limb_search_links", fmt::format("link '{}' has fewer than two DoFs to search", name));
@@ -217,7 +216,6 @@ LimbSearch::LimbSearch(const BodyModel& body, const Config& o, Logger* log)
     for (int l = 1; l < body.link_count(); ++l)
       if (body.links()[std::size_t(l)].dofs.size() >= 3) links_.push_back(l);
   }
-  window_ = o.get_in_range("limb_search_window", window_, 0.01, 1.0);
 }
 
 double LimbSearch::grid_value(const Dof& d, double current, int i) const {
@@ -232,46 +230,35 @@ std::vector<int> LimbSearch::run(const FrameContext& f, Eigen::VectorXd& estimat
   if (every_ <= 0 || links_.empty() || e.degenerate || f.frame % every_ != 0) return {};
   const BodyModel& body = *body_;
   const int per = steps_ * steps_;
-  Eigen::MatrixXd Q(body.dof_count(), 1 + Eigen::Index(links_.size()) * per);
-  Q.col(0) = estimate;
+  // Column 0 the estimate, then each limb's grid with the rest of the body as estimated.
+  Eigen::MatrixXd Q = estimate.replicate(1, 1 + Eigen::Index(links_.size()) * per);
   for (std::size_t k = 0; k < links_.size(); ++k) {
     const auto& dofs = body.links()[std::size_t(links_[k])].dofs;
     const Dof &a = body.dofs()[std::size_t(dofs[0])], &b = body.dofs()[std::size_t(dofs[1])];
     for (int i = 0; i < steps_; ++i)
       for (int j = 0; j < steps_; ++j) {
-        Eigen::VectorXd q = estimate;
-        q[dofs[0]] = grid_value(a, estimate[dofs[0]], i);
-        q[dofs[1]] = grid_value(b, estimate[dofs[1]], j);
-        Q.col(1 + Eigen::Index(k) * per + i * steps_ + j) = q;
+        const Eigen::Index col = 1 + Eigen::Index(k) * per + i * steps_ + j;
+        Q(dofs[0], col) = grid_value(a, estimate[dofs[0]], i);
+        Q(dofs[1], col) = grid_value(b, estimate[dofs[1]], j);
       }
   }
   Eigen::VectorXd lw;
   f.evaluator->evaluate(Q, -1, lw);
   e.evaluations += Q.cols();
-  // Each limb's best candidate, kept where it clears the margin.
-  struct Win {
-    std::size_t link;
-    Eigen::Index col;
-    double gain;
-  };
-  std::vector<Win> wins;
-  for (std::size_t k = 0; k < links_.size(); ++k) {
-    Eigen::Index best = 0;
-    lw.segment(1 + Eigen::Index(k) * per, per).maxCoeff(&best);
-    const Eigen::Index col = 1 + Eigen::Index(k) * per + best;
-    if (lw[col] - lw[0] > margin_) wins.push_back({k, col, lw[col] - lw[0]});
-  }
-  if (wins.empty()) return {};
-  // The best one alone: the others, if still lost, are found on the next search (limbs moved
-  // together can interfere, and checking that would cost a variable number of evaluations).
-  const Win& w =
-      *std::max_element(wins.begin(), wins.end(), [](const Win& x, const Win& y) { return x.gain < y.gain; });
-  const Link& link = body.links()[std::size_t(links_[w.link])];
+  // The candidate that beats the estimate most, if by more than the margin. One limb alone: the
+  // others, if still lost, are found on the next search (limbs moved together can interfere,
+  // and checking that would cost a variable number of evaluations).
+  Eigen::Index best = 0;
+  lw.tail(lw.size() - 1).maxCoeff(&best);
+  const Eigen::Index col = best + 1;
+  const double gain = lw[col] - lw[0];
+  if (!(gain > margin_)) return {};
+  const Link& link = body.links()[std::size_t(links_[std::size_t(best / per)])];
   const std::vector<int> changed = {link.dofs[0], link.dofs[1]};
-  for (const int d : changed) estimate[d] = Q(d, w.col);
+  for (const int d : changed) estimate[d] = Q(d, col);
   e.pose = estimate;
   e.limbs_moved += 1;
-  if (log_) log_->debug(fmt::format("frame {}: limb search moved {} (+{:.3f})", f.frame, link.name, w.gain));
+  if (log_) log_->debug(fmt::format("frame {}: limb search moved {} (+{:.3f})", f.frame, link.name, gain));
   return changed;
 }
 

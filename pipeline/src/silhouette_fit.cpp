@@ -179,64 +179,44 @@ const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::siz
   return out;
 }
 
+void SilhouetteScorer::cover(Frame& fr, std::size_t c, const PartPixels& px, int sign) {
+  // A pixel joins or leaves the silhouette only where its count goes from or to 0.
+  const cv::Rect roi = fr.roi[c];
+  Coverage& cov = fr.cover[c];
+  const cv::Mat& m = *fr.mask[c];
+  std::size_t i = 0;
+  for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+    std::uint8_t* n = cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
+    const std::uint8_t* mm = m.ptr<std::uint8_t>(y) + px.r.x;
+    for (int x = 0; x < px.r.width; ++x, ++i) {
+      if (!px.hit[i]) continue;
+      const bool was = n[x] != 0;
+      n[x] = std::uint8_t(n[x] + sign);
+      const int d = int(n[x] != 0) - int(was);
+      cov.s += d;
+      cov.sm += d * (mm[x] != 0);
+    }
+  }
+}
+
 void SilhouetteScorer::commit(Frame& fr, std::size_t part, const SuperEllipsoid& s) {
   for (std::size_t c = 0; c < cameras_.size(); ++c) {
-    const cv::Rect roi = fr.roi[c];
-    if (roi.area() <= 0) continue;
-    Coverage& cov = fr.cover[c];
-    const cv::Mat& m = *fr.mask[c];
-    // The old shape's pixels leave, the new one's come; a pixel's state changes only where
-    // its count goes from or to 0.
-    for (int sign : {-1, 1}) {
-      const PartPixels& px = pixels(fr, c, part, sign < 0 ? fr.base[part] : s);
-      std::size_t i = 0;
-      for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-        std::uint8_t* n =
-            cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
-        const std::uint8_t* mm = m.ptr<std::uint8_t>(y) + px.r.x;
-        for (int x = 0; x < px.r.width; ++x, ++i) {
-          if (!px.hit[i]) continue;
-          const bool was = n[x] != 0;
-          n[x] = std::uint8_t(n[x] + sign);
-          const int d = int(n[x] != 0) - int(was);
-          cov.s += d;
-          cov.sm += d * (mm[x] != 0);
-        }
-      }
-    }
+    if (fr.roi[c].area() <= 0) continue;
+    cover(fr, c, pixels(fr, c, part, fr.base[part]), -1);  // the old shape's pixels leave
+    cover(fr, c, pixels(fr, c, part, s), 1);               // the new one's come
   }
   fr.base[part] = s;
 }
 
 void SilhouetteScorer::sync(Frame& fr, const std::vector<SuperEllipsoid>& shapes) {
   if (fr.base.size() != shapes.size()) {
-    // The first score: the whole body drawn.
+    // The first score: every part added to empty counts.
     fr.base = shapes;
     fr.cover.assign(cameras_.size(), Coverage{});
     for (std::size_t c = 0; c < cameras_.size(); ++c) {
-      const cv::Rect roi = fr.roi[c];
-      if (roi.area() <= 0) continue;
-      Coverage& cov = fr.cover[c];
-      cov.count.assign(std::size_t(roi.area()), 0);
-      for (std::size_t p = 0; p < shapes.size(); ++p) {
-        const PartPixels& px = pixels(fr, c, p, shapes[p]);
-        std::size_t i = 0;
-        for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-          std::uint8_t* n =
-              cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
-          for (int x = 0; x < px.r.width; ++x, ++i) n[x] = std::uint8_t(n[x] + px.hit[i]);
-        }
-      }
-      const cv::Mat& m = *fr.mask[c];
-      std::size_t i = 0;
-      for (int y = roi.y; y < roi.y + roi.height; ++y) {
-        const std::uint8_t* mm = m.ptr<std::uint8_t>(y);
-        for (int x = roi.x; x < roi.x + roi.width; ++x, ++i) {
-          const bool on = cov.count[i] != 0;
-          cov.s += on;
-          cov.sm += on & (mm[x] != 0);
-        }
-      }
+      if (fr.roi[c].area() <= 0) continue;
+      fr.cover[c].count.assign(std::size_t(fr.roi[c].area()), 0);
+      for (std::size_t p = 0; p < shapes.size(); ++p) cover(fr, c, pixels(fr, c, p, shapes[p]), 1);
     }
     return;
   }
@@ -309,10 +289,14 @@ double SilhouetteScorer::score(Frame& fr, const std::vector<SuperEllipsoid>& sha
   return uni > 0 ? inter / uni : 0.0;
 }
 
-void SilhouetteScorer::per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
-                                 std::vector<double>& out) {
+void SilhouetteScorer::check_shapes(const std::vector<SuperEllipsoid>& shapes) const {
   if (shapes.size() != links_.size())
     throw Error(fmt::format("silhouette fit: {} shapes for a body of {} shaped links", shapes.size(), links_.size()));
+}
+
+void SilhouetteScorer::per_frame(const std::vector<SuperEllipsoid>& shapes, const std::vector<std::size_t>& subset,
+                                 std::vector<double>& out) {
+  check_shapes(shapes);
   const std::size_t n = subset.empty() ? frames_.size() : subset.size();
   for (const std::size_t f : subset)
     if (f >= frames_.size()) throw Error(fmt::format("silhouette fit: frame {} of {}", f, frames_.size()));
@@ -326,8 +310,7 @@ double SilhouetteScorer::part_precision(std::size_t part, std::size_t frame,
                                         const std::vector<SuperEllipsoid>& shapes) {
   if (frame >= frames_.size()) throw Error(fmt::format("silhouette fit: frame {} of {}", frame, frames_.size()));
   if (part >= links_.size()) throw Error(fmt::format("silhouette fit: part {} of {}", part, links_.size()));
-  if (shapes.size() != links_.size())
-    throw Error(fmt::format("silhouette fit: {} shapes for a body of {} shaped links", shapes.size(), links_.size()));
+  check_shapes(shapes);
   std::int64_t own = 0, in = 0;
   Frame& fr = frames_[frame];
   sync(fr, shapes);

@@ -132,7 +132,6 @@ class LimbSearch {
  public:
   /// `log` (may be null) hears each move at debug level.
   LimbSearch(const BodyModel& body, const Config& options, Logger* log = nullptr);
-  bool enabled() const { return every_ > 0; }
   void set_log(Logger* log) { log_ = log; }
   /// On frame f (when due and the frame was not lost): searches around `estimate` and moves it.
   /// Returns the DoFs it changed (empty: none); adds its evaluations to `e` (and the move to
@@ -146,8 +145,8 @@ class LimbSearch {
  private:
   const BodyModel* body_;
   Logger* log_ = nullptr;
-  int every_ = 0, steps_ = 7;
-  double margin_ = 0.01, share_ = 1.0, window_ = 0.5;
+  int every_, steps_;
+  double margin_, share_, window_;
   std::vector<int> links_;
   double grid_value(const Dof& d, double current, int i) const;
 };

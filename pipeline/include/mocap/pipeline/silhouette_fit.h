@@ -83,10 +83,13 @@ class SilhouetteScorer final : public likelihood::ShapeScorer {
   };
   // Part `part`'s pixels in camera c of frame fr, within the ROI (ray-cast, or from the cache).
   const PartPixels& pixels(Frame& fr, std::size_t c, std::size_t part, const SuperEllipsoid& s);
+  // Adds (sign 1) or removes (-1) a part's pixels to camera c's counts of fr, and its totals.
+  void cover(Frame& fr, std::size_t c, const PartPixels& px, int sign);
   // Moves part `part` of fr's base to shape s, updating every camera's coverage.
   void commit(Frame& fr, std::size_t part, const SuperEllipsoid& s);
   // fr's base made equal to `shapes` (built whole the first time, else part by part).
   void sync(Frame& fr, const std::vector<SuperEllipsoid>& shapes);
+  void check_shapes(const std::vector<SuperEllipsoid>& shapes) const;
   // Frame fr's IoU with `shapes`: the base's counts, changed over the parts that differ.
   double score(Frame& fr, const std::vector<SuperEllipsoid>& shapes);
 
