@@ -40,6 +40,7 @@ start=$(date +%s)
 "$bin/mocap-eval" "$root/configs/eval/alpha-sweep.toml" --out "$out/alpha-sweep"
 "$bin/mocap-eval" "$root/configs/eval/motions.toml" --out "$out/motions"
 "$bin/mocap-eval" "$root/configs/eval/limb-search.toml" --out "$out/limb-search"
+"$bin/mocap-eval" "$root/configs/eval/limb-search-distal.toml" --out "$out/limb-search-distal"
 "$bin/mocap-eval" "$root/configs/eval/motion-models.toml" --out "$out/motion-models"
 "$bin/mocap-eval" "$root/configs/eval/calibration.toml" --out "$out/calibration"
 "$bin/mocap-eval" "$root/configs/eval/subject.toml" --out "$out/subject"
@@ -108,6 +109,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/alpha-sweep.toml --out eval-out/alpha-sweep"
   echo "build/bin/mocap-eval configs/eval/motions.toml --out eval-out/motions            # every motion, the defaults"
   echo "build/bin/mocap-eval configs/eval/limb-search.toml --out eval-out/limb-search    # the same without the limb search"
+  echo "build/bin/mocap-eval configs/eval/limb-search-distal.toml --out eval-out/limb-search-distal  # with its distal pairs"
   echo "build/bin/mocap-eval configs/eval/motion-models.toml --out eval-out/motion-models   # the motion models side by side"
   echo "build/bin/mocap-eval configs/eval/calibration.toml --out eval-out/calibration        # every motion, subject calibration"
   echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
@@ -161,6 +163,19 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
     END {print "| motion | SPF without | SPF | APF without | APF | HS-APF without | HS-APF | frames over 200 mm (SPF/APF/HS-APF) without, with |"; print "|---|---|---|---|---|---|---|---|";
          for (i=1;i<=n;i++) {d=order[i]; printf "| %s |", d; split("SPF APF HS-APF", t, " "); for (j=1;j<=3;j++) printf " %s | %s |", v["1|" d "|" t[j]], v["2|" d "|" t[j]]; printf " %s; %s |\n", o["1|" d], o["2|" d]}}' \
     "$out/limb-search/results.md" "$out/motions/results.md" | sed 's/ ± [0-9.]*//g; s/  */ /g'
+  echo
+  echo "### The distal pairs (\`limb_search_distal\`, off by default)"
+  echo
+  echo "With \`limb_search_distal = true\` the search also tries each shoulder's and hip's flexion with its"
+  echo "elbow or knee, on a 7 x 7 grid over 0.3 of their ranges (393 evaluations a frame instead of 197)."
+  echo "The defaults against the same with the distal pairs (\`configs/eval/limb-search-distal.toml\`),"
+  echo "5 seeds, μ in mm / μθ in degrees:"
+  echo
+  awk -F'|' 'FNR==1{file++} /^## /{ds=substr($0,4); next} /^\| (SPF|APF|HS-APF) \|/{gsub(/ /,"",$2); v[file "|" ds "|" $2]=$3 "/" $5; if (!(ds in seen)) {seen[ds]=1; order[++n]=ds}}
+    /^\| frames over 200 mm/{o[file "|" ds]=$3 "/" $4 "/" $5}
+    END {print "| motion | SPF | SPF distal | APF | APF distal | HS-APF | HS-APF distal | frames over 200 mm (SPF/APF/HS-APF), distal |"; print "|---|---|---|---|---|---|---|---|";
+         for (i=1;i<=n;i++) {d=order[i]; printf "| %s |", d; split("SPF APF HS-APF", t, " "); for (j=1;j<=3;j++) printf " %s | %s |", v["1|" d "|" t[j]], v["2|" d "|" t[j]]; printf " %s; %s |\n", o["1|" d], o["2|" d]}}' \
+    "$out/motions/results.md" "$out/limb-search-distal/results.md" | sed 's/ ± [0-9.]*//g; s/  */ /g'
   echo
   echo "## Eq. 8 against the bidirectional likelihood"
   echo

@@ -201,8 +201,10 @@ LimbSearch::LimbSearch(const BodyModel& body, const Config& o, Logger* log)
       steps_(int(o.get_in_range("limb_search_steps", std::int64_t(7), 2, 41))),
       margin_(o.get_in_range("limb_search_margin", 0.01, 0.0, 10.0)),
       share_(o.get_in_range("limb_search_share", 1.0, 0.0, 1.0)),
-      window_(o.get_in_range("limb_search_window", 0.5, 0.01, 1.0)) {
+      window_(o.get_in_range("limb_search_window", kDefaultLimbSearchWindow, 0.01, 1.0)),
+      distal_window_(o.get_in_range("limb_search_distal_window", kDefaultLimbSearchDistalWindow, 0.01, 1.0)) {
   // Every link below the root with three or more DoFs (shoulders and hips), or those named.
+  std::vector<int> links;
   if (o.has("limb_search_links")) {
     for (const auto& name : o.get<std::vector<std::string>>("limb_search_links", {})) {
       const int link = body.link_index(name);
@@ -210,42 +212,60 @@ LimbSearch::LimbSearch(const BodyModel& body, const Config& o, Logger* log)
         o.fail("limb_search_links", fmt::format("body '{}' has no link '{}' below its root", body.name(), name));
       if (body.links()[std::size_t(link)].dofs.size() < 2)
         o.fail("limb_search_links", fmt::format("link '{}' has fewer than two DoFs to search", name));
-      links_.push_back(link);
+      links.push_back(link);
     }
   } else {
     for (int l = 1; l < body.link_count(); ++l)
-      if (body.links()[std::size_t(l)].dofs.size() >= 3) links_.push_back(l);
+      if (body.links()[std::size_t(l)].dofs.size() >= 3) links.push_back(l);
+  }
+  for (const int l : links) {
+    const Link& link = body.links()[std::size_t(l)];
+    pairs_.push_back({link.dofs[0], link.dofs[1], window_, link.name});
+  }
+  // The distal pairs: a searched link's first DoF (the shoulder's or the hip's flexion) with the
+  // one DoF of its only child (the elbow, the knee). Together they swing the whole limb and
+  // bend it, the walk's and the run's arm and leg motion, which the first pair cannot reach.
+  if (o.get<bool>("limb_search_distal", kDefaultLimbSearchDistal)) {
+    for (const int l : links) {
+      const Link& link = body.links()[std::size_t(l)];
+      int child = -1, children = 0;
+      for (int c = 0; c < body.link_count(); ++c)
+        if (body.links()[std::size_t(c)].parent == l) child = c, ++children;
+      if (children != 1 || body.links()[std::size_t(child)].dofs.size() != 1) continue;
+      const Link& below = body.links()[std::size_t(child)];
+      pairs_.push_back({link.dofs[0], below.dofs[0], distal_window_, link.name + " and " + below.name});
+    }
   }
 }
 
-double LimbSearch::grid_value(const Dof& d, double current, int i) const {
-  // steps_ values across a window of `window_` of the DoF's range around its current value,
-  // shifted to stay within the limits.
-  const double half = 0.5 * window_ * (d.max - d.min);
+double LimbSearch::grid_value(const Dof& d, double window, double current, int i) const {
+  // steps_ values across `window` of the DoF's range around its current value, shifted to stay
+  // within the limits.
+  const double half = 0.5 * window * (d.max - d.min);
   const double lo = std::clamp(current - half, d.min, d.max - 2 * half);
   return lo + 2 * half * i / (steps_ - 1);
 }
 
 std::vector<int> LimbSearch::run(const FrameContext& f, Eigen::VectorXd& estimate, Estimate& e) const {
-  if (every_ <= 0 || links_.empty() || e.degenerate || f.frame % every_ != 0) return {};
+  if (every_ <= 0 || pairs_.empty() || e.degenerate || f.frame % every_ != 0) return {};
   const BodyModel& body = *body_;
   const int per = steps_ * steps_;
-  // Column 0 the estimate, then each limb's grid with the rest of the body as estimated.
-  Eigen::MatrixXd Q = estimate.replicate(1, 1 + Eigen::Index(links_.size()) * per);
-  for (std::size_t k = 0; k < links_.size(); ++k) {
-    const auto& dofs = body.links()[std::size_t(links_[k])].dofs;
-    const Dof &a = body.dofs()[std::size_t(dofs[0])], &b = body.dofs()[std::size_t(dofs[1])];
+  // Column 0 the estimate, then each pair's grid with the rest of the body as estimated.
+  Eigen::MatrixXd Q = estimate.replicate(1, 1 + Eigen::Index(pairs_.size()) * per);
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    const Pair& p = pairs_[k];
+    const Dof &a = body.dofs()[std::size_t(p.a)], &b = body.dofs()[std::size_t(p.b)];
     for (int i = 0; i < steps_; ++i)
       for (int j = 0; j < steps_; ++j) {
         const Eigen::Index col = 1 + Eigen::Index(k) * per + i * steps_ + j;
-        Q(dofs[0], col) = grid_value(a, estimate[dofs[0]], i);
-        Q(dofs[1], col) = grid_value(b, estimate[dofs[1]], j);
+        Q(p.a, col) = grid_value(a, p.window, estimate[p.a], i);
+        Q(p.b, col) = grid_value(b, p.window, estimate[p.b], j);
       }
   }
   Eigen::VectorXd lw;
   f.evaluator->evaluate(Q, -1, lw);
   e.evaluations += Q.cols();
-  // The candidate that beats the estimate most, if by more than the margin. One limb alone: the
+  // The candidate that beats the estimate most, if by more than the margin. One pair alone: the
   // others, if still lost, are found on the next search (limbs moved together can interfere,
   // and checking that would cost a variable number of evaluations).
   Eigen::Index best = 0;
@@ -253,12 +273,12 @@ std::vector<int> LimbSearch::run(const FrameContext& f, Eigen::VectorXd& estimat
   const Eigen::Index col = best + 1;
   const double gain = lw[col] - lw[0];
   if (!(gain > margin_)) return {};
-  const Link& link = body.links()[std::size_t(links_[std::size_t(best / per)])];
-  const std::vector<int> changed = {link.dofs[0], link.dofs[1]};
+  const Pair& p = pairs_[std::size_t(best / per)];
+  const std::vector<int> changed = {p.a, p.b};
   for (const int d : changed) estimate[d] = Q(d, col);
   e.pose = estimate;
   e.limbs_moved += 1;
-  if (log_) log_->debug(fmt::format("frame {}: limb search moved {} (+{:.3f})", f.frame, link.name, gain));
+  if (log_) log_->debug(fmt::format("frame {}: limb search moved {} (+{:.3f})", f.frame, p.name, gain));
   return changed;
 }
 

@@ -242,7 +242,8 @@ TEST_CASE("limb search: a lost arm is found again, the rest of the body is left 
     if (d != arm.flex && d != arm.abduct) CHECK(q[d] == arm.lost[d]);
   CHECK(e.pose == q);
   CHECK(e.limbs_moved == 1);
-  // 4 limbs (shoulders, hips) x 7 x 7, and the estimate itself.
+  // 4 limbs (shoulders, hips) x 7 x 7, and the estimate itself (the distal pairs are off by
+  // default).
   CHECK(e.evaluations == 1 + 4 * 49);
   // Where nothing is lost, nothing moves; nor when the margin is out of reach, or the frame
   // is not due (and then nothing is scored).
@@ -260,6 +261,53 @@ TEST_CASE("limb search: a lost arm is found again, the rest of the body is left 
   }
   CHECK_THROWS_WITH_AS(search("limb_search = 1\nlimb_search_links = [\"tail\"]\n", 0, q, e),
                        doctest::Contains("has no link 'tail'"), Error);
+}
+
+TEST_CASE("limb search: a lost forearm is found by its distal pair, and only with it") {
+  // The walk's frame 10 with the right arm swung 25 degrees forward and the elbow bent 35 more
+  // (within a distal window of half the ranges: +-60 and +-37.5 degrees): the first pair
+  // (flexion, abduction) cannot bend the elbow; the distal pair (flexion, elbow) can.
+  const Eigen::VectorXd lost = pipeline::walking_motion(body(), 10);
+  const int flex = body().dof_index("rshoulder_flex"), elbow = body().dof_index("relbow_flex");
+  REQUIRE(flex >= 0);
+  REQUIRE(elbow >= 0);
+  Eigen::VectorXd truth = lost;
+  truth[flex] += 25 * std::numbers::pi / 180;
+  truth[elbow] += 35 * std::numbers::pi / 180;
+  const VoxelGrid grid = pipeline::person_grid(body(), truth, 0.02, 7, 43);
+  likelihood::OverlapLikelihood lik(body(), body().shbm(), [] {
+    likelihood::LikelihoodOptions o;
+    o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
+    return o;
+  }());
+  lik.set_grid(&grid);
+  ParticleEvaluator ev(2);
+  ev.set_likelihood(&lik);
+  auto wrist_mm = [&](const Eigen::VectorXd& q) {
+    const std::size_t j = 8;  // kJointNames: rwrist
+    return (body().joint_positions(q)[j] - body().joint_positions(truth)[j]).norm() * 1000;
+  };
+  for (const bool distal : {true, false}) {
+    const Config cfg = Config::parse(fmt::format("limb_search_distal = {}\nlimb_search_distal_window = 0.5\n", distal),
+                                     "test [filter]");
+    const LimbSearch ls(body(), cfg);
+    cfg.check_unused();
+    Eigen::VectorXd q = lost;
+    Estimate e;
+    const auto moved = ls.run({0, &ev, nullptr}, q, e);
+    MESSAGE("distal " << distal << ": wrist error " << wrist_mm(lost) << " mm lost, " << wrist_mm(q)
+                      << " mm after the search");
+    CHECK(e.evaluations == 1 + (distal ? 8 : 4) * 49);
+    if (distal) {
+      REQUIRE(moved.size() == 2);
+      CHECK(((moved[0] == flex && moved[1] == elbow)));
+      CHECK(wrist_mm(q) < 0.3 * wrist_mm(lost));
+      for (int d = 0; d < body().dof_count(); ++d)
+        if (d != flex && d != elbow) CHECK(q[d] == lost[d]);
+    } else {
+      CHECK(q[elbow] == lost[elbow]);  // no pair of the first kind holds the elbow
+    }
+  }
 }
 
 TEST_CASE("limb search: every tracker started with a lost arm finds it, and does not without the search") {

@@ -120,14 +120,16 @@ class MotionModel {
 
 /// Limb search: a tracker that has lost a limb seldom finds it again by local steps (an arm
 /// held inside the torso's hull while the arm swings 90 degrees away). Every `limb_search`
-/// frames (a [filter] option, 0: never), after the frame's estimate, each limb link (every link
-/// but the root with three or more DoFs: shoulders and hips) has its first two DoFs tried on a
-/// `limb_search_steps` x `limb_search_steps` grid across their limits, the rest of the body as
-/// estimated, all in one batch scored with the whole body. A limb whose best candidate beats the
-/// estimate's log weight by more than `limb_search_margin` is a win, and the best win is taken
-/// (one limb a frame: 1 + 49 x limbs evaluations, always). The particles then carry the new values (the next frame's
-/// propagation spreads them), and the motion model starts those DoFs again. Deterministic: no
-/// random numbers. Its evaluations count in the frame's.
+/// frames (a [filter] option, 0: never), after the frame's estimate, pairs of DoFs are tried on a
+/// `limb_search_steps` x `limb_search_steps` grid over `limb_search_window` of their ranges
+/// around the estimate, the rest of the body as estimated, all in one batch scored with the
+/// whole body. The pairs: each limb link's (every link but the root with three or more DoFs:
+/// shoulders and hips) first two DoFs, and with `limb_search_distal` its first DoF with its
+/// child's one DoF (the elbow, the knee). A pair whose best candidate beats the estimate's log
+/// weight by more than `limb_search_margin` is a win, and the best win is taken (one pair a
+/// frame: 1 + 49 x pairs evaluations, always). The particles then carry the new values (the next
+/// frame's propagation spreads them), and the motion model starts those DoFs again.
+/// Deterministic: no random numbers. Its evaluations count in the frame's.
 class LimbSearch {
  public:
   /// `log` (may be null) hears each move at debug level.
@@ -146,9 +148,14 @@ class LimbSearch {
   const BodyModel* body_;
   Logger* log_ = nullptr;
   int every_, steps_;
-  double margin_, share_, window_;
-  std::vector<int> links_;
-  double grid_value(const Dof& d, double current, int i) const;
+  double margin_, share_, window_, distal_window_;
+  struct Pair {
+    int a, b;          // the two DoFs searched together
+    double window;     // the grid's span, a share of each DoF's range
+    std::string name;  // for the log
+  };
+  std::vector<Pair> pairs_;
+  double grid_value(const Dof& d, double window, double current, int i) const;
 };
 
 /// The shipped trackers' defaults: the damped constant-velocity model (the root's velocity keeps
@@ -161,6 +168,13 @@ inline constexpr double kDefaultTwistReversion = 0.2;
 /// Frames between limb searches (0: none): every frame, which lowers every tracker's error on
 /// every CMU motion in ../shared/data (configs/eval/limb-search.toml, docs/RESULTS.md).
 inline constexpr int kDefaultLimbSearch = 1;
+/// The limb search's distal pairs (each searched link's flexion with its child's one DoF, the
+/// elbows and knees), off by default: on every CMU motion in ../shared/data they lower every
+/// tracker's error on the runs but cost HS-APF 0.4 degrees on walk 02_01
+/// (configs/eval/limb-search-distal.toml, docs/trackers.md). Their window when on.
+inline constexpr bool kDefaultLimbSearchDistal = false;
+inline constexpr double kDefaultLimbSearchWindow = 0.5;
+inline constexpr double kDefaultLimbSearchDistalWindow = 0.3;
 
 /// Adds N(0, sigma_i^2) to every DoF i with sigma_i > 0, each particle from its own stream
 /// Rng(seed, frame, stage, j), then clamps into the joint limits.
