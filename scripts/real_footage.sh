@@ -29,6 +29,8 @@ per_camera() {  # the per-camera values of a {"cam01": v, ...} block
 frames=$(num frames)
 decode=$(sed -n '/"seconds": {/,/}/p' "$m" | grep -o '"decode": [0-9.]*' | awk '{print $2}')
 fps=$(num fps_whole_run)
+# The subject calibration (the default) runs before the first frame; its seconds are apart.
+calib=$(sed -n '/"calibration": {/,/}/p' "$m" | grep -o '"seconds": [0-9.]*' | awk '{print $2}')
 {
   echo "## Real footage: the Pose2Sim demo"
   echo
@@ -57,9 +59,11 @@ fps=$(num fps_whole_run)
   echo "| tracked model | $(per_camera silhouette_iou) | $(num mean_silhouette_iou) |"
   echo "| carved hull | $(per_camera hull_iou) | $(num mean_hull_iou) |"
   echo
-  awk -v n="$frames" -v d="$decode" -v f="$fps" 'BEGIN {
+  awk -v n="$frames" -v d="$decode" -v f="$fps" -v c="${calib:-0}" 'BEGIN {
     t = n / f;
-    printf "Speed: %d frames in %.1f s, %.2f frames/s with decoding; decoding the 4 x %d frames took %.1f s, so %.2f frames/s without it.\n", n, t, f, n, d, n / (t - d) }'
+    printf "Speed: %d frames in %.1f s, %.2f frames/s with decoding; decoding the 4 x %d frames took %.1f s, so %.2f frames/s without it.", n, t, f, n, d, n / (t - d)
+    if (c > 0) printf " Before them, the subject calibration (the default: 30 frames tracked three times, the shapes fitted to their masks) took %.1f s.", c
+    printf "\n" }'
   echo
   echo "The hull's low IoU says the masks disagree with one another, and the model cannot do much"
   echo "better than they do. The clip's median holds whatever she keeps still for most of the 1.7 s:"

@@ -111,7 +111,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/limb-search.toml --out eval-out/limb-search    # the same without the limb search"
   echo "build/bin/mocap-eval configs/eval/limb-search-distal.toml --out eval-out/limb-search-distal  # with its distal pairs"
   echo "build/bin/mocap-eval configs/eval/motion-models.toml --out eval-out/motion-models   # the motion models side by side"
-  echo "build/bin/mocap-eval configs/eval/calibration.toml --out eval-out/calibration        # every motion, subject calibration"
+  echo "build/bin/mocap-eval configs/eval/calibration.toml --out eval-out/calibration        # every motion, without subject calibration"
   echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
   echo "build/bin/mocap-eval configs/eval/budget.toml --out eval-out/budget                  # accuracy against budget"
   echo "build/bin/mocap-eval configs/eval/coarse-to-fine.toml --out eval-out/coarse-to-fine  # coarse-to-fine scoring"
@@ -138,9 +138,9 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "## Every motion with the default settings"
   echo
   echo "The shipped defaults (\`configs/eval/motions.toml\`, the paper's budgets): the damped constant-velocity"
-  echo "motion model, the twist prior and the limb search (docs/trackers.md) and the bidirectional likelihood (docs/likelihood.md),"
-  echo "on every CMU motion in \`../shared/data\`. Each dataset's body is its subject's, fitted to the BVH by"
-  echo "mocap-synth."
+  echo "motion model, the twist prior and the limb search (docs/trackers.md), the bidirectional likelihood (docs/likelihood.md)"
+  echo "and subject calibration (docs/calibration.md), on every CMU motion in \`../shared/data\`. Each dataset's body is its"
+  echo "subject's, fitted to the BVH by mocap-synth; calibration fits its shapes to the first 30 frames' masks before tracking."
   echo
   sed -e '1,/^## /{/^## /!d}' -e 's/^## /### /' -e 's/](\([^)]*\.png\))/](results\/motions_\1)/' "$out/motions/results.md"
   echo
@@ -206,20 +206,20 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   echo "## Subject calibration"
   echo
-  echo "\`[body] calibrate = true\` (docs/calibration.md): each run first tracks 30 frames, fits the shapes"
+  echo "\`[body] calibrate = true\` (the default since session 11, docs/calibration.md): each run first tracks 30 frames, fits the shapes"
   echo "to their masks, three rounds, then tracks the sequence with the fitted body. On walk 02_01"
   echo "(\`configs/eval/subject.toml\`, 5 seeds), against the dataset's retargeted body as it is and the"
   echo "subject's true body (\`subject.toml\`, which rendered the data):"
   echo
   sed -n '/^| tracker |/,/^$/p' "$out/subject/results.md" | cut -d'|' -f1-6 | sed '/^$/!s/ *$/ |/'
   echo
-  echo "Every motion (\`configs/eval/calibration.toml\`, 5 seeds), μ in mm / μθ in degrees, the defaults"
-  echo "(the suite above) against the same with calibration:"
+  echo "Every motion, 5 seeds, μ in mm / μθ in degrees: the defaults without calibration"
+  echo "(\`configs/eval/calibration.toml\`) against the defaults (the suite above, calibrated):"
   echo
   awk -F'|' 'FNR==1{file++} /^## /{ds=substr($0,4); next} /^\| (SPF|APF|HS-APF) \|/{gsub(/ /,"",$2); v[file "|" ds "|" $2]=$3 "/" $5; if (!(ds in seen)) {seen[ds]=1; order[++n]=ds}}
     END {print "| motion | SPF | SPF calibrated | APF | APF calibrated | HS-APF | HS-APF calibrated |"; print "|---|---|---|---|---|---|---|";
          for (i=1;i<=n;i++) {d=order[i]; printf "| %s |", d; split("SPF APF HS-APF", t, " "); for (j=1;j<=3;j++) printf " %s | %s |", v["1|" d "|" t[j]], v["2|" d "|" t[j]]; printf "\n"}}' \
-    "$out/motions/results.md" "$out/calibration/results.md" | sed 's/ ± [0-9.]*//g'
+    "$out/calibration/results.md" "$out/motions/results.md" | sed 's/ ± [0-9.]*//g'
   echo
   echo "## Accuracy against budget"
   echo
@@ -266,7 +266,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   fi
   echo "## The real frame: PARSEC bodytrack sequenceB_1"
   echo
-  echo "Automatic initialisation, then 40 filter steps on the one frame (bidirectional likelihood),"
+  echo "Automatic initialisation, subject calibration (the default: its rounds of 40 steps on the one frame), then 40 filter steps on the one frame (bidirectional likelihood),"
   echo "with the default body given the sequence's proportions (docs/dataset-format.md). IoU between"
   echo "the fitted model's silhouette and the real mask of each camera:"
   echo

@@ -141,15 +141,18 @@ PipelineResult Pipeline::run(const std::filesystem::path& out, const std::atomic
   } catch (...) {
     // What this run made goes (a folder that existed keeps its other files; each output file is
     // replaced whole or not at all), but the diagnostics that show what went wrong stay.
-    if (created) {
-      if (std::filesystem::exists(out / "diagnostics")) {
-        for (const auto& e : std::filesystem::directory_iterator(out, ec))
-          if (e.path().filename() != "diagnostics") std::filesystem::remove_all(e.path(), ec);
-      } else {
-        std::filesystem::remove_all(out, ec);
-      }
-    }
+    if (created) discard_failed_output(out);
     throw;
+  }
+}
+
+void discard_failed_output(const std::filesystem::path& out) {
+  std::error_code ec;
+  if (std::filesystem::exists(out / "diagnostics")) {
+    for (const auto& e : std::filesystem::directory_iterator(out, ec))
+      if (e.path().filename() != "diagnostics") std::filesystem::remove_all(e.path(), ec);
+  } else {
+    std::filesystem::remove_all(out, ec);
   }
 }
 

@@ -46,7 +46,10 @@ RunConfig interpret(Config file) {
   r.body_given = body.has("file");
   r.body_file = find_shipped(body, "file", "body", config_dir() / "body" / "default.toml");
   if (body.has("shbm")) r.shbm_file = find_shipped(body, "shbm", "shbm", {});
-  r.calibrate = body.get<bool>("calibrate", false);
+  // Calibration is on by default for a body mocap picks (the default body, or a dataset's
+  // body.toml), and off for one the config names in [body] file (a calibrated body, a subject's
+  // measured one), which is then tracked as it is.
+  r.calibrate = body.get<bool>("calibrate", !r.body_given);
   r.calibration_frames = int(body.get_in_range("calibration_frames", std::int64_t(r.calibration_frames), 1, 100'000));
   r.calibration_rounds = int(body.get_in_range("calibration_rounds", std::int64_t(r.calibration_rounds), 1, 20));
   r.calibrate_on_silhouettes =

@@ -100,7 +100,6 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
   const auto t0 = std::chrono::steady_clock::now();
   RunConfig rc = rc_;
   rc.frames = std::min(rc_.calibration_frames, rc_.frames > 0 ? rc_.frames : dataset_->frames);
-  const std::filesystem::path dir = out_ / "calibration";
   likelihood::ShapeFitReport report;
   const BodyModel original = *body_;
   for (int round = 0; round < rc_.calibration_rounds; ++round) {
@@ -111,7 +110,10 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
     auto sink = std::make_unique<CollectSink>(rc_.calibrate_on_silhouettes);
     CollectSink& got = *sink;
     p.add_sink(std::move(sink));
-    const PipelineResult r = p.run(dir, stop);
+    // [output] diagnostics_every shows the calibration's frames too (a frame that carves to
+    // nothing fails here first), in the run's own diagnostics/.
+    if (rc_.diagnostics_every > 0) p.add_sink(make_diagnostics_sink());
+    const PipelineResult r = p.run(out_, stop);
     if (r.interrupted || got.poses.empty()) return false;
     likelihood::ShapeFitReport rr;
     std::unique_ptr<BodyModel> fitted;
@@ -144,12 +146,11 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
     shbm_ = std::move(shbm);
     body_ = std::move(fitted);
   }
-  body_->save(dir / "body.toml");
   calibration_ = report;
   calibration_frames_ = rc.frames;
   calibration_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  log_.info(fmt::format("calibration: {} frames, {} rounds in {:.1f} s; body written to {}", rc.frames,
-                        rc_.calibration_rounds, calibration_seconds_, (dir / "body.toml").string()));
+  log_.info(fmt::format("calibration: {} frames, {} rounds in {:.1f} s", rc.frames, rc_.calibration_rounds,
+                        calibration_seconds_));
   return true;
 }
 
@@ -176,13 +177,32 @@ std::string Session::banner() const {
 }
 
 PipelineResult Session::run(const std::atomic<bool>& stop) {
+  // The calibration and the run are one run to the output folder: a failure in either leaves
+  // no half-written folder (the calibrated body is written with the run's outputs).
+  const bool created = !std::filesystem::exists(out_);
+  try {
+    return run_calibrated(stop, created);
+  } catch (...) {
+    if (created) discard_failed_output(out_);
+    throw;
+  }
+}
+
+PipelineResult Session::run_calibrated(const std::atomic<bool>& stop, bool created) {
   if (rc_.calibrate && !calibration_ && !calibrate(stop)) {
+    log_.warn("interrupted during the subject calibration: no frame tracked, nothing written");
+    if (created) discard_failed_output(out_);
     PipelineResult r;
     r.out = out_;
     r.interrupted = true;
     return r;
   }
   PipelineResult r = run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop);
+  if (calibration_) {
+    std::filesystem::create_directories(out_ / "calibration");
+    body_->save(out_ / "calibration" / "body.toml");
+    log_.info(fmt::format("calibration: body written to {}", (out_ / "calibration" / "body.toml").string()));
+  }
   if (const auto file = r.out / "metrics.json"; calibration_ && std::filesystem::exists(file)) {
     RunMetrics m = RunMetrics::read(file);
     RunMetrics::Calibration c;

@@ -92,6 +92,7 @@ std::string without_timings(const std::string& json) {
     CHECK(j.contains(key));
     j.erase(key);
   }
+  if (j.contains("calibration")) j["calibration"].erase("seconds");  // the default subject calibration's
   return j.dump(1);
 }
 }  // namespace
@@ -119,8 +120,8 @@ TEST_CASE("the same seed gives byte-identical outputs on 1 and 2 threads") {
 
 TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames done") {
   const auto d = test::scratch_dir("run-sigint");
-  // A slow run: 400 filter steps on each frame.
-  std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n";
+  // A slow run: 400 filter steps on each frame (no subject calibration: the frames are stopped).
+  std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n[body]\ncalibrate = false\n";
   const auto out = d / "out";
   const std::string cmd = fmt::format(
       "{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
@@ -141,6 +142,25 @@ TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames
   if (done > 0) CHECK(read_bvh(out / "motion.bvh", keep).frames() == done);
   for (const auto& e : std::filesystem::recursive_directory_iterator(out))  // no temporary files left
     CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
+}
+
+TEST_CASE("SIGINT during the subject calibration: exit 130, nothing written, and says so") {
+  const auto d = test::scratch_dir("run-sigint-calibration");
+  // 400 filter steps on each of the calibration's frames: still calibrating after 1.5 s.
+  std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n";
+  const auto out = d / "out";
+  const std::string cmd = fmt::format(
+      "{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
+      "kill -INT $pid; wait $pid",
+      (test::bin_dir() / "mocap-run").string(), (d / "slow.toml").string(), dataset().string(), out.string(),
+      (d / "log").string());
+  const int rc = std::system(("bash -c '" + cmd + "'").c_str());
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 130);
+  const std::string log = slurp(d / "log");
+  CHECK(log.find("calibration: round 1 of 3") != std::string::npos);
+  CHECK(log.find("interrupted during the subject calibration") != std::string::npos);
+  CHECK((!std::filesystem::exists(out) || std::filesystem::is_empty(out)));
 }
 
 TEST_CASE("the real bodytrack frame: automatic initialisation and a fit; the model's silhouettes overlap the masks") {

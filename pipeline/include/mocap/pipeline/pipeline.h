@@ -89,6 +89,10 @@ class Pipeline {
   std::vector<std::unique_ptr<Sink>> sinks_;
 };
 
+/// After a failed run into `out`, a folder the run created: removes what it holds but
+/// diagnostics/ (which shows why), or the folder itself when there is none.
+void discard_failed_output(const std::filesystem::path& out);
+
 /// A Pipeline with the standard sinks.
 PipelineResult run_pipeline(const RunConfig& rc, const Dataset& dataset, const BodyModel& body, const Shbm& shbm,
                             FilterHandle& filter, const std::filesystem::path& out, Logger& log,

@@ -22,10 +22,12 @@ struct RunConfig {
   std::filesystem::path body_file;                 // [body] file
   bool body_given = false;                         // [body] file was set (else a dataset's own body is used)
   std::optional<std::filesystem::path> shbm_file;  // [body] shbm: another hierarchy
-  // [body] calibrate: fit the body's shapes to the carved voxels of the first frames first
+  // [body] calibrate: fit the body's shapes to the masks of the first frames first
   // (docs/calibration.md), with calibration_frames, calibration_rounds, calibrate_exponents
-  // and calibration_max_change.
-  bool calibrate = false;
+  // and calibration_max_change. On by default (off when [body] file names the body): it lowers
+  // every tracker's error on the CMU motions in ../shared/data taken together, and raises the
+  // silhouette IoU on both real clips (docs/RESULTS.md, "Subject calibration").
+  bool calibrate = true;
   int calibration_frames = 30;
   int calibration_rounds = 3;
   bool calibrate_on_silhouettes = true;  // [body] calibration_data: "silhouettes" (the masks) or "voxels" (the hull)

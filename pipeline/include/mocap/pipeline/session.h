@@ -40,7 +40,8 @@ class Session {
   /// [body] calibrate: tracks the first calibration_frames with the current body, fits its
   /// shapes to those frames' carved voxels (likelihood::fit_shapes), and repeats with the
   /// fitted body calibration_rounds times; then the body, hierarchy and filter are made again
-  /// for the fitted body, which is written to <out>/calibration/body.toml. run() calls it.
+  /// for the fitted body, which run() writes to <out>/calibration/body.toml with the run's
+  /// outputs. run() calls it.
   /// False when `stop` interrupted it (the body is then unchanged).
   bool calibrate(const std::atomic<bool>& stop);
   const std::optional<likelihood::ShapeFitReport>& calibration() const { return calibration_; }
@@ -50,6 +51,9 @@ class Session {
   const std::filesystem::path& out() const { return out_; }
 
  private:
+  // run() after its folder check: `created` when run() made the output folder.
+  PipelineResult run_calibrated(const std::atomic<bool>& stop, bool created);
+
   RunConfig rc_;
   std::string config_name_;
   Logger& log_;
