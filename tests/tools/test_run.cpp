@@ -343,6 +343,13 @@ TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes t
   CHECK(run(fmt::format("--dataset {} --filter apf --out {} --frames 3 --set body.file='\"{}\"'", dataset().string(),
                         again.string(), (out / "calibration" / "body.toml").string())) == 0);
   CHECK(slurp(again / "metrics.json").find("\"calibration\"") == std::string::npos);
+  // Without [body] file (the dataset's body, or the default one) a run calibrates unasked.
+  const auto unasked = test::scratch_dir("run-calibrate-default");
+  CHECK(run(fmt::format("--dataset {} --filter apf --out {} --frames 3 --set body.calibration_frames=2 --set "
+                        "body.calibration_rounds=1",
+                        dataset().string(), unasked.string())) == 0);
+  CHECK(slurp(unasked / "metrics.json").find("\"calibration\"") != std::string::npos);
+  CHECK(std::filesystem::exists(unasked / "calibration" / "body.toml"));
   // A bad value is refused before anything runs, naming the key.
   CHECK(
       run(fmt::format("--dataset {} --filter hsapf --out {} --set body.calibrate=true --set body.calibration_frames=0",
