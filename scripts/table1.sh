@@ -137,7 +137,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   echo "## Every motion with the default settings"
   echo
-  echo "The shipped defaults (\`configs/eval/motions.toml\`, the paper's budgets): the damped constant-velocity"
+  echo "The shipped defaults (\`configs/eval/motions.toml\`, the paper's budgets, HS-APF's split as {200, 400, 400}): the damped constant-velocity"
   echo "motion model, the twist prior and the limb search (docs/trackers.md), the bidirectional likelihood (docs/likelihood.md)"
   echo "and subject calibration (docs/calibration.md), on every CMU motion in \`../shared/data\`. Each dataset's body is its"
   echo "subject's, fitted to the BVH by mocap-synth; calibration fits its shapes to the first 30 frames' masks before tracking."

@@ -14,7 +14,10 @@
 // Weights are the likelihood raised to a power chosen, as in the APF, for a survival rate.
 //
 // Options ([filter] table):
-//   particles    = [250, 500, 250]  particles of each model, one count per model
+//   particles    = [200, 400, 400]  particles of each model, one count per model (the paper's
+//                                   Table 1 is [250, 500, 250], configs/eval/hsapf.toml; the last
+//                                   model, whose set gives the estimate and which adds the elbows
+//                                   and knees, gets more: docs/trackers.md)
 //   budget       = (none)           likelihood evaluations per frame; when given, the counts
 //                                   are scaled to it in particles' proportions
 //   alpha        = 0.5              eq. 6's factor on variables filtered by earlier models
@@ -126,7 +129,7 @@ class HierarchicalAnnealedFilter final : public Filter {
 
  private:
   static std::vector<double> particle_counts(const Config& o, int models) {
-    std::vector<double> c = models == 3 ? std::vector<double>{250, 500, 250}
+    std::vector<double> c = models == 3 ? std::vector<double>{200, 400, 400}
                                         : std::vector<double>(std::size_t(models), std::floor(1000.0 / models));
     c = o.get<std::vector<double>>("particles", c);
     if (int(c.size()) != models)

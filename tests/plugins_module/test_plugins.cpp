@@ -169,14 +169,14 @@ TEST_CASE("every tracker follows a walking person far better than holding still"
 }
 
 TEST_CASE("coarse-to-fine: every layer but a frame's last is scored on the coarse grid, and the walk is followed") {
-  // APF's 4 layers of 250: 3 coarse, 1 fine; HS-APF's models of 250, 500, 250: the last fine.
+  // APF's 4 layers of 250: 3 coarse, 1 fine; HS-APF's models of 200, 400, 400: the last fine.
   // SPF has one layer a frame, its last: it never uses the coarse grid.
   const int frames = 12;
   struct Expect {
     const char* name;
     std::int64_t coarse, fine;
   };
-  for (const Expect x : {Expect{"apf", 750, 250}, Expect{"hsapf", 750, 250}, Expect{"spf", 0, 1000}}) {
+  for (const Expect x : {Expect{"apf", 750, 250}, Expect{"hsapf", 600, 400}, Expect{"spf", 0, 1000}}) {
     const Run fine = track(x.name, frames, 2, "limb_search = 0\n");
     const Run c2f = track(x.name, frames, 2, "limb_search = 0\n", true);
     MESSAGE(std::string(x.name) << ": mean joint error " << c2f.mean_error_mm << " mm coarse-to-fine, "

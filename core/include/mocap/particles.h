@@ -170,7 +170,7 @@ inline constexpr double kDefaultTwistReversion = 0.2;
 inline constexpr int kDefaultLimbSearch = 1;
 /// The limb search's distal pairs (each searched link's flexion with its child's one DoF, the
 /// elbows and knees), off by default: on every CMU motion in ../shared/data they lower every
-/// tracker's summed error, but HS-APF then loses frames of the run and leap 49_04
+/// tracker's summed error, SPF's most, which then passes APF on the walks
 /// (configs/eval/limb-search-distal.toml, docs/trackers.md). Their window when on.
 inline constexpr bool kDefaultLimbSearchDistal = false;
 inline constexpr double kDefaultLimbSearchWindow = 0.5;
