@@ -192,6 +192,13 @@ TEST_CASE("coarse-to-fine: every layer but a frame's last is scored on the coars
 namespace {
 
 // The walk's frame 10 with the right arm raised forward and out, and the same pose with the arm
+// The limb search's tests score with the default likelihood, the bidirectional one.
+likelihood::LikelihoodOptions bidirectional() {
+  likelihood::LikelihoodOptions o;
+  o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
+  return o;
+}
+
 // where the walk has it: a tracker that lost the arm.
 struct RaisedArm {
   Eigen::VectorXd truth, lost;
@@ -215,11 +222,7 @@ TEST_CASE("limb search: a lost arm is found again, the rest of the body is left 
   REQUIRE(arm.flex >= 0);
   REQUIRE(arm.abduct >= 0);
   const VoxelGrid grid = pipeline::person_grid(body(), arm.truth, 0.02, 7, 42);
-  likelihood::OverlapLikelihood lik(body(), body().shbm(), [] {
-    likelihood::LikelihoodOptions o;
-    o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
-    return o;
-  }());
+  likelihood::OverlapLikelihood lik(body(), body().shbm(), bidirectional());
   lik.set_grid(&grid);
   ParticleEvaluator ev(2);
   ev.set_likelihood(&lik);
@@ -275,11 +278,7 @@ TEST_CASE("limb search: a lost forearm is found by its distal pair, and only wit
   truth[flex] += 25 * std::numbers::pi / 180;
   truth[elbow] += 35 * std::numbers::pi / 180;
   const VoxelGrid grid = pipeline::person_grid(body(), truth, 0.02, 7, 43);
-  likelihood::OverlapLikelihood lik(body(), body().shbm(), [] {
-    likelihood::LikelihoodOptions o;
-    o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
-    return o;
-  }());
+  likelihood::OverlapLikelihood lik(body(), body().shbm(), bidirectional());
   lik.set_grid(&grid);
   ParticleEvaluator ev(2);
   ev.set_likelihood(&lik);
@@ -320,11 +319,7 @@ TEST_CASE("limb search: every tracker started with a lost arm finds it, and does
     for (const int on : {0, 1}) {
       Loaded loaded(fmt::format("type = \"{}\"\nlimb_search = {}\n", name, on), 3);
       FilterHandle* filter = loaded.filter.get();
-      likelihood::OverlapLikelihood lik(body(), body().shbm(), [] {
-        likelihood::LikelihoodOptions o;
-        o.mode = likelihood::LikelihoodOptions::Mode::Bidirectional;
-        return o;
-      }());
+      likelihood::OverlapLikelihood lik(body(), body().shbm(), bidirectional());
       ParticleEvaluator ev(2);
       filter->reset(pipeline::walking_motion(body(), 0));
       const int frames = 8;

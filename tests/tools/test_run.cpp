@@ -118,11 +118,9 @@ TEST_CASE("the same seed gives byte-identical outputs on 1 and 2 threads") {
   }
 }
 
-TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames done") {
-  const auto d = test::scratch_dir("run-sigint");
-  // A slow run: 400 filter steps on each frame (no subject calibration: the frames are stopped).
-  std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n[body]\ncalibrate = false\n";
-  const auto out = d / "out";
+// Runs mocap-run with d/slow.toml into `out`, its log in d/log, and sends SIGINT after 1.5 s.
+// Returns the exit code.
+static int interrupted_run(const std::filesystem::path& d, const std::filesystem::path& out) {
   const std::string cmd = fmt::format(
       "{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
       "kill -INT $pid; wait $pid",
@@ -130,7 +128,15 @@ TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames
       (d / "log").string());
   const int rc = std::system(("bash -c '" + cmd + "'").c_str());
   REQUIRE(WIFEXITED(rc));
-  CHECK(WEXITSTATUS(rc) == 130);
+  return WEXITSTATUS(rc);
+}
+
+TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames done") {
+  const auto d = test::scratch_dir("run-sigint");
+  // A slow run: 400 filter steps on each frame (no subject calibration: the frames are stopped).
+  std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n[body]\ncalibrate = false\n";
+  const auto out = d / "out";
+  CHECK(interrupted_run(d, out) == 130);
   const std::string m = slurp(out / "metrics.json");
   CHECK(m.find("\"interrupted\": true") != std::string::npos);
   const int done = int(json_number(m, "frames"));
@@ -149,14 +155,7 @@ TEST_CASE("SIGINT during the subject calibration: exit 130, nothing written, and
   // 400 filter steps on each of the calibration's frames: still calibrating after 1.5 s.
   std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n";
   const auto out = d / "out";
-  const std::string cmd = fmt::format(
-      "{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
-      "kill -INT $pid; wait $pid",
-      (test::bin_dir() / "mocap-run").string(), (d / "slow.toml").string(), dataset().string(), out.string(),
-      (d / "log").string());
-  const int rc = std::system(("bash -c '" + cmd + "'").c_str());
-  REQUIRE(WIFEXITED(rc));
-  CHECK(WEXITSTATUS(rc) == 130);
+  CHECK(interrupted_run(d, out) == 130);
   const std::string log = slurp(d / "log");
   CHECK(log.find("calibration: round 1 of 3") != std::string::npos);
   CHECK(log.find("interrupted during the subject calibration") != std::string::npos);
