@@ -71,8 +71,16 @@ inline const std::filesystem::path& dataset() {
   return dir;
 }
 
-inline int run(const std::string& args) {
-  const std::string cmd = (test::bin_dir() / "mocap-run").string() + " " + args + " > /dev/null 2> run.log";
+// The subject calibration (on by default without a body file) is tested by test_calibration and
+// by the cases that ask for it; the other runs leave it out, for time. kCalibrating keeps the
+// default.
+inline constexpr const char* kNoCalibration = " --set body.calibrate=false";
+enum class Calibration { off, as_default };
+
+// mocap-run with `args`, its stderr in run.log; returns the exit code.
+inline int run(const std::string& args, Calibration c = Calibration::off) {
+  const std::string cmd = (test::bin_dir() / "mocap-run").string() + " " + args +
+                          (c == Calibration::off ? kNoCalibration : "") + " > /dev/null 2> run.log";
   const int rc = std::system(cmd.c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }

@@ -38,8 +38,10 @@ std::filesystem::path suite(const std::filesystem::path& d, bool with_bad) {
   o.images = false;
   o.background_frames = 0;
   pipeline::make_dataset(o);
-  std::ofstream(d / "apf.toml") << "[filter]\ntype = \"apf\"\nparticles = 100\nlayers = 2\n";
-  std::ofstream(d / "hsapf.toml") << "[filter]\ntype = \"hsapf\"\nparticles = [60, 100, 60]\n";
+  // The harness is under test, not the subject calibration (test_calibration's): the runs leave it out.
+  std::ofstream(d / "apf.toml") << "[filter]\ntype = \"apf\"\nparticles = 100\nlayers = 2\n[body]\ncalibrate = false\n";
+  std::ofstream(d / "hsapf.toml") << "[filter]\ntype = \"hsapf\"\nparticles = [60, 100, 60]\n[body]\ncalibrate = "
+                                     "false\n";
   std::ofstream(d / "bad.toml") << "[filter]\ntype = \"hsapf\"\nparticles = [1, 2]\n";
   std::ofstream s(d / "suite.toml");
   s << "name = \"small\"\nseeds = [3, 4]\n[[dataset]]\nname = \"walk\"\npath = \"walk\"\n"

@@ -100,10 +100,15 @@ std::string without_timings(const std::string& json) {
 TEST_CASE("the same seed gives byte-identical outputs on 1 and 2 threads") {
   const auto d = test::scratch_dir("run-threads");
   for (const char* f : {"hsapf", "apf"}) {
-    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 7 --threads 1 --out {}", dataset().string(), f,
-                            (d / f / "one").string())) == 0);
-    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 7 --threads 2 --out {}", dataset().string(), f,
-                            (d / f / "two").string())) == 0);
+    // HS-APF's runs calibrate the subject first (one round), so that the calibration is checked too.
+    const auto calib = std::string(f) == "hsapf" ? Calibration::as_default : Calibration::off;
+    const std::string rounds = calib == Calibration::off ? "" : " --set body.calibration_rounds=1";
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 7 --threads 1 --out {}{}", dataset().string(), f,
+                            (d / f / "one").string(), rounds),
+                calib) == 0);
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 7 --threads 2 --out {}{}", dataset().string(), f,
+                            (d / f / "two").string(), rounds),
+                calib) == 0);
     for (const char* file : {"poses.csv", "joints.csv", "motion.bvh", "angles.png", "overlays/00000_C2.png"}) {
       const std::string a = slurp(d / f / "one" / file), b = slurp(d / f / "two" / file);
       CHECK(!a.empty());
@@ -112,8 +117,9 @@ TEST_CASE("the same seed gives byte-identical outputs on 1 and 2 threads") {
     CHECK(without_timings(slurp(d / f / "one" / "metrics.json")) ==
           without_timings(slurp(d / f / "two" / "metrics.json")));
     // Another seed, another run.
-    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 8 --threads 2 --out {}", dataset().string(), f,
-                            (d / f / "other").string())) == 0);
+    REQUIRE(run(fmt::format("--dataset {} --filter {} --seed 8 --threads 2 --out {}{}", dataset().string(), f,
+                            (d / f / "other").string(), rounds),
+                calib) == 0);
     CHECK(slurp(d / f / "one" / "poses.csv") != slurp(d / f / "other" / "poses.csv"));
   }
 }
@@ -167,7 +173,8 @@ TEST_CASE("the real bodytrack frame: automatic initialisation and a fit; the mod
   if (!test::have_data(rel / "CALIB" / "Camera1.cal")) return;
   const auto out = test::scratch_dir("run-bodytrack");
   REQUIRE(run(fmt::format("--config {} --dataset {} --out {}", (test::config_dir() / "bodytrack" / "fit.toml").string(),
-                          (test::data_dir() / rel).string(), out.string())) == 0);
+                          (test::data_dir() / rel).string(), out.string()),
+              Calibration::as_default) == 0);  // as the config runs for a user: calibrated
   const std::string m = slurp(out / "metrics.json");
   const double iou = json_number(m, "mean_silhouette_iou");
   MESSAGE("bodytrack sequenceB_1, HS-APF fit: mean silhouette IoU " << iou);
@@ -208,8 +215,8 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
 
 TEST_CASE("progress: plain lines when piped, a bar with ETA on a terminal") {
   const auto d = test::scratch_dir("run-progress");
-  const std::string cmd =
-      fmt::format("{} --dataset {} --filter spf", (test::bin_dir() / "mocap-run").string(), dataset().string());
+  const std::string cmd = fmt::format("{} --dataset {} --filter spf{}", (test::bin_dir() / "mocap-run").string(),
+                                      dataset().string(), kNoCalibration);
   // Piped (what a log file or CI gets): no carriage return, a line for the last frame.
   REQUIRE(std::system(fmt::format("{} --out {} 2>&1 | cat > {}", cmd, (d / "out").string(), (d / "piped.log").string())
                           .c_str()) == 0);
@@ -236,8 +243,9 @@ TEST_CASE("progress: plain lines when piped, a bar with ETA on a terminal") {
 TEST_CASE("--set applies with --dataset --filter, and the banner shows what runs") {
   const auto d = test::scratch_dir("run-set");
   const std::string bin = (test::bin_dir() / "mocap-run").string();
-  const std::string cmd = fmt::format("{} --dataset {} --filter spf --set filter.particles=37 --out {} > {} 2>&1", bin,
-                                      dataset().string(), (d / "out").string(), (d / "log").string());
+  const std::string cmd =
+      fmt::format("{} --dataset {} --filter spf --set filter.particles=37 --out {}{} > {} 2>&1", bin,
+                  dataset().string(), (d / "out").string(), kNoCalibration, (d / "log").string());
   REQUIRE(std::system(cmd.c_str()) == 0);
   const std::string log = slurp(d / "log");
   CHECK(log.find("particles = 37") != std::string::npos);
@@ -260,9 +268,9 @@ TEST_CASE("--set applies with --dataset --filter, and the banner shows what runs
 TEST_CASE("diagnostics: each camera's mask and the carved hull inside it; kept when the run fails") {
   const auto d = test::scratch_dir("run-diagnostics");
   const std::string bin = (test::bin_dir() / "mocap-run").string();
-  REQUIRE(std::system(fmt::format("{} --dataset {} --filter spf --frames 6 --set output.diagnostics_every=5 --out {} "
+  REQUIRE(std::system(fmt::format("{} --dataset {} --filter spf --frames 6 --set output.diagnostics_every=5 --out {}{} "
                                   "> /dev/null 2>&1",
-                                  bin, dataset().string(), (d / "out").string())
+                                  bin, dataset().string(), (d / "out").string(), kNoCalibration)
                           .c_str()) == 0);
   for (const auto& cam : pipeline::room_rig()) {
     for (int f : {0, 5}) {
@@ -314,7 +322,8 @@ TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes t
   const auto out = test::scratch_dir("run-calibrate");
   REQUIRE(run(fmt::format("--dataset {} --filter hsapf --out {} --threads 2 --set body.calibrate=true --set "
                           "body.calibration_frames=4 --set body.calibration_rounds=2 --frames 6",
-                          dataset().string(), out.string())) == 0);
+                          dataset().string(), out.string()),
+              Calibration::as_default) == 0);
   CHECK(slurp("run.log").find("calibration: round 2 of 2") != std::string::npos);
   const auto m = nlohmann::json::parse(slurp(out / "metrics.json"));
   REQUIRE(m.contains("calibration"));
@@ -346,18 +355,21 @@ TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes t
   const auto unasked = test::scratch_dir("run-calibrate-default");
   CHECK(run(fmt::format("--dataset {} --filter apf --out {} --frames 3 --set body.calibration_frames=2 --set "
                         "body.calibration_rounds=1",
-                        dataset().string(), unasked.string())) == 0);
+                        dataset().string(), unasked.string()),
+            Calibration::as_default) == 0);
   CHECK(slurp(unasked / "metrics.json").find("\"calibration\"") != std::string::npos);
   CHECK(std::filesystem::exists(unasked / "calibration" / "body.toml"));
   // A bad value is refused before anything runs, naming the key.
   CHECK(
       run(fmt::format("--dataset {} --filter hsapf --out {} --set body.calibrate=true --set body.calibration_frames=0",
-                      dataset().string(), (out / "bad").string())) == 1);
+                      dataset().string(), (out / "bad").string()),
+          Calibration::as_default) == 1);
   CHECK(slurp("run.log").find("calibration_frames") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(out / "bad"));
   CHECK(run(fmt::format("--dataset {} --filter hsapf --out {} --set body.calibrate=true --set "
                         "'body.calibration_links=[\"torso\", \"tail\"]'",
-                        dataset().string(), (out / "bad").string())) == 1);
+                        dataset().string(), (out / "bad").string()),
+            Calibration::as_default) == 1);
   CHECK(slurp("run.log").find("no link 'tail'") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(out / "bad"));
   // The hull instead of the masks.
@@ -365,7 +377,8 @@ TEST_CASE("subject calibration: [body] calibrate fits the shapes first, writes t
   REQUIRE(run(fmt::format("--dataset {} --filter apf --out {} --frames 4 --set body.calibrate=true --set "
                           "body.calibration_frames=4 --set body.calibration_rounds=1 --set "
                           "body.calibration_data='\"voxels\"'",
-                          dataset().string(), vox.string())) == 0);
+                          dataset().string(), vox.string()),
+              Calibration::as_default) == 0);
   CHECK(nlohmann::json::parse(slurp(vox / "metrics.json"))["calibration"]["data"] == "voxels");
 }
 
