@@ -17,9 +17,15 @@ struct RowBatch {
   alignas(64) double dx[kSize], dy[kSize];
   alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize];
   std::size_t row[kSize];
-  // Super-ellipsoids: each row's q at k = gz, its inner range, probe centre and ends' states.
+  // Super-ellipsoids: each row's q at k = gz, its inner range, probe centre, and whether it is
+  // left to a scan.
   alignas(64) double q0x[kSize], q0y[kSize], q0z[kSize];
-  alignas(64) std::int32_t i0[kSize], i1[kSize], mid[kSize], lo_state[kSize], hi_state[kSize];
+  alignas(64) std::int32_t i0[kSize], i1[kSize], mid[kSize], scan[kSize];
+  // Super-ellipsoids: the row ends not settled by the brackets, two per row at most: the end's
+  // id (2 r for a row's low end, 2 r + 1 for its high end), its centre known inside and its
+  // centre known outside, and the screen of the last probe.
+  alignas(64) std::int32_t end_id[2 * kSize], end_in[2 * kSize], end_out[2 * kSize], end_probe[2 * kSize],
+      end_screen[2 * kSize];
 };
 
 // The balls |q| <= c_in inside and |q| <= c_out outside a super-ellipsoid (see rasterize_super_as).
@@ -321,12 +327,13 @@ struct Quadric {
 //              |q| <= c_in and, at five heights w, the boxes (e2 = 1: the cylinder) of that
 //              height whose corners (rim) lie on the surface; by convexity the hull lies in
 //              the solid too.
-// Then each end is stepped outwards from its inner end by one centre, a batch of rows at a time
-// (vectorised); screen() settles a centre from exact table bounds, and the rare centre it
-// cannot settle is decided by the inside-outside function itself, so counts equal the
-// reference's exactly. Ends still open after that step finish one row at a time, by bisection
-// between the brackets (a row's inside centres are one interval); a row with no inner chord
-// first probes its centre nearest the shape's, else scans its outer range.
+// Every end the brackets leave open (a centre known inside, one known outside, centres between)
+// goes into one list per batch of rows, narrowed a probe per round for the whole list at once
+// (vectorised): first the centre next to the inside one, where most ends are, then by halves
+// (a row's inside centres are one interval). screen() settles a centre from exact table bounds,
+// and the rare centre it cannot settle is decided by the inside-outside function itself, so
+// counts equal the reference's exactly. A row with no inner chord first probes its centre
+// nearest the shape's, else scans its outer range.
 constexpr double kBig = 1e300;  // an empty chord is [kBig, -kBig]; a slab along a flat axis, 1/n = kBig
 
 // Per-shape constants: along a row, q = q0 + t n (t = k - gz), q0 = N (dx, dy, 0). Plain
@@ -495,14 +502,9 @@ template <bool P2>
   return decide(M * H[iu + 1] * (1 + 1e-13), M * H[iu] * (1 - 1e-13), std::abs(qz), W);
 }
 
-// Where a row's end stands: still stepping, found, or left to the one-row finish (a centre the
-// screen could not settle, or no inner range to step from).
-enum EndState : std::int32_t { kStepping = 0, kFound = 1, kFinish = 2 };
-
 template <bool Round>
 [[gnu::always_inline]] inline void rasterize_super_as(Target& t, const PosedShape& s) {
   constexpr bool P2 = Round;
-  constexpr int kSteps = 1;  // vectorised steps per end; the rest finish one row at a time
   const VoxelGrid& g = t.Z;
   const SuperEllipsoid& e = *s.shape;
   const double vs = g.voxel_size();
@@ -564,10 +566,9 @@ template <bool Round>
     const double* __restrict qz = b.q0z;
     std::int32_t* __restrict k0 = b.k0;
     std::int32_t* __restrict k1 = b.k1;
-    std::int32_t* __restrict lo = b.i0;  // the lowest centre known inside
-    std::int32_t* __restrict hi = b.i1;  // the highest
-    std::int32_t* __restrict lo_state = b.lo_state;
-    std::int32_t* __restrict hi_state = b.hi_state;
+    std::int32_t* __restrict lo = b.i0;      // the lowest centre known inside
+    std::int32_t* __restrict hi = b.i1;      // the highest
+    std::int32_t* __restrict scan = b.scan;  // rows left to a scan of their outer range
     const std::int32_t* __restrict mid = b.mid;
     // Pass 2: rows with no inner range probe their middle centre; inside, it is their inner range.
     for (int r = 0; r < n; ++r) {
@@ -578,30 +579,72 @@ template <bool Round>
       const bool probed = outer & !inner & (f == 1);
       lo[r] = probed ? m : lo[r];
       hi[r] = probed ? m : hi[r];
-      const std::int32_t st = (outer & (inner | probed)) ? kStepping : kFinish;
-      lo_state[r] = st == kStepping && lo[r] == k0[r] ? kFound : st;
-      hi_state[r] = st == kStepping && hi[r] == k1[r] ? kFound : st;
+      scan[r] = outer & !inner & !probed;
     }
-    // Pass 3: step each end outwards from its inner end, a centre per step.
-    for (int step = 0; step < kSteps; ++step) {
-      for (int r = 0; r < n; ++r) {
-        const int kl = lo[r] - 1, kh = hi[r] + 1;
-        const double tl = double(std::max(kl, 0)) - gz, th = double(kh) - gz;
-        const int fl = screen<P2>(qx[r] + tl * n0, qy[r] + tl * n1, qz[r] + tl * n2, W, H);
-        const int fh = screen<P2>(qx[r] + th * n0, qy[r] + th * n1, qz[r] + th * n2, W, H);
-        const bool al = lo_state[r] == kStepping, ah = hi_state[r] == kStepping;
-        const bool el = kl<k0[r], eh = kh> k1[r];  // stepped past the outer bracket
-        lo[r] = (al & !el & (fl == 1)) ? kl : lo[r];
-        hi[r] = (ah & !eh & (fh == 1)) ? kh : hi[r];
-        lo_state[r] = al ? ((el | (fl == 0)) ? kFound : (fl == 2 ? kFinish : kStepping)) : lo_state[r];
-        hi_state[r] = ah ? ((eh | (fh == 0)) ? kFound : (fh == 2 ? kFinish : kStepping)) : hi_state[r];
+    // Pass 3: the ends the brackets leave open, each between a centre inside and one outside,
+    // gathered into one list and narrowed a probe per round for the whole list at once
+    // (vectorised): first the centre next to the inside one (most ends are there), then halves.
+    std::int32_t* __restrict id = b.end_id;
+    std::int32_t* __restrict in_k = b.end_in;
+    std::int32_t* __restrict out_k = b.end_out;
+    std::int32_t* __restrict probe = b.end_probe;
+    std::int32_t* __restrict scr = b.end_screen;
+    int open = 0;
+    for (int r = 0; r < n; ++r) {
+      const bool live = (k0[r] <= k1[r]) & (lo[r] <= hi[r]);
+      for (int side = 0; side < 2; ++side) {
+        id[open] = 2 * r + side;
+        in_k[open] = side ? hi[r] : lo[r];
+        out_k[open] = side ? k1[r] + 1 : k0[r] - 1;
+        open += live & (side ? hi[r] < k1[r] : lo[r] > k0[r]);
       }
     }
-    // Pass 4: spans; ends still open are finished here, row by row.
+    // An end is settled when its two centres are neighbours; settled ends stay in the list
+    // (their probes change nothing) until the list is compacted, when three quarters of it are
+    // settled (compacting sooner cost more than the probes it saved).
+    for (int round = 0; open > 0; ++round) {
+      if (round == 0)
+        for (int v = 0; v < open; ++v) probe[v] = in_k[v] + (out_k[v] > in_k[v] ? 1 : -1);
+      else
+        for (int v = 0; v < open; ++v) probe[v] = in_k[v] + (out_k[v] - in_k[v]) / 2;  // strictly between
+      for (int v = 0; v < open; ++v) {
+        const double tt = double(probe[v]) - gz;
+        const int r = id[v] >> 1;
+        scr[v] = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
+      }
+      int undecided = 0, live = 0;
+      for (int v = 0; v < open; ++v) {
+        const int f = scr[v], k = probe[v];
+        in_k[v] = f == 1 ? k : in_k[v];
+        out_k[v] = f == 0 ? k : out_k[v];
+        undecided += f == 2;
+      }
+      if (undecided > 0) [[unlikely]]  // too close to the surface for the tables: the function itself
+        for (int v = 0; v < open; ++v)
+          if (scr[v] == 2) {
+            const std::size_t row_index = b.row[id[v] >> 1];
+            const bool f = inside(t, s, int(row_index % std::size_t(nx)), int(row_index / std::size_t(nx)), probe[v]);
+            (f ? in_k : out_k)[v] = probe[v];
+          }
+      for (int v = 0; v < open; ++v) live += std::abs(out_k[v] - in_k[v]) > 1;
+      if (4 * live > open) continue;
+      int kept = 0;
+      for (int v = 0; v < open; ++v) {
+        const int e_id = id[v], r = e_id >> 1;
+        const bool done = std::abs(out_k[v] - in_k[v]) == 1;
+        if (done) (e_id & 1 ? hi : lo)[r] = in_k[v];
+        id[kept] = e_id;
+        in_k[kept] = in_k[v];
+        out_k[kept] = out_k[v];
+        kept += !done;
+      }
+      open = kept;
+    }
+    // Pass 4: spans; rows with no centre known inside scan their outer range.
     for (int r = 0; r < n; ++r) {
       if (k0[r] > k1[r]) continue;
       int l = lo[r], h = hi[r];
-      if (lo_state[r] != kFound || hi_state[r] != kFound) [[unlikely]] {
+      if (scan[r]) [[unlikely]] {
         const std::size_t row_index = b.row[r];
         const int i = int(row_index % std::size_t(nx)), j = int(row_index / std::size_t(nx));
         auto in = [&](int k) {
@@ -609,25 +652,11 @@ template <bool Round>
           const int f = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
           return f == 2 ? inside(t, s, i, j, k) : f == 1;
         };
-        if (l > h) {  // no inner range: the first and last centres inside, if any
-          l = k0[r];
-          while (l <= k1[r] && !in(l)) ++l;
-          if (l > k1[r]) continue;
-          h = k1[r];
-          while (h > l && !in(h)) --h;
-        } else {
-          // l is inside and k0 - 1 outside: bisect for the lowest inside centre; likewise h.
-          if (lo_state[r] != kFound)
-            for (int a = k0[r] - 1; l - a > 1;) {
-              const int m = a + (l - a) / 2;
-              (in(m) ? l : a) = m;
-            }
-          if (hi_state[r] != kFound)
-            for (int z = k1[r] + 1; z - h > 1;) {
-              const int m = h + (z - h) / 2;
-              (in(m) ? h : z) = m;
-            }
-        }
+        l = k0[r];
+        while (l <= k1[r] && !in(l)) ++l;
+        if (l > k1[r]) continue;
+        h = k1[r];
+        while (h > l && !in(h)) --h;
       }
       add_span(t, c, b.row[r], l, h);
     }
