@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -25,6 +26,9 @@ SegmentationOptions SegmentationOptions::from_config(const Config& t) {
   o.clip_threshold = t.get_in_range("clip_threshold", o.clip_threshold, 1.0, 254.0);
   o.clip_low_threshold = t.get_in_range("clip_low_threshold", o.clip_low_threshold, 1.0, 254.0);
   o.fill_holes = int(t.get_in_range("fill_holes", std::int64_t(o.fill_holes), 0, 100000000));
+  o.refine = int(t.get_in_range("refine", std::int64_t(o.refine), 0, 10));
+  o.refine_dilate = int(t.get_in_range("refine_dilate", std::int64_t(o.refine_dilate), 0, 500));
+  o.refine_min_samples = int(t.get_in_range("refine_min_samples", std::int64_t(o.refine_min_samples), 1, 1000));
   return o;
 }
 
@@ -39,6 +43,8 @@ void SegmentationOptions::validate() const {
     throw Error(fmt::format("segmentation: clip_low_threshold ({}) must not exceed clip_threshold ({})",
                             clip_low_threshold, clip_threshold));
   if (fill_holes < 0) throw Error("segmentation: fill_holes must be >= 0");
+  if (refine < 0 || refine_dilate < 0 || refine_min_samples < 1)
+    throw Error("segmentation: refine and refine_dilate must be >= 0, refine_min_samples >= 1");
 }
 
 Segmenter::Segmenter(SegmentationOptions options) : options_(options) {
@@ -58,6 +64,13 @@ void Segmenter::train(const std::vector<cv::Mat>& background) {
 void Segmenter::train_from_clip(const std::vector<cv::Mat>& samples) {
   if (samples.empty()) throw Error("segmentation: no frames to learn the background from");
   median_ = median_image(samples);
+  size_ = median_.size();
+}
+
+void Segmenter::set_clip_background(const cv::Mat& background) {
+  if (background.empty() || (background.type() != CV_8UC1 && background.type() != CV_8UC3))
+    throw Error("segmentation: a clip background must be an 8-bit grey or colour image");
+  median_ = background.clone();
   size_ = median_.size();
 }
 
@@ -114,6 +127,60 @@ cv::Mat median_image(const std::vector<cv::Mat>& images) {
   for (auto& c : channel) med.push_back(median_grey(c));
   cv::Mat out;
   cv::merge(med, out);
+  return out;
+}
+
+cv::Mat refined_background(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& exclude, int min_samples,
+                           cv::Mat* unknown) {
+  if (images.empty()) throw Error("segmentation: no frames to estimate the background from");
+  if (exclude.size() != images.size())
+    throw Error(fmt::format("segmentation: {} frames but {} exclusion masks", images.size(), exclude.size()));
+  if (min_samples < 1) throw Error("segmentation: min_samples must be at least 1");
+  const cv::Size size = images.front().size();
+  const int type = images.front().type(), ch = images.front().channels();
+  if (type != CV_8UC1 && type != CV_8UC3) throw Error("segmentation: clip frames must be 8-bit grey or colour");
+  for (std::size_t k = 0; k < images.size(); ++k) {
+    if (images[k].size() != size || images[k].type() != type)
+      throw Error("segmentation: clip frames differ in size or type");
+    if (exclude[k].size() != size || exclude[k].type() != CV_8UC1)
+      throw Error(fmt::format("segmentation: exclusion mask {} is not an 8-bit mask of the frames' size", k));
+  }
+  const std::size_t n = images.size();
+  cv::Mat out(size, type), missing(size, CV_8UC1, cv::Scalar(0));
+  tbb::parallel_for(tbb::blocked_range<int>(0, size.height), [&](const tbb::blocked_range<int>& r) {
+    std::vector<std::uint8_t> v[3];
+    for (auto& c : v) c.reserve(n);
+    for (int y = r.begin(); y < r.end(); ++y) {
+      std::uint8_t* o = out.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) {
+        for (auto& c : v) c.clear();
+        for (std::size_t k = 0; k < n; ++k) {
+          if (exclude[k].ptr<std::uint8_t>(y)[x]) continue;
+          const std::uint8_t* p = images[k].ptr<std::uint8_t>(y) + x * ch;
+          for (int c = 0; c < ch; ++c) v[c].push_back(p[c]);
+        }
+        if (int(v[0].size()) < min_samples) {
+          missing.ptr<std::uint8_t>(y)[x] = 255;
+          for (int c = 0; c < ch; ++c) o[x * ch + c] = 0;
+          continue;
+        }
+        for (int c = 0; c < ch; ++c) {
+          const auto mid = v[c].begin() + std::ptrdiff_t((v[c].size() - 1) / 2);  // the lower middle
+          std::nth_element(v[c].begin(), mid, v[c].end());
+          o[x * ch + c] = *mid;
+        }
+      }
+    }
+  });
+  if (cv::countNonZero(missing) > 0) {
+    if (cv::countNonZero(missing) == size.area())
+      throw Error("segmentation: every pixel is excluded in too many frames to estimate the background");
+    // Filled from the known background around it, radius 5 pixels (Telea's fast marching).
+    cv::Mat filled;
+    cv::inpaint(out, missing, filled, 5, cv::INPAINT_TELEA);
+    filled.copyTo(out, missing);
+  }
+  if (unknown) *unknown = missing;
   return out;
 }
 

@@ -424,6 +424,73 @@ TEST_CASE("the hull's reprojection: the pixels whose rays meet an occupied voxel
   CHECK_THROWS_AS(mask_iou(cv::Mat::zeros(4, 4, CV_8U), cv::Mat::zeros(5, 4, CV_8U)), Error);
 }
 
+TEST_CASE("a person who stays put: the clip's median keeps her; the refined background does not") {
+  // A textured colour room. A block (a standing leg) stands at one place in 11 of 15 frames, so
+  // the median holds it; another (a foot) is there in every frame. Each frame's exclusion mask
+  // is where the person is, widened by 3 pixels, as mocap-run makes it from the tracked model.
+  const int W = 200, H = 120;
+  auto room = [](int u, int v) {
+    const double t = 110 + 40 * std::sin(u * 0.05) * std::cos(v * 0.07);
+    return cv::Vec3b(cv::saturate_cast<std::uint8_t>(t), cv::saturate_cast<std::uint8_t>(t + 12),
+                     cv::saturate_cast<std::uint8_t>(t - 12));
+  };
+  const cv::Rect leg(40, 20, 20, 80), foot(120, 90, 24, 16);
+  const cv::Vec3b skin(60, 110, 200);
+  std::vector<cv::Mat> clip, exclude;
+  cv::Mat truth_bg(H, W, CV_8UC3);
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) truth_bg.at<cv::Vec3b>(v, u) = room(u, v);
+  for (int i = 0; i < 15; ++i) {
+    cv::Mat img = truth_bg.clone(), ex(H, W, CV_8U, cv::Scalar(0));
+    if (i < 11) {
+      img(leg).setTo(skin);
+      ex(leg) = 255;
+    }
+    img(foot).setTo(skin);
+    ex(foot) = 255;
+    cv::dilate(ex, ex, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
+    clip.push_back(img);
+    exclude.push_back(ex);
+  }
+  cv::Mat unknown;
+  const cv::Mat bg = refined_background(clip, exclude, 3, &unknown);
+  const cv::Mat plain = median_image(clip);
+  auto mean_diff = [&](const cv::Mat& a, const cv::Rect& r) {
+    cv::Mat d;
+    cv::absdiff(a(r), truth_bg(r), d);
+    const cv::Scalar m = cv::mean(d);
+    return (m[0] + m[1] + m[2]) / 3;
+  };
+  // The leg's pixels are free in 4 frames: their median is the room, to the level.
+  CHECK(mean_diff(plain, leg) > 40);
+  CHECK(mean_diff(bg, leg) == 0);
+  // The foot's are never free: unknown, filled from the room around them, close to it.
+  CHECK(cv::countNonZero(unknown(foot)) == foot.area());
+  CHECK(cv::countNonZero(unknown(leg)) == 0);
+  MESSAGE("foot filled from around it: mean difference " << mean_diff(bg, foot) << " levels");
+  CHECK(mean_diff(bg, foot) < 12);
+  // Segmented against each, a frame with the leg: the plain median loses it, the refined keeps it.
+  SegmentationOptions o;
+  Segmenter with_plain(o), with_refined(o);
+  with_plain.train_from_clip(clip);
+  with_refined.set_clip_background(bg);
+  cv::Mat truth(H, W, CV_8U, cv::Scalar(0));
+  truth(leg) = 255;
+  cv::Mat test = truth_bg.clone();
+  test(leg).setTo(skin);
+  CHECK(*mask_iou(with_refined.apply(test), truth) > 0.9);
+  CHECK(cv::countNonZero(with_plain.apply(test)(leg)) < leg.area() / 10);
+  // Bad input.
+  CHECK_THROWS_WITH(refined_background(clip, {exclude.begin(), exclude.end() - 1}, 3),
+                    doctest::Contains("15 frames but 14 exclusion masks"));
+  std::vector<cv::Mat> all(15, cv::Mat(H, W, CV_8U, cv::Scalar(255)));
+  CHECK_THROWS_WITH(refined_background(clip, all, 3), doctest::Contains("every pixel is excluded"));
+  std::vector<cv::Mat> small = exclude;
+  small[2] = cv::Mat(H / 2, W, CV_8U, cv::Scalar(0));
+  CHECK_THROWS_WITH(refined_background(clip, small, 3), doctest::Contains("exclusion mask 2"));
+  CHECK_THROWS(with_plain.set_clip_background(cv::Mat()));
+}
+
 TEST_CASE("segmentation without plates: the clip's colour median, hysteresis, shadows and holes") {
   // A textured colour room; a person who walks across it (so every pixel shows the room in most
   // frames) and whose colour differs from the room in hue only (the same grey level), with a

@@ -29,6 +29,13 @@ struct SegmentationOptions {
   double clip_threshold = 25.0;      // levels from the median (the largest channel's) that seed foreground
   double clip_low_threshold = 12.0;  // levels that count as foreground where connected to a seed
   int fill_holes = 2000;             // pixels: background holes smaller than this inside the person are filled
+  // Refining the clip's background (mocap-run, pipeline::Session): tracking passes before the
+  // run, after each of which a camera's background is the median over the frames where the
+  // tracked model's silhouette and the mask, widened by refine_dilate pixels, leave a pixel
+  // free (carve::refined_background).
+  int refine = 1;              // passes; 0: the plain median
+  int refine_dilate = 20;      // pixels the model's silhouette and the mask are widened by
+  int refine_min_samples = 3;  // free frames a pixel needs; fewer, and it is filled from around it
   /// From a [segmentation] table.
   static SegmentationOptions from_config(const Config& table);
   void validate() const;
@@ -48,8 +55,11 @@ class Segmenter {
   /// background. Background holes under fill_holes pixels inside foreground are filled.
   /// Replaces the mixture model.
   void train_from_clip(const std::vector<cv::Mat>& samples);
-  /// The median background of train_from_clip (empty before).
+  /// The median background of train_from_clip or set_clip_background (empty before).
   const cv::Mat& clip_background() const { return median_; }
+  /// A background made elsewhere (refined_background) for the clip segmentation: apply() then
+  /// compares images with it, as after train_from_clip. 8-bit grey or colour.
+  void set_clip_background(const cv::Mat& background);
   /// The foreground mask (CV_8U, 0 or 255) of one image; adapts unless learning_rate is 0.
   cv::Mat apply(const cv::Mat& image);
   const SegmentationOptions& options() const { return options_; }
@@ -64,6 +74,14 @@ class Segmenter {
 /// The per-pixel median of equally sized 8-bit images, grey or colour (each channel on its own;
 /// the lower middle for an even count).
 cv::Mat median_image(const std::vector<cv::Mat>& images);
+
+/// The background of a clip where the person never leaves: the per-pixel (per-channel) median of
+/// `images` over the frames where `exclude` (one 0/255 mask per image, 255 where the person may
+/// be) leaves the pixel free. A pixel free in fewer than `min_samples` frames is unknown: it is
+/// filled from the known background around it (cv::inpaint, Telea), and `unknown` (if given)
+/// returns where that was done. Errors name what does not match.
+cv::Mat refined_background(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& exclude, int min_samples,
+                           cv::Mat* unknown = nullptr);
 
 /// The clip-median foreground of `image` against `background` (both CV_8UC1 or both CV_8UC3),
 /// before clean-up: hysteresis on the largest channel difference, colour shadows removed.
