@@ -31,6 +31,10 @@ decode=$(sed -n '/"seconds": {/,/}/p' "$m" | grep -o '"decode": [0-9.]*' | awk '
 fps=$(num fps_whole_run)
 # The subject calibration (the default) runs before the first frame; its seconds are apart.
 calib=$(sed -n '/"calibration": {/,/}/p' "$m" | grep -o '"seconds": [0-9.]*' | awk '{print $2}')
+# So does the refinement of the clip backgrounds ([segmentation] refine, the default).
+refine=$(sed -n '/"clip_backgrounds": {/,/"filled"/p' "$m" | grep -o '"seconds": [0-9.]*' | awk '{print $2}')
+filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p' | grep -o '"cam0[1-4]": [0-9.]*' |
+  awk '{printf "%s%.1f%%", (NR > 1 ? ", " : ""), 100 * $2}')
 {
   echo "## Real footage: the Pose2Sim demo"
   echo
@@ -50,25 +54,34 @@ calib=$(sed -n '/"calibration": {/,/}/p' "$m" | grep -o '"seconds": [0-9.]*' | a
   sed "s|$root/||g; s|$shared|../shared/data|g" "$out/import.txt"
   echo '```'
   echo
-  echo "Each camera is segmented against the per-channel median of 25 frames of its own clip"
-  echo "(docs/carving.md). On every 10th frame, metrics.json compares each camera's mask with the"
-  echo "tracked model's silhouette and with the carved hull's reprojection:"
+  echo "Each camera is segmented against the per-channel median of 25 frames of its own clip, then"
+  echo "against a background estimated again with the tracked person left out (\`[segmentation] refine\`,"
+  echo "one pass, docs/carving.md): the median over the frames where the calibrated model's silhouette"
+  echo "and the mask, widened by 20 pixels, leave the pixel free. The pixels never free ($filled of"
+  echo "the cameras' images) are filled from the background around them. On every 10th frame,"
+  echo "metrics.json compares each camera's mask with the tracked model's silhouette and with the"
+  echo "carved hull's reprojection:"
   echo
   echo "| IoU with the masks | cam01 | cam02 | cam03 | cam04 | mean |"
   echo "|---|---|---|---|---|---|"
   echo "| tracked model | $(per_camera silhouette_iou) | $(num mean_silhouette_iou) |"
   echo "| carved hull | $(per_camera hull_iou) | $(num mean_hull_iou) |"
   echo
-  awk -v n="$frames" -v d="$decode" -v f="$fps" -v c="${calib:-0}" 'BEGIN {
+  awk -v n="$frames" -v d="$decode" -v f="$fps" -v c="${calib:-0}" -v r="${refine:-0}" 'BEGIN {
     t = n / f;
     printf "Speed: %d frames in %.1f s, %.2f frames/s with decoding; decoding the 4 x %d frames took %.1f s, so %.2f frames/s without it.", n, t, f, n, d, n / (t - d)
-    if (c > 0) printf " Before them, the subject calibration (the default: 30 frames tracked three times, the shapes fitted to their masks) took %.1f s.", c
+    if (c > 0) printf " Before them, the subject calibration (the default: 30 frames tracked three times, the shapes fitted to their masks; run twice, before and after the refinement) took %.1f s", c
+    if (r > 0) printf ", and refining the backgrounds (the clip tracked once, the model drawn into 25 frames of each camera) %.1f s", r
+    if (c > 0 || r > 0) printf "."
     printf "\n" }'
   echo
-  echo "The hull's low IoU says the masks disagree with one another, and the model cannot do much"
-  echo "better than they do. The clip's median holds whatever she keeps still for most of the 1.7 s:"
-  echo "her standing leg is missing from the masks, and where she leans away from where she stands"
-  echo "most of the time, the median's copy of her shows as a second, ghost figure."
+  echo "With the plain median the model's IoU was 0.308 and the hull's 0.381 (session 11). The clip's"
+  echo "median holds whatever she keeps still for most of the 1.7 s: her standing leg was missing from"
+  echo "the masks, and where she leans away from where she stands most of the time, the median's copy"
+  echo "of her showed as a second, ghost figure. The refinement recovers the room behind what the"
+  echo "tracked model covers; where the model misses her, she stays in the background, so the hull's"
+  echo "IoU, how far the cameras' masks agree, is still low, and the model cannot do much better than"
+  echo "the masks do."
   echo
   echo "The tracked skeleton (yellow) and the model's outline (green) at frames 0 and 50:"
   echo
@@ -80,7 +93,7 @@ calib=$(sed -n '/"calibration": {/,/}/p' "$m" | grep -o '"seconds": [0-9.]*' | a
     END {printf "The root'"'"'s trajectory (`trajectory.png`). She balances in one place on the treadmill; the estimated\n"
          printf "pelvis spans %.2f m in x, %.2f m in y and %.2f m in z, inside the volume (orange) but more than she moves:\n",
                 (hi[2] - lo[2]) / 1000, (hi[3] - lo[3]) / 1000, (hi[4] - lo[4]) / 1000
-         printf "the model is pulled toward the ghost.\n"}' "$out/run/joints.csv"
+         printf "the model is pulled toward what remains of the ghost.\n"}' "$out/run/joints.csv"
   echo
   echo "![root trajectory](results/pose2sim_trajectory.png)"
   echo

@@ -137,7 +137,23 @@ cv::Mat volume_projection(const Dataset& ds, const Camera& cam) {
 
 }  // namespace
 
-Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& options, Logger& log) {
+std::vector<int> clip_sample_frames(int frames, int samples) {
+  std::vector<int> out;
+  const int k = std::min(samples, frames);
+  for (int s = 0; s < k; ++s) out.push_back(k == 1 ? 0 : int(std::lround(double(s) * (frames - 1) / (k - 1))));
+  return out;
+}
+
+std::vector<cv::Mat> clip_frames(const Dataset& ds, int camera, const std::vector<int>& frames) {
+  const auto& c = ds.cameras[std::size_t(camera)];
+  std::unique_ptr<VideoReader> video = c.video ? std::make_unique<VideoReader>(*c.video) : nullptr;
+  std::vector<cv::Mat> out;
+  for (const int f : frames) out.push_back(clip_image(ds, camera, f, video.get()));
+  return out;
+}
+
+Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& options, Logger& log,
+                           const std::vector<cv::Mat>* backgrounds) {
   for (std::size_t i = 0; i < ds.cameras.size(); ++i) {
     const auto& c = ds.cameras[i];
     segmenters_.emplace_back(options);
@@ -149,12 +165,14 @@ Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& 
       segmenters_.back().train(bg);
       continue;
     }
+    if (backgrounds && i < backgrounds->size() && !(*backgrounds)[i].empty()) {
+      segmenters_.back().set_clip_background((*backgrounds)[i]);
+      continue;
+    }
     // No plates: the background from the clip itself, its frames sampled evenly.
     std::unique_ptr<VideoReader> video = c.video ? std::make_unique<VideoReader>(*c.video) : nullptr;
     std::vector<cv::Mat> samples;
-    const int k = std::min(options.clip_samples, ds.frames);
-    for (int s = 0; s < k; ++s) {
-      const int f = k == 1 ? 0 : int(std::lround(double(s) * (ds.frames - 1) / (k - 1)));
+    for (const int f : clip_sample_frames(ds.frames, options.clip_samples)) {
       cv::Mat img = clip_image(ds, int(i), f, video.get());
       if (!img.empty()) samples.push_back(std::move(img));
     }

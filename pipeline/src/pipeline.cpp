@@ -170,7 +170,7 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
   co.threads = rc_.threads;
   carve::SilhouetteCarver carver(cams, volume, meshes, co);
   for (const auto& n : carver.notes()) log_.warn(n);
-  Segmentation segmentation(ds_, rc_.segmentation, log_);
+  Segmentation segmentation(ds_, rc_.segmentation, log_, &backgrounds_);
   Tracking tracking(rc_, ds_, body_, shbm_, filter_);
   const RunContext ctx{ds_, body_, cams, rc_, out, frames};
   for (auto& s : sinks_) s->begin(ctx);
@@ -218,8 +218,9 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
 
 PipelineResult run_pipeline(const RunConfig& rc, const Dataset& ds, const BodyModel& body, const Shbm& shbm,
                             FilterHandle& filter, const std::filesystem::path& out, Logger& log,
-                            const std::atomic<bool>& stop) {
+                            const std::atomic<bool>& stop, std::vector<cv::Mat> clip_backgrounds) {
   Pipeline p(rc, ds, body, shbm, filter, log);
+  p.set_clip_backgrounds(std::move(clip_backgrounds));
   p.add_standard_sinks();
   return p.run(out, stop);
 }

@@ -88,6 +88,10 @@ std::string RunMetrics::to_json() const {
     if (smoothed->mean_joint_error_mm) j["smoothed"]["mean_joint_error_mm"] = r3(*smoothed->mean_joint_error_mm);
     if (smoothed->mean_angle_error_deg) j["smoothed"]["mean_angle_error_deg"] = r3(*smoothed->mean_angle_error_deg);
   }
+  if (clip_backgrounds)
+    j["clip_backgrounds"] = {{"passes", clip_backgrounds->passes},
+                             {"seconds", r3(clip_backgrounds->seconds)},
+                             {"filled", named(clip_backgrounds->filled, r4)}};
   if (calibration)
     j["calibration"] = {{"data", calibration->data},
                         {"frames", calibration->frames},
@@ -164,6 +168,14 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
       if (sm.contains("mean_joint_error_mm")) v.mean_joint_error_mm = sm["mean_joint_error_mm"].get<double>();
       if (sm.contains("mean_angle_error_deg")) v.mean_angle_error_deg = sm["mean_angle_error_deg"].get<double>();
       m.smoothed = v;
+    }
+    if (j.contains("clip_backgrounds")) {
+      const json& c = j["clip_backgrounds"];
+      RunMetrics::ClipBackgrounds v;
+      v.passes = int(count(c.at("passes"), "clip_backgrounds.passes", 100));
+      v.seconds = c.at("seconds").get<double>();
+      v.filled = named_from(c.at("filled"));
+      m.clip_backgrounds = v;
     }
     if (j.contains("calibration")) {
       const json& c = j["calibration"];

@@ -6,11 +6,15 @@
 #include "mocap/pipeline/run_metrics.h"
 #include "mocap/pipeline/silhouette_fit.h"
 #include "mocap/pipeline/synth.h"
+#include "mocap/pipeline/outputs.h"
+#include "mocap/pipeline/render.h"
 #include "mocap/pipeline/video.h"
 
 #include <fmt/format.h>
 #include <fmt/std.h>
+#include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <chrono>
 
 namespace mocap::pipeline {
@@ -94,7 +98,108 @@ class CollectSink final : public Sink {
   bool silhouettes_;
 };
 
+// Keeps the pose and the masks of the frames a clip background is estimated from.
+class SampleSink final : public Sink {
+ public:
+  explicit SampleSink(std::vector<int> frames) : frames_(std::move(frames)) {}
+  void frame(const FrameRecord& r) override {
+    if (!std::binary_search(frames_.begin(), frames_.end(), r.frame)) return;
+    Sample s{r.frame, r.estimate.pose, {}};
+    for (const cv::Mat& m : r.input.masks) s.masks.push_back(m.clone());
+    samples.push_back(std::move(s));
+  }
+  void finish(RunSummary&) override {}
+  struct Sample {
+    int frame;
+    Eigen::VectorXd pose;
+    std::vector<cv::Mat> masks;
+  };
+  std::vector<Sample> samples;
+
+ private:
+  std::vector<int> frames_;
+};
+
 }  // namespace
+
+bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
+  const carve::SegmentationOptions& so = rc_.segmentation;
+  std::vector<int> clip_cams;
+  for (std::size_t c = 0; c < dataset_->cameras.size(); ++c)
+    if (segmented_from_clip(dataset_->cameras[c])) clip_cams.push_back(int(c));
+  refined_ = true;
+  if (so.refine == 0 || clip_cams.empty()) return true;
+  const auto t0 = std::chrono::steady_clock::now();
+  // The whole clip, whatever the run tracks: the background comes from the same frames as the
+  // clip's median.
+  const int frames = dataset_->frames;
+  const std::vector<int> wanted = clip_sample_frames(frames, so.clip_samples);
+  std::vector<Camera> cams;
+  for (const auto& c : dataset_->cameras) cams.push_back(c.camera);
+  RenderOptions ro;
+  ro.room = false;
+  ro.noise_sigma = 0;
+  ro.threads = rc_.threads;
+  const SubjectRenderer renderer(cams, ro);
+  const cv::Mat widen =
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * so.refine_dilate + 1, 2 * so.refine_dilate + 1));
+  for (int pass = 0; pass < so.refine; ++pass) {
+    log_.info(fmt::format("segmentation: refining the clip backgrounds, pass {} of {}: tracking frames 0-{}", pass + 1,
+                          so.refine, frames - 1));
+    RunConfig rc = rc_;
+    rc.frames = 0;  // all
+    auto filter = make_filter(*body_, *shbm_);
+    Pipeline p(rc, *dataset_, *body_, *shbm_, *filter, log_);
+    p.set_clip_backgrounds(backgrounds_);
+    auto sink = std::make_unique<SampleSink>(wanted);
+    SampleSink& got = *sink;
+    p.add_sink(std::move(sink));
+    if (rc_.diagnostics_every > 0) p.add_sink(make_diagnostics_sink());
+    if (p.run(out_, stop).interrupted) return false;
+    // Where the person may be in each sample frame: the model's silhouette and the mask, widened.
+    std::vector<std::vector<cv::Mat>> exclude(cams.size());
+    std::vector<int> at;
+    for (const auto& smp : got.samples) {
+      at.push_back(smp.frame);
+      const std::vector<cv::Mat> sil = renderer.render(*body_, smp.pose, 0, std::uint64_t(smp.frame)).masks;
+      for (const int c : clip_cams) {
+        cv::Mat m = sil[std::size_t(c)].clone();
+        const cv::Mat& mask = smp.masks[std::size_t(c)];
+        if (mask.size() == m.size()) m |= mask;
+        if (so.refine_dilate > 0) cv::dilate(m, m, widen);
+        exclude[std::size_t(c)].push_back(std::move(m));
+      }
+    }
+    backgrounds_.resize(cams.size());
+    for (const int c : clip_cams) {
+      std::vector<cv::Mat> images = clip_frames(*dataset_, c, at), use, ex;
+      for (std::size_t k = 0; k < images.size(); ++k)
+        if (!images[k].empty() && images[k].size() == exclude[std::size_t(c)][k].size()) {
+          use.push_back(std::move(images[k]));
+          ex.push_back(exclude[std::size_t(c)][k]);
+        }
+      if (use.size() < 3) {
+        log_.warn(
+            fmt::format("camera {}: {} sample frames tracked, too few to refine its background; the clip's "
+                        "median stays",
+                        cams[std::size_t(c)].name, use.size()));
+        continue;
+      }
+      cv::Mat unknown;
+      backgrounds_[std::size_t(c)] = carve::refined_background(use, ex, so.refine_min_samples, &unknown);
+      const double filled = double(cv::countNonZero(unknown)) / double(unknown.total());
+      if (pass + 1 == so.refine) refine_filled_.emplace_back(cams[std::size_t(c)].name, filled);
+      log_.info(
+          fmt::format("camera {}: background from {} frames without the person; {:.1f}% of its pixels "
+                      "never free, filled from around them",
+                      cams[std::size_t(c)].name, use.size(), 100.0 * filled));
+    }
+  }
+  refine_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  log_.info(fmt::format("segmentation: {} refining pass{} in {:.1f} s", so.refine, so.refine > 1 ? "es" : "",
+                        refine_seconds_));
+  return true;
+}
 
 bool Session::calibrate(const std::atomic<bool>& stop) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -107,6 +212,7 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
                           rc.frames - 1));
     auto filter = make_filter(*body_, *shbm_);
     Pipeline p(rc, *dataset_, *body_, *shbm_, *filter, log_);
+    p.set_clip_backgrounds(backgrounds_);
     auto sink = std::make_unique<CollectSink>(rc_.calibrate_on_silhouettes);
     CollectSink& got = *sink;
     p.add_sink(std::move(sink));
@@ -189,21 +295,47 @@ PipelineResult Session::run(const std::atomic<bool>& stop) {
 }
 
 PipelineResult Session::run_calibrated(const std::atomic<bool>& stop, bool created) {
-  if (rc_.calibrate && !calibration_ && !calibrate(stop)) {
-    log_.warn("interrupted during the subject calibration: no frame tracked, nothing written");
+  auto interrupted = [&](const char* during) {
+    log_.warn(fmt::format("interrupted {}: no frame tracked, nothing written", during));
     if (created) discard_failed_output(out_);
     PipelineResult r;
     r.out = out_;
     r.interrupted = true;
     return r;
+  };
+  const bool calibrate_here = rc_.calibrate && !calibration_;
+  if (calibrate_here && !calibrate(stop)) return interrupted("during the subject calibration");
+  if (!refined_) {
+    // With the calibrated body, whose silhouettes cover the person better than the default's.
+    if (!refine_backgrounds(stop)) return interrupted("while refining the clip backgrounds");
+    // That body was fitted to the clip-median masks: fitted again to the refined ones.
+    const bool refined =
+        std::any_of(backgrounds_.begin(), backgrounds_.end(), [](const cv::Mat& b) { return !b.empty(); });
+    if (calibrate_here && refined) {
+      const double first = calibration_seconds_;
+      log_.info("calibration: again, on the masks of the refined backgrounds");
+      if (!calibrate(stop)) return interrupted("during the subject calibration");
+      calibration_seconds_ += first;
+    }
   }
-  PipelineResult r = run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop);
+  PipelineResult r = run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop, backgrounds_);
+  for (std::size_t c = 0; c < backgrounds_.size(); ++c) {
+    if (backgrounds_[c].empty()) continue;
+    std::filesystem::create_directories(out_ / "segmentation");
+    write_png(out_ / "segmentation" / (dataset_->cameras[c].camera.name + "_background.png"), backgrounds_[c]);
+  }
   if (calibration_) {
     std::filesystem::create_directories(out_ / "calibration");
     body_->save(out_ / "calibration" / "body.toml");
     log_.info(fmt::format("calibration: body written to {}", (out_ / "calibration" / "body.toml").string()));
   }
-  if (const auto file = r.out / "metrics.json"; calibration_ && std::filesystem::exists(file)) {
+  const auto file = r.out / "metrics.json";
+  if (!refine_filled_.empty() && std::filesystem::exists(file)) {
+    RunMetrics m = RunMetrics::read(file);
+    m.clip_backgrounds = RunMetrics::ClipBackgrounds{rc_.segmentation.refine, refine_seconds_, refine_filled_};
+    m.write(file);
+  }
+  if (calibration_ && std::filesystem::exists(file)) {
     RunMetrics m = RunMetrics::read(file);
     RunMetrics::Calibration c;
     c.data = rc_.calibrate_on_silhouettes ? "silhouettes" : "voxels";

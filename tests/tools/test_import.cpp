@@ -69,7 +69,9 @@ TEST_CASE("the Pose2Sim rig: Calib.qca.txt and four videos to a dataset, the vol
   CHECK(rig.rows == 480);
   CHECK(rig.cols > 4 * 250);
   // mocap-run on it, a few frames: every camera decodes, the clip's median is the background.
-  REQUIRE(run(fmt::format("--dataset {} --filter hsapf --frames 2 --set carve.tolerance=1 --out {}",
+  // (The refined backgrounds track the whole clip first: docs/RESULTS.md measures them here.)
+  REQUIRE(run(fmt::format("--dataset {} --filter hsapf --frames 2 --set carve.tolerance=1 --set segmentation.refine=0 "
+                          "--out {}",
                           (d / "ds").string(), (d / "run").string())) == 0);
   const std::string runlog = slurp("run.log");
   CHECK(runlog.find("camera cam04: no background plates") != std::string::npos);

@@ -10,6 +10,7 @@
 #include "tools/run_fixture.h"
 
 #include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -126,12 +127,46 @@ TEST_CASE("a dataset of FFV1 videos tracks exactly as its image files; frame_off
 TEST_CASE("footage without background plates: the background is the clip's median") {
   const auto d = test::scratch_dir("video-median");
   demo_images(d / "ds", 30, 0);  // 1.2 s of the walk: she moves on, the room stays
-  REQUIRE(run(fmt::format("--dataset {} --filter apf --seed 2 --frames 4 --out {}", (d / "ds").string(),
-                          (d / "out").string())) == 0);
+  REQUIRE(run(fmt::format("--dataset {} --filter apf --seed 2 --frames 4 --set segmentation.refine=0 --out {}",
+                          (d / "ds").string(), (d / "out").string())) == 0);
   CHECK(slurp("run.log").find("background from the median of 25 frames") != std::string::npos);
   const std::string m = slurp(d / "out" / "metrics.json");
-  MESSAGE("median background: silhouette IoU " << json_number(m, "mean_silhouette_iou"));
-  CHECK(json_number(m, "mean_silhouette_iou") > 0.5);
+  const double plain = json_number(m, "mean_silhouette_iou");
+  MESSAGE("median background: silhouette IoU " << plain);
+  CHECK(plain > 0.5);
+  CHECK(m.find("clip_backgrounds") == std::string::npos);
+  // [segmentation] refine (the default): the whole clip tracked once, each camera's background
+  // estimated again with the tracked person left out, written and reported; the masks are at
+  // least as good. The rendered room is known, so the background is checked against it.
+  REQUIRE(run(fmt::format("--dataset {} --filter apf --seed 2 --frames 4 --out {}", (d / "ds").string(),
+                          (d / "refined").string())) == 0);
+  const std::string log = slurp("run.log");
+  CHECK(log.find("refining the clip backgrounds, pass 1 of 1: tracking frames 0-29") != std::string::npos);
+  const auto r = nlohmann::json::parse(slurp(d / "refined" / "metrics.json"));
+  REQUIRE(r.contains("clip_backgrounds"));
+  CHECK(r["clip_backgrounds"]["passes"] == 1);
+  CHECK(r["frames"] == 4);
+  const double refined = r["mean_silhouette_iou"].get<double>();
+  MESSAGE("refined background: silhouette IoU " << refined);
+  CHECK(refined > plain - 0.02);
+  const Dataset ds = Dataset::load(d / "ds");
+  const pipeline::SubjectRenderer room(
+      [&] {
+        std::vector<Camera> cams;
+        for (const auto& c : ds.cameras) cams.push_back(c.camera);
+        return cams;
+      }(),
+      {});
+  for (std::size_t k = 0; k < ds.cameras.size(); ++k) {
+    const cv::Mat bg =
+        cv::imread((d / "refined" / "segmentation" / (ds.cameras[k].camera.name + "_background.png")).string(),
+                   cv::IMREAD_GRAYSCALE);
+    REQUIRE(bg.size() == room.background(int(k)).size());
+    cv::Mat diff;
+    cv::absdiff(bg, room.background(int(k)), diff);
+    // Sensor noise and the person's shadow-free shading aside, the room.
+    CHECK(cv::mean(diff)[0] < 4.0);
+  }
 }
 
 TEST_CASE("bad videos: a clear message naming the file; a size a codec pads is a warning") {

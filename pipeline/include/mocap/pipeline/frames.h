@@ -27,6 +27,14 @@ inline bool segmented_from_clip(const DatasetCamera& camera) { return !camera.ma
 /// Camera c's image at frame f (grey), or an empty Mat when the dataset has none there.
 cv::Mat dataset_image(const Dataset& dataset, int camera, int frame);
 
+/// The frames a camera's clip background is estimated from: `samples` spread evenly over the
+/// clip's `frames`, first and last included.
+std::vector<int> clip_sample_frames(int frames, int samples);
+
+/// Camera c's images at `frames` (ascending) as the clip segmentation reads them (colour), from
+/// its images or its video; an empty Mat where it has none.
+std::vector<cv::Mat> clip_frames(const Dataset& dataset, int camera, const std::vector<int>& frames);
+
 /// What every camera saw at one frame. A camera with neither image nor mask sits the frame out.
 struct FrameInput {
   int frame = 0;
@@ -74,7 +82,11 @@ class DatasetFrames final : public FrameSource {
 /// the capture volume.
 class Segmentation {
  public:
-  Segmentation(const Dataset& dataset, const carve::SegmentationOptions& options, Logger& log);
+  /// `backgrounds`, when given, holds per camera a background for the clip segmentation (a
+  /// refined one, carve::refined_background) that replaces the clip's median; an empty Mat
+  /// keeps the median.
+  Segmentation(const Dataset& dataset, const carve::SegmentationOptions& options, Logger& log,
+               const std::vector<cv::Mat>* backgrounds = nullptr);
   /// Fills the masks that `in` lacks from its images.
   void apply(FrameInput& in);
   double seconds() const { return seconds_; }

@@ -68,6 +68,9 @@ class Pipeline {
   /// Another source of the same cameras.
   void set_source(std::unique_ptr<FrameSource> source);
   void add_sink(std::unique_ptr<Sink> sink);
+  /// Per camera, a background for the clip segmentation in place of the clip's median (an
+  /// empty Mat keeps the median): Session's refined backgrounds.
+  void set_clip_backgrounds(std::vector<cv::Mat> backgrounds) { backgrounds_ = std::move(backgrounds); }
   /// The standard outputs: trajectory, overlays, diagnostics, metrics.
   void add_standard_sinks();
 
@@ -87,6 +90,7 @@ class Pipeline {
   Logger& log_;
   std::unique_ptr<FrameSource> source_;
   std::vector<std::unique_ptr<Sink>> sinks_;
+  std::vector<cv::Mat> backgrounds_;
 };
 
 /// After a failed run into `out`, a folder the run created: removes what it holds but
@@ -96,6 +100,6 @@ void discard_failed_output(const std::filesystem::path& out);
 /// A Pipeline with the standard sinks.
 PipelineResult run_pipeline(const RunConfig& rc, const Dataset& dataset, const BodyModel& body, const Shbm& shbm,
                             FilterHandle& filter, const std::filesystem::path& out, Logger& log,
-                            const std::atomic<bool>& stop);
+                            const std::atomic<bool>& stop, std::vector<cv::Mat> clip_backgrounds = {});
 
 }  // namespace mocap::pipeline

@@ -48,6 +48,14 @@ struct RunMetrics {
     std::string body;                      // the fitted body file, relative to the output folder
   };
   std::optional<Calibration> calibration;
+  // [segmentation] refine: the clip backgrounds re-estimated before the run (not counted in
+  // the figures above), and per camera the share of its pixels never free of the person.
+  struct ClipBackgrounds {
+    int passes = 0;
+    double seconds = 0;
+    std::vector<std::pair<std::string, double>> filled;  // camera, share filled from around
+  };
+  std::optional<ClipBackgrounds> clip_backgrounds;
   // [run] smoothing: the estimates smoothed with that fixed lag (poses_smoothed.csv), scored
   // like the online ones above.
   struct Smoothed {

@@ -46,6 +46,18 @@ class Session {
   bool calibrate(const std::atomic<bool>& stop);
   const std::optional<likelihood::ShapeFitReport>& calibration() const { return calibration_; }
 
+  /// [segmentation] refine: for the cameras that segment from their own clip (no masks, no
+  /// background plates), tracks the whole clip `refine` times before the run; after each
+  /// pass, such a camera's background is the median of the clip's sample frames over the
+  /// frames where the tracked model's silhouette and the pass's mask, widened by refine_dilate
+  /// pixels, leave the pixel free (carve::refined_background). The later passes and the run
+  /// segment against it; run() writes it to <out>/segmentation/<camera>_background.png. run()
+  /// calls it after the subject calibration (with the calibrated body), then calibrates again
+  /// on the refined masks. False when `stop` interrupted it.
+  bool refine_backgrounds(const std::atomic<bool>& stop);
+  /// Per camera, the refined background (empty: none).
+  const std::vector<cv::Mat>& clip_backgrounds() const { return backgrounds_; }
+
   const Dataset& dataset() const { return *dataset_; }
   const BodyModel& body() const { return *body_; }
   const std::filesystem::path& out() const { return out_; }
@@ -66,6 +78,10 @@ class Session {
   std::optional<likelihood::ShapeFitReport> calibration_;
   double calibration_seconds_ = 0;
   int calibration_frames_ = 0;
+  std::vector<cv::Mat> backgrounds_;  // refine_backgrounds()'s, per camera
+  bool refined_ = false;
+  double refine_seconds_ = 0;
+  std::vector<std::pair<std::string, double>> refine_filled_;  // per camera, the last pass's share filled
 
   std::unique_ptr<FilterHandle> make_filter(const BodyModel& body, const Shbm& shbm);
 };
