@@ -72,8 +72,8 @@ inline const std::filesystem::path& dataset() {
 }
 
 // The subject calibration (on by default without a body file) is tested by test_calibration and
-// by the cases that ask for it; the other runs leave it out, for time. kCalibrating keeps the
-// default.
+// by the cases that ask for it; the other runs leave it out, for time. Calibration::as_default
+// keeps mocap-run's default.
 inline constexpr const char* kNoCalibration = " --set body.calibrate=false";
 enum class Calibration { off, as_default };
 
