@@ -281,6 +281,12 @@ void Dataset::save(const std::filesystem::path& to, const std::string& comment) 
   write_text_atomically(to / "dataset.toml", t);
 }
 
+std::vector<Camera> Dataset::camera_models() const {
+  std::vector<Camera> out;
+  for (const auto& c : cameras) out.push_back(c.camera);
+  return out;
+}
+
 std::filesystem::path Dataset::image_path(int camera, int frame) const {
   const auto& c = cameras.at(std::size_t(camera));
   return c.images ? dir / frame_file(*c.images, first_frame + frame) : std::filesystem::path();

@@ -183,6 +183,12 @@ struct Tally {
   return s.contains(t.Z.centre(i, j, k));
 }
 
+// The same for centre k of z-row `row` (its index: iy * nx + ix).
+[[gnu::always_inline]] inline bool inside_row(const Target& t, const PosedShape& s, std::size_t row, int k) {
+  const std::size_t nx = std::size_t(t.Z.nx());
+  return inside(t, s, int(row % nx), int(row / nx), k);
+}
+
 // Each line's rows whose centre lies in the footprint of the ellipsoid u^T M u <= 1 (index
 // units, centre gc), for all lines j0..j1 at once (vectorised, off the rows' critical path),
 // widened by `widen` so that rows exactly on its edge are not lost to rounding, and clamped to
@@ -622,9 +628,7 @@ template <bool Round>
       if (undecided > 0) [[unlikely]]  // too close to the surface for the tables: the function itself
         for (int v = 0; v < open; ++v)
           if (scr[v] == 2) {
-            const std::size_t row_index = b.row[id[v] >> 1];
-            const bool f = inside(t, s, int(row_index % std::size_t(nx)), int(row_index / std::size_t(nx)), probe[v]);
-            (f ? in_k : out_k)[v] = probe[v];
+            (inside_row(t, s, b.row[id[v] >> 1], probe[v]) ? in_k : out_k)[v] = probe[v];
           }
       for (int v = 0; v < open; ++v) live += std::abs(out_k[v] - in_k[v]) > 1;
       if (4 * live > open) continue;
@@ -645,12 +649,10 @@ template <bool Round>
       if (k0[r] > k1[r]) continue;
       int l = lo[r], h = hi[r];
       if (scan[r]) [[unlikely]] {
-        const std::size_t row_index = b.row[r];
-        const int i = int(row_index % std::size_t(nx)), j = int(row_index / std::size_t(nx));
         auto in = [&](int k) {
           const double tt = double(k) - gz;
           const int f = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
-          return f == 2 ? inside(t, s, i, j, k) : f == 1;
+          return f == 2 ? inside_row(t, s, b.row[r], k) : f == 1;
         };
         l = k0[r];
         while (l <= k1[r] && !in(l)) ++l;

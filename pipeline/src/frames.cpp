@@ -170,12 +170,9 @@ Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& 
       continue;
     }
     // No plates: the background from the clip itself, its frames sampled evenly.
-    std::unique_ptr<VideoReader> video = c.video ? std::make_unique<VideoReader>(*c.video) : nullptr;
     std::vector<cv::Mat> samples;
-    for (const int f : clip_sample_frames(ds.frames, options.clip_samples)) {
-      cv::Mat img = clip_image(ds, int(i), f, video.get());
+    for (cv::Mat& img : clip_frames(ds, int(i), clip_sample_frames(ds.frames, options.clip_samples)))
       if (!img.empty()) samples.push_back(std::move(img));
-    }
     if (samples.size() < 3)
       throw Error(
           fmt::format("{}: camera {} has no background frames and too few images ({}) to learn the "

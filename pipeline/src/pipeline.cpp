@@ -161,8 +161,7 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
   result.out = out;
   const int frames = rc_.frames > 0 ? std::min(rc_.frames, source_->frames()) : source_->frames();
 
-  std::vector<Camera> cams;
-  for (const auto& c : ds_.cameras) cams.push_back(c.camera);
+  const std::vector<Camera> cams = ds_.camera_models();
   std::vector<carve::Mesh> meshes;
   for (const auto& o : ds_.occluders) meshes.push_back(carve::read_obj(o.mesh, o.unit_scale));
   const VoxelGrid volume = VoxelGrid::covering(ds_.volume_min, ds_.volume_max, ds_.voxel_size);

@@ -134,8 +134,7 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
   // clip's median.
   const int frames = dataset_->frames;
   const std::vector<int> wanted = clip_sample_frames(frames, so.clip_samples);
-  std::vector<Camera> cams;
-  for (const auto& c : dataset_->cameras) cams.push_back(c.camera);
+  const std::vector<Camera> cams = dataset_->camera_models();
   RenderOptions ro;
   ro.room = false;
   ro.noise_sigma = 0;
@@ -224,9 +223,8 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
     likelihood::ShapeFitReport rr;
     std::unique_ptr<BodyModel> fitted;
     if (rc_.calibrate_on_silhouettes) {
-      std::vector<Camera> cams;
-      for (const auto& c : dataset_->cameras) cams.push_back(c.camera);
-      SilhouetteScorer scorer(*body_, cams, got.poses, got.masks, CollectSink::kCalibrationWidth, rc_.shape_fit.margin);
+      SilhouetteScorer scorer(*body_, dataset_->camera_models(), got.poses, got.masks, CollectSink::kCalibrationWidth,
+                              rc_.shape_fit.margin);
       fitted = std::make_unique<BodyModel>(likelihood::fit_shapes(*body_, scorer, rc_.shape_fit, &rr, &original));
     } else {
       std::vector<const VoxelGrid*> grids;

@@ -15,9 +15,7 @@ TEST_CASE("the dataset's cameras as one Pose2Sim Calib.toml track to the same jo
   const auto d = test::scratch_dir("rig-calib-toml");
   // The same dataset, its cameras all from one Calib.toml (Rodrigues vectors and all).
   std::filesystem::copy(dataset(), d / "ds", std::filesystem::copy_options::recursive);
-  std::vector<Camera> cams;
-  for (const auto& c : original.cameras) cams.push_back(c.camera);
-  write_pose2sim_calibration(cams, d / "ds" / "Calib.toml");
+  write_pose2sim_calibration(original.camera_models(), d / "ds" / "Calib.toml");
   Dataset converted = Dataset::load(d / "ds");
   for (auto& c : converted.cameras) c.calibration = d / "ds" / "Calib.toml";
   std::filesystem::remove_all(d / "ds" / "calib");

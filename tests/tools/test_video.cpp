@@ -150,13 +150,7 @@ TEST_CASE("footage without background plates: the background is the clip's media
   MESSAGE("refined background: silhouette IoU " << refined);
   CHECK(refined > plain - 0.02);
   const Dataset ds = Dataset::load(d / "ds");
-  const pipeline::SubjectRenderer room(
-      [&] {
-        std::vector<Camera> cams;
-        for (const auto& c : ds.cameras) cams.push_back(c.camera);
-        return cams;
-      }(),
-      {});
+  const pipeline::SubjectRenderer room(ds.camera_models(), {});
   for (std::size_t k = 0; k < ds.cameras.size(); ++k) {
     const cv::Mat bg =
         cv::imread((d / "refined" / "segmentation" / (ds.cameras[k].camera.name + "_background.png")).string(),

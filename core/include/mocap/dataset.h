@@ -61,6 +61,9 @@ struct Dataset {
   /// the caller's.
   void save(const std::filesystem::path& dir, const std::string& comment = {}) const;
 
+  /// The cameras' models alone, in the dataset's order.
+  std::vector<Camera> camera_models() const;
+
   /// The file of camera c's frame f (0-based) for a pattern; empty if the camera has none.
   std::filesystem::path image_path(int camera, int frame) const;
   std::filesystem::path mask_path(int camera, int frame) const;
