@@ -55,7 +55,7 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   sed "s|$root/||g; s|$shared|../shared/data|g" "$out/import.txt"
   echo '```'
   echo
-  echo "Each camera is segmented against the per-channel median of 25 frames of its own clip, then"
+  echo "Each camera is segmented against the per-channel median of 50 frames of its own clip, then"
   echo "against a background estimated again with the tracked person left out (\`[segmentation] refine\`,"
   echo "one pass, docs/carving.md): the median over the frames where the calibrated model's silhouette"
   echo "and the mask, widened by 20 pixels, leave the pixel free. The pixels never free ($filled of"
@@ -72,7 +72,7 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
     t = n / f;
     printf "Speed: %d frames in %.1f s, %.2f frames/s with decoding; decoding the 4 x %d frames took %.1f s, so %.2f frames/s without it.", n, t, f, n, d, n / (t - d)
     if (c > 0) printf " Before them, the subject calibration (the default: 30 frames tracked three times, the shapes fitted to their masks; run twice, before and after the refinement) took %.1f s", c
-    if (r > 0) printf ", and refining the backgrounds (the clip tracked once, the model drawn into 25 frames of each camera) %.1f s", r
+    if (r > 0) printf ", and refining the backgrounds (the clip tracked once, the model drawn into 50 frames of each camera) %.1f s", r
     if (c > 0 || r > 0) printf "."
     printf "\n" }'
   echo

@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 
 namespace mocap::carve {
 
@@ -27,8 +28,10 @@ SegmentationOptions SegmentationOptions::from_config(const Config& t) {
   o.clip_low_threshold = t.get_in_range("clip_low_threshold", o.clip_low_threshold, 1.0, 254.0);
   o.fill_holes = int(t.get_in_range("fill_holes", std::int64_t(o.fill_holes), 0, 100000000));
   o.refine = int(t.get_in_range("refine", std::int64_t(o.refine), 0, 10));
-  o.refine_dilate = int(t.get_in_range("refine_dilate", std::int64_t(o.refine_dilate), 0, 500));
-  o.refine_min_samples = int(t.get_in_range("refine_min_samples", std::int64_t(o.refine_min_samples), 1, 1000));
+  o.refine_widen = t.get_in_range("refine_widen", o.refine_widen, 0.0, 0.5);
+  o.refine_min_share = t.get_in_range("refine_min_share", o.refine_min_share, 0.0, 1.0);
+  o.refine_agree = t.get_in_range("refine_agree", o.refine_agree, 0.0, 255.0);
+  o.refine_fallback_share = t.get_in_range("refine_fallback_share", o.refine_fallback_share, 0.0, 1.0);
   return o;
 }
 
@@ -43,8 +46,11 @@ void SegmentationOptions::validate() const {
     throw Error(fmt::format("segmentation: clip_low_threshold ({}) must not exceed clip_threshold ({})",
                             clip_low_threshold, clip_threshold));
   if (fill_holes < 0) throw Error("segmentation: fill_holes must be >= 0");
-  if (refine < 0 || refine_dilate < 0 || refine_min_samples < 1)
-    throw Error("segmentation: refine and refine_dilate must be >= 0, refine_min_samples >= 1");
+  if (refine < 0) throw Error("segmentation: refine must be >= 0");
+  if (!(refine_widen >= 0 && refine_widen <= 0.5)) throw Error("segmentation: refine_widen must lie in [0, 0.5]");
+  if (!(refine_min_share >= 0 && refine_min_share <= 1) || !(refine_fallback_share >= 0 && refine_fallback_share <= 1))
+    throw Error("segmentation: refine_min_share and refine_fallback_share must lie in [0, 1]");
+  if (!(refine_agree >= 0)) throw Error("segmentation: refine_agree must be >= 0");
 }
 
 Segmenter::Segmenter(SegmentationOptions options) : options_(options) {
@@ -131,11 +137,16 @@ cv::Mat median_image(const std::vector<cv::Mat>& images) {
 }
 
 cv::Mat refined_background(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& exclude, int min_samples,
-                           cv::Mat* unknown) {
+                           cv::Mat* unknown, double agree, const std::vector<cv::Mat>* fallback,
+                           int fallback_min_samples) {
   if (images.empty()) throw Error("segmentation: no frames to estimate the background from");
   if (exclude.size() != images.size())
     throw Error(fmt::format("segmentation: {} frames but {} exclusion masks", images.size(), exclude.size()));
-  if (min_samples < 1) throw Error("segmentation: min_samples must be at least 1");
+  if (fallback && fallback->size() != images.size())
+    throw Error(
+        fmt::format("segmentation: {} frames but {} fallback exclusion masks", images.size(), fallback->size()));
+  if (min_samples < 1 || fallback_min_samples < 1) throw Error("segmentation: min_samples must be at least 1");
+  if (!(agree >= 0)) throw Error("segmentation: the agreement of a background's frames must be >= 0");
   const cv::Size size = images.front().size();
   const int type = images.front().type(), ch = images.front().channels();
   if (type != CV_8UC1 && type != CV_8UC3) throw Error("segmentation: clip frames must be 8-bit grey or colour");
@@ -144,31 +155,56 @@ cv::Mat refined_background(const std::vector<cv::Mat>& images, const std::vector
       throw Error("segmentation: clip frames differ in size or type");
     if (exclude[k].size() != size || exclude[k].type() != CV_8UC1)
       throw Error(fmt::format("segmentation: exclusion mask {} is not an 8-bit mask of the frames' size", k));
+    if (fallback && ((*fallback)[k].size() != size || (*fallback)[k].type() != CV_8UC1))
+      throw Error(fmt::format("segmentation: fallback exclusion mask {} is not an 8-bit mask of the frames' size", k));
   }
   const std::size_t n = images.size();
   cv::Mat out(size, type), missing(size, CV_8UC1, cv::Scalar(0));
+  const int span = int(std::floor(agree * ch));  // in sums of the channels
   tbb::parallel_for(tbb::blocked_range<int>(0, size.height), [&](const tbb::blocked_range<int>& r) {
     std::vector<std::uint8_t> v[3];
     for (auto& c : v) c.reserve(n);
+    std::vector<std::pair<int, const std::uint8_t*>> free;  // (the channels' sum, the pixel)
+    free.reserve(n);
+    // Pixel (x, y)'s background from the frames `ex` leaves it free in (their largest group
+    // within `agree`) into o; false when fewer than `least` count.
+    auto estimate = [&](const std::vector<cv::Mat>& ex, int least, int x, int y, std::uint8_t* o) {
+      free.clear();
+      for (std::size_t k = 0; k < n; ++k) {
+        if (ex[k].ptr<std::uint8_t>(y)[x]) continue;
+        const std::uint8_t* p = images[k].ptr<std::uint8_t>(y) + x * ch;
+        int sum = 0;
+        for (int c = 0; c < ch; ++c) sum += p[c];
+        free.emplace_back(sum, p);
+      }
+      std::size_t from = 0, to = free.size();
+      if (span > 0 && free.size() > 1) {
+        // The largest group within `agree` levels (the first of equal ones, in brightness).
+        std::sort(free.begin(), free.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        std::size_t best = 0;
+        for (std::size_t i = 0, j = 0; j < free.size(); ++j) {
+          while (free[j].first - free[i].first > span) ++i;
+          if (j + 1 - i > best) best = j + 1 - i, from = i, to = j + 1;
+        }
+      }
+      if (int(to - from) < least) return false;
+      for (int c = 0; c < ch; ++c) {
+        v[c].clear();
+        for (std::size_t k = from; k < to; ++k) v[c].push_back(free[k].second[c]);
+        const auto mid = v[c].begin() + std::ptrdiff_t((v[c].size() - 1) / 2);  // the lower middle
+        std::nth_element(v[c].begin(), mid, v[c].end());
+        o[c] = *mid;
+      }
+      return true;
+    };
     for (int y = r.begin(); y < r.end(); ++y) {
       std::uint8_t* o = out.ptr<std::uint8_t>(y);
       for (int x = 0; x < size.width; ++x) {
-        for (auto& c : v) c.clear();
-        for (std::size_t k = 0; k < n; ++k) {
-          if (exclude[k].ptr<std::uint8_t>(y)[x]) continue;
-          const std::uint8_t* p = images[k].ptr<std::uint8_t>(y) + x * ch;
-          for (int c = 0; c < ch; ++c) v[c].push_back(p[c]);
-        }
-        if (int(v[0].size()) < min_samples) {
-          missing.ptr<std::uint8_t>(y)[x] = 255;
-          for (int c = 0; c < ch; ++c) o[x * ch + c] = 0;
+        if (estimate(exclude, min_samples, x, y, o + x * ch) ||
+            (fallback && estimate(*fallback, fallback_min_samples, x, y, o + x * ch)))
           continue;
-        }
-        for (int c = 0; c < ch; ++c) {
-          const auto mid = v[c].begin() + std::ptrdiff_t((v[c].size() - 1) / 2);  // the lower middle
-          std::nth_element(v[c].begin(), mid, v[c].end());
-          o[x * ch + c] = *mid;
-        }
+        missing.ptr<std::uint8_t>(y)[x] = 255;
+        for (int c = 0; c < ch; ++c) o[x * ch + c] = 0;
       }
     }
   });

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 
 namespace mocap::pipeline {
@@ -140,8 +141,13 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
   ro.noise_sigma = 0;
   ro.threads = rc_.threads;
   const SubjectRenderer renderer(cams, ro);
-  const cv::Mat widen =
-      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * so.refine_dilate + 1, 2 * so.refine_dilate + 1));
+  // Per camera, the widening in pixels: refine_widen of the image's larger side.
+  std::vector<cv::Mat> widen(cams.size());
+  for (const int c : clip_cams) {
+    const Camera& cam = cams[std::size_t(c)];
+    const int r = int(std::lround(so.refine_widen * std::max(cam.width, cam.height)));
+    if (r > 0) widen[std::size_t(c)] = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+  }
   for (int pass = 0; pass < so.refine; ++pass) {
     log_.info(fmt::format("segmentation: refining the clip backgrounds, pass {} of {}: tracking frames 0-{}", pass + 1,
                           so.refine, frames - 1));
@@ -156,7 +162,7 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
     if (rc_.diagnostics_every > 0) p.add_sink(make_diagnostics_sink());
     if (p.run(out_, stop).interrupted) return false;
     // Where the person may be in each sample frame: the model's silhouette and the mask, widened.
-    std::vector<std::vector<cv::Mat>> exclude(cams.size());
+    std::vector<std::vector<cv::Mat>> exclude(cams.size()), narrow(cams.size());
     std::vector<int> at;
     for (const auto& smp : got.samples) {
       at.push_back(smp.frame);
@@ -165,17 +171,19 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
         cv::Mat m = sil[std::size_t(c)].clone();
         const cv::Mat& mask = smp.masks[std::size_t(c)];
         if (mask.size() == m.size()) m |= mask;
-        if (so.refine_dilate > 0) cv::dilate(m, m, widen);
+        narrow[std::size_t(c)].push_back(m.clone());
+        if (!widen[std::size_t(c)].empty()) cv::dilate(m, m, widen[std::size_t(c)]);
         exclude[std::size_t(c)].push_back(std::move(m));
       }
     }
     backgrounds_.resize(cams.size());
     for (const int c : clip_cams) {
-      std::vector<cv::Mat> images = clip_frames(*dataset_, c, at), use, ex;
+      std::vector<cv::Mat> images = clip_frames(*dataset_, c, at), use, ex, near;
       for (std::size_t k = 0; k < images.size(); ++k)
         if (!images[k].empty() && images[k].size() == exclude[std::size_t(c)][k].size()) {
           use.push_back(std::move(images[k]));
           ex.push_back(exclude[std::size_t(c)][k]);
+          near.push_back(narrow[std::size_t(c)][k]);
         }
       if (use.size() < 3) {
         log_.warn(
@@ -185,13 +193,17 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
         continue;
       }
       cv::Mat unknown;
-      backgrounds_[std::size_t(c)] = carve::refined_background(use, ex, so.refine_min_samples, &unknown);
+      const int min_samples = std::max(1, int(std::ceil(so.refine_min_share * double(use.size()))));
+      const int fallback_min = std::max(1, int(std::ceil(so.refine_fallback_share * double(use.size()))));
+      backgrounds_[std::size_t(c)] =
+          carve::refined_background(use, ex, min_samples, &unknown, so.refine_agree,
+                                    widen[std::size_t(c)].empty() ? nullptr : &near, fallback_min);
       const double filled = double(cv::countNonZero(unknown)) / double(unknown.total());
       if (pass + 1 == so.refine) refine_filled_.emplace_back(cams[std::size_t(c)].name, filled);
       log_.info(
           fmt::format("camera {}: background from {} frames without the person; {:.1f}% of its pixels "
-                      "never free, filled from around them",
-                      cams[std::size_t(c)].name, use.size(), 100.0 * filled));
+                      "free in fewer than {}, filled from around them",
+                      cams[std::size_t(c)].name, use.size(), 100.0 * filled, min_samples));
     }
   }
   refine_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -491,6 +491,70 @@ TEST_CASE("a person who stays put: the clip's median keeps her; the refined back
   CHECK_THROWS(with_plain.set_clip_background(cv::Mat()));
 }
 
+TEST_CASE("refined background: the room's frames agree, a person the exclusion missed does not") {
+  // An arm over a patch of the room in 10 of 16 frames, which the exclusion leaves free (the
+  // tracked model missed it); she moves, so the arm's shade differs from frame to frame (5
+  // shades 10 levels apart, each in 2 frames). The room shows in the other 6 frames, with sensor
+  // noise of +-2 levels.
+  const int W = 60, H = 40;
+  const cv::Rect arm(20, 10, 16, 20);
+  std::vector<cv::Mat> clip, exclude;
+  const cv::Mat free(H, W, CV_8U, cv::Scalar(0));
+  for (int i = 0; i < 16; ++i) {
+    cv::Mat img(H, W, CV_8UC3);
+    for (int v = 0; v < H; ++v)
+      for (int u = 0; u < W; ++u) {
+        const int noise = (u * 7 + v * 13 + i * 5) % 5 - 2;
+        img.at<cv::Vec3b>(v, u) =
+            cv::Vec3b(cv::saturate_cast<std::uint8_t>(150 + noise), cv::saturate_cast<std::uint8_t>(160 + noise),
+                      cv::saturate_cast<std::uint8_t>(170 + noise));
+      }
+    if (i % 8 >= 3) {  // frames 3-7 and 11-15
+      const int shade = 210 - 10 * (i % 8);
+      img(arm).setTo(cv::Vec3b(std::uint8_t(shade - 80), std::uint8_t(shade - 40), std::uint8_t(shade)));
+    }
+    clip.push_back(img);
+    exclude.push_back(free);
+  }
+  auto error = [&](const cv::Mat& bg) {
+    cv::Mat d;
+    cv::absdiff(bg(arm), cv::Scalar(150, 160, 170), d);
+    double worst = 0;
+    cv::minMaxLoc(d.reshape(1), nullptr, &worst);
+    return worst;
+  };
+  // The median of all free frames is the arm's (10 of 16), with or without the others.
+  CHECK(error(refined_background(clip, exclude, 3)) > 40);
+  // The largest group within 12 levels of brightness: the room's 6 frames (two of the arm's
+  // shades at most agree that well: 4 frames).
+  cv::Mat unknown;
+  const cv::Mat bg = refined_background(clip, exclude, 3, &unknown, 12);
+  CHECK(error(bg) <= 2);
+  CHECK(cv::countNonZero(unknown) == 0);
+  // A group smaller than min_samples is unknown, filled from around it.
+  cv::Mat none;
+  refined_background(clip, exclude, 7, &none, 12);
+  CHECK(cv::countNonZero(none(arm)) == arm.area());
+  // Widened exclusions that leave the arm's patch free in no frame: with the narrow ones as the
+  // fallback, the patch comes from the frames those leave free (the room's group again), not
+  // from around it.
+  std::vector<cv::Mat> wide(16, cv::Mat(H, W, CV_8U, cv::Scalar(0)));
+  for (auto& m : wide) {
+    m = m.clone();
+    m(arm) = 255;
+  }
+  cv::Mat wide_unknown;
+  refined_background(clip, wide, 3, &wide_unknown, 12);
+  CHECK(cv::countNonZero(wide_unknown(arm)) == arm.area());
+  const cv::Mat from_narrow = refined_background(clip, wide, 3, &wide_unknown, 12, &exclude);
+  CHECK(cv::countNonZero(wide_unknown) == 0);
+  CHECK(error(from_narrow) <= 2);
+  const std::vector<cv::Mat> one(1, free);
+  CHECK_THROWS_WITH(refined_background(clip, wide, 3, nullptr, 12, &one),
+                    doctest::Contains("16 frames but 1 fallback"));
+  CHECK_THROWS_WITH(refined_background(clip, exclude, 3, nullptr, -1), doctest::Contains("must be >= 0"));
+}
+
 TEST_CASE("segmentation without plates: the clip's colour median, hysteresis, shadows and holes") {
   // A textured colour room; a person who walks across it (so every pixel shows the room in most
   // frames) and whose colour differs from the room in hue only (the same grey level), with a

@@ -129,7 +129,7 @@ TEST_CASE("footage without background plates: the background is the clip's media
   demo_images(d / "ds", 30, 0);  // 1.2 s of the walk: she moves on, the room stays
   REQUIRE(run(fmt::format("--dataset {} --filter apf --seed 2 --frames 4 --set segmentation.refine=0 --out {}",
                           (d / "ds").string(), (d / "out").string())) == 0);
-  CHECK(slurp("run.log").find("background from the median of 25 frames") != std::string::npos);
+  CHECK(slurp("run.log").find("background from the median of 30 frames") != std::string::npos);
   const std::string m = slurp(d / "out" / "metrics.json");
   const double plain = json_number(m, "mean_silhouette_iou");
   MESSAGE("median background: silhouette IoU " << plain);

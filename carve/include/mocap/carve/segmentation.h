@@ -25,17 +25,21 @@ struct SegmentationOptions {
   int close_radius = 3;          // pixels: fills small holes
   int min_blob_area = 50;        // pixels: smaller foreground components are dropped
   // Footage without background plates: the background is the clip's per-pixel median.
-  int clip_samples = 25;             // frames sampled evenly across the clip for the median
+  int clip_samples = 50;             // frames sampled evenly across the clip for the median
   double clip_threshold = 25.0;      // levels from the median (the largest channel's) that seed foreground
   double clip_low_threshold = 12.0;  // levels that count as foreground where connected to a seed
   int fill_holes = 2000;             // pixels: background holes smaller than this inside the person are filled
   // Refining the clip's background (mocap-run, pipeline::Session): tracking passes before the
   // run, after each of which a camera's background is the median over the frames where the
-  // tracked model's silhouette and the mask, widened by refine_dilate pixels, leave a pixel
-  // free (carve::refined_background).
-  int refine = 1;              // passes; 0: the plain median
-  int refine_dilate = 20;      // pixels the model's silhouette and the mask are widened by
-  int refine_min_samples = 3;  // free frames a pixel needs; fewer, and it is filled from around it
+  // tracked model's silhouette and the mask, widened by refine_widen of the image's larger side,
+  // leave a pixel free, of the largest group of them within refine_agree levels
+  // (carve::refined_background). A pixel with too few such frames is estimated from the frames
+  // the unwidened silhouette and mask leave free, if enough agree, else filled from around it.
+  int refine = 1;                      // passes; 0: the plain median
+  double refine_widen = 0.02;          // the widening, a share of the image's larger side (38 px at 1920)
+  double refine_min_share = 0.3;       // of the sample frames, those a pixel needs (free and agreeing)
+  double refine_agree = 12;            // levels of brightness within which free frames agree (0: all do)
+  double refine_fallback_share = 0.7;  // of the sample frames, those the fallback needs (free, agreeing)
   /// From a [segmentation] table.
   static SegmentationOptions from_config(const Config& table);
   void validate() const;
@@ -77,11 +81,18 @@ cv::Mat median_image(const std::vector<cv::Mat>& images);
 
 /// The background of a clip where the person never leaves: the per-pixel (per-channel) median of
 /// `images` over the frames where `exclude` (one 0/255 mask per image, 255 where the person may
-/// be) leaves the pixel free. A pixel free in fewer than `min_samples` frames is unknown: it is
-/// filled from the known background around it (cv::inpaint, Telea), and `unknown` (if given)
-/// returns where that was done. Errors name what does not match.
+/// be) leaves the pixel free. With `agree` > 0, only the largest group of those frames whose
+/// brightness (the channels' mean) lies within `agree` levels counts: the room looks the same
+/// in every frame that shows it, while a person the exclusion missed does not stay the same at
+/// one pixel, so the room's group wins even when it is not the majority. A pixel with fewer
+/// than `min_samples` frames (in its group) is estimated again from the frames `fallback` (if
+/// given: narrower exclusions) leaves it free in, the same way, when at least
+/// `fallback_min_samples` of them agree. A pixel still short is unknown:
+/// it is filled from the known background around it (cv::inpaint, Telea), and `unknown` (if
+/// given) returns where that was done. Errors name what does not match.
 cv::Mat refined_background(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& exclude, int min_samples,
-                           cv::Mat* unknown = nullptr);
+                           cv::Mat* unknown = nullptr, double agree = 0, const std::vector<cv::Mat>* fallback = nullptr,
+                           int fallback_min_samples = 1);
 
 /// The clip-median foreground of `image` against `background` (both CV_8UC1 or both CV_8UC3),
 /// before clean-up: hysteresis on the largest channel difference, colour shadows removed.

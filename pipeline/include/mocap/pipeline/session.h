@@ -49,8 +49,9 @@ class Session {
   /// [segmentation] refine: for the cameras that segment from their own clip (no masks, no
   /// background plates), tracks the whole clip `refine` times before the run; after each
   /// pass, such a camera's background is the median of the clip's sample frames over the
-  /// frames where the tracked model's silhouette and the pass's mask, widened by refine_dilate
-  /// pixels, leave the pixel free (carve::refined_background). The later passes and the run
+  /// frames where the tracked model's silhouette and the pass's mask, widened by refine_widen
+  /// of the image's larger side, leave the pixel free (carve::refined_background); a pixel
+  /// free in fewer than refine_min_share of them is filled from the background around it. The later passes and the run
   /// segment against it; run() writes it to <out>/segmentation/<camera>_background.png. run()
   /// calls it after the subject calibration (with the calibrated body), then calibrates again
   /// on the refined masks. False when `stop` interrupted it.
