@@ -58,10 +58,11 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   echo "Each camera is segmented against the per-channel median of 50 frames of its own clip, then"
   echo "against a background estimated again with the tracked person left out (\`[segmentation] refine\`,"
   echo "one pass, docs/carving.md): the median over the frames where the calibrated model's silhouette"
-  echo "and the mask, widened by 20 pixels, leave the pixel free. The pixels never free ($filled of"
-  echo "the cameras' images) are filled from the background around them. On every 10th frame,"
-  echo "metrics.json compares each camera's mask with the tracked model's silhouette and with the"
-  echo "carved hull's reprojection:"
+  echo "and the mask, widened by 38 pixels, leave the pixel free, of the largest group of them that"
+  echo "agrees within 12 levels. A pixel with less than 30% of the frames there is taken from the frames"
+  echo "the unwidened silhouette and mask leave free, if 70% agree; the rest ($filled of the cameras'"
+  echo "images) is filled from the background around it. On every 10th frame, metrics.json compares"
+  echo "each camera's mask with the tracked model's silhouette and with the carved hull's reprojection:"
   echo
   echo "| IoU with the masks | cam01 | cam02 | cam03 | cam04 | mean |"
   echo "|---|---|---|---|---|---|"
@@ -76,13 +77,19 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
     if (c > 0 || r > 0) printf "."
     printf "\n" }'
   echo
-  echo "With the plain median the model's IoU was 0.308 and the hull's 0.381 (session 11). The clip's"
-  echo "median holds whatever she keeps still for most of the 1.7 s: her standing leg was missing from"
-  echo "the masks, and where she leans away from where she stands most of the time, the median's copy"
-  echo "of her showed as a second, ghost figure. The refinement recovers the room behind what the"
-  echo "tracked model covers; where the model misses her, she stays in the background, so the hull's"
-  echo "IoU, how far the cameras' masks agree, is still low, and the model cannot do much better than"
-  echo "the masks do."
+  echo "With the plain median the model's IoU was 0.308 and the hull's 0.381 (session 11), with session"
+  echo "12's refinement (20 pixels, 3 free frames of 25, the median of them all) 0.388 and 0.401. The"
+  echo "clip's median holds whatever she keeps still for most of the 1.7 s: her standing leg was missing"
+  echo "from the masks, and where she leans away from where she stands most of the time, the median's"
+  echo "copy of her showed as a second, ghost figure. Session 12's refinement left her torso in the"
+  echo "background wherever the model had missed her in a few of the frames it took the median of; the"
+  echo "wider exclusion and the agreeing group take the room instead (docs/carving.md has the variants"
+  echo "on this clip and on a rendered one). Over seeds 1, 2 and 3 the model's IoU is 0.525, 0.522 and"
+  echo "0.515 (10 frames each, as above); with session 12's settings 0.379, 0.327 and 0.320. A second"
+  echo "pass does not help (0.503 and 0.495 against one pass's 0.521 and 0.533, seeds 1 and 2, frames 0"
+  echo "and 50), so one pass stays the default. Where the model and the masks"
+  echo "still disagree: her thin limbs (an arm a few pixels too wide or too narrow costs much of its"
+  echo "IoU) and the holes a mask keeps where she has the colour of the room behind her."
   echo
   echo "The tracked skeleton (yellow) and the model's outline (green) at frames 0 and 50:"
   echo
@@ -92,9 +99,9 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   done
   awk -F, 'NR > 1 {for (k = 2; k <= 4; ++k) {if (NR == 2 || $k < lo[k]) lo[k] = $k; if (NR == 2 || $k > hi[k]) hi[k] = $k}}
     END {printf "The root'"'"'s trajectory (`trajectory.png`). She balances in one place on the treadmill; the estimated\n"
-         printf "pelvis spans %.2f m in x, %.2f m in y and %.2f m in z, inside the volume (orange) but more than she moves:\n",
+         printf "pelvis spans %.2f m in x, %.2f m in y and %.2f m in z, inside the volume (orange); with session 12'"'"'s\n",
                 (hi[2] - lo[2]) / 1000, (hi[3] - lo[3]) / 1000, (hi[4] - lo[4]) / 1000
-         printf "the model is pulled toward what remains of the ghost.\n"}' "$out/run/joints.csv"
+         printf "backgrounds, where the ghost pulled the model, it spanned 0.69, 0.22 and 0.55 m.\n"}' "$out/run/joints.csv"
   echo
   echo "![root trajectory](results/pose2sim_trajectory.png)"
   echo

@@ -170,18 +170,24 @@ Segmentation::Segmentation(const Dataset& ds, const carve::SegmentationOptions& 
       continue;
     }
     // No plates: the background from the clip itself, its frames sampled evenly.
-    std::vector<cv::Mat> samples;
-    for (cv::Mat& img : clip_frames(ds, int(i), clip_sample_frames(ds.frames, options.clip_samples)))
-      if (!img.empty()) samples.push_back(std::move(img));
-    if (samples.size() < 3)
-      throw Error(
-          fmt::format("{}: camera {} has no background frames and too few images ({}) to learn the "
-                      "background from the clip",
-                      (ds.dir / "dataset.toml").string(), c.camera.name, samples.size()));
-    segmenters_.back().train_from_clip(samples);
-    log.info(fmt::format("camera {}: no background plates; background from the median of {} frames of the clip",
-                         c.camera.name, samples.size()));
+    segmenters_.back().set_clip_background(clip_median(ds, int(i), options, log));
   }
+}
+
+cv::Mat clip_median(const Dataset& ds, int camera, const carve::SegmentationOptions& options, Logger& log) {
+  const auto& c = ds.cameras[std::size_t(camera)];
+  std::vector<cv::Mat> samples;
+  for (cv::Mat& img : clip_frames(ds, camera, clip_sample_frames(ds.frames, options.clip_samples)))
+    if (!img.empty()) samples.push_back(std::move(img));
+  if (samples.size() < 3)
+    throw Error(
+        fmt::format("{}: camera {} has no background frames and too few images ({}) to learn the "
+                    "background from the clip",
+                    (ds.dir / "dataset.toml").string(), c.camera.name, samples.size()));
+  cv::Mat median = carve::median_image(samples);
+  log.info(fmt::format("camera {}: no background plates; background from the median of {} frames of the clip",
+                       c.camera.name, samples.size()));
+  return median;
 }
 
 void Segmentation::apply(FrameInput& in) {

@@ -123,6 +123,38 @@ class SampleSink final : public Sink {
 
 }  // namespace
 
+namespace {
+
+// `camera` with its images `f` times smaller (pixel centres at integers: x' = (x + 0.5) / f - 0.5).
+Camera scaled_camera(const Camera& camera, int f) {
+  if (f == 1) return camera;
+  Camera s = camera;
+  s.width = (camera.width + f - 1) / f;
+  s.height = (camera.height + f - 1) / f;
+  s.fx = camera.fx / f;
+  s.fy = camera.fy / f;
+  s.skew = camera.skew / f;
+  s.cx = (camera.cx + 0.5) / f - 0.5;
+  s.cy = (camera.cy + 0.5) / f - 0.5;
+  return s;
+}
+
+}  // namespace
+
+std::vector<cv::Mat> Session::clip_backgrounds_now() {
+  const std::size_t n = dataset_->cameras.size();
+  if (medians_.empty()) {
+    medians_.resize(n);
+    for (std::size_t c = 0; c < n; ++c)
+      if (segmented_from_clip(dataset_->cameras[c]))
+        medians_[c] = clip_median(*dataset_, int(c), rc_.segmentation, log_);
+  }
+  std::vector<cv::Mat> out = medians_;
+  for (std::size_t c = 0; c < std::min(n, backgrounds_.size()); ++c)
+    if (!backgrounds_[c].empty()) out[c] = backgrounds_[c];
+  return out;
+}
+
 bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
   const carve::SegmentationOptions& so = rc_.segmentation;
   std::vector<int> clip_cams;
@@ -136,16 +168,27 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
   const int frames = dataset_->frames;
   const std::vector<int> wanted = clip_sample_frames(frames, so.clip_samples);
   const std::vector<Camera> cams = dataset_->camera_models();
+  // The exclusions are drawn at a reduced size, `shrink` times smaller (about 480 pixels on the
+  // larger side), and enlarged after: the widening (38 pixels at 1920) dwarfs the blocks, and
+  // the rendering, widening and enlarging cost a sixteenth at 1920.
+  std::vector<int> shrink(cams.size(), 1);
+  std::vector<Camera> small = cams;
+  for (const int c : clip_cams) {
+    const Camera& cam = cams[std::size_t(c)];
+    const int f = std::max(1, std::max(cam.width, cam.height) / 480);
+    shrink[std::size_t(c)] = f;
+    small[std::size_t(c)] = scaled_camera(cam, f);
+  }
   RenderOptions ro;
   ro.room = false;
   ro.noise_sigma = 0;
   ro.threads = rc_.threads;
-  const SubjectRenderer renderer(cams, ro);
-  // Per camera, the widening in pixels: refine_widen of the image's larger side.
+  const SubjectRenderer renderer(small, ro);
+  // Per camera, the widening: refine_widen of the image's larger side, in reduced pixels.
   std::vector<cv::Mat> widen(cams.size());
   for (const int c : clip_cams) {
     const Camera& cam = cams[std::size_t(c)];
-    const int r = int(std::lround(so.refine_widen * std::max(cam.width, cam.height)));
+    const int r = int(std::lround(so.refine_widen * std::max(cam.width, cam.height) / double(shrink[std::size_t(c)])));
     if (r > 0) widen[std::size_t(c)] = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
   }
   for (int pass = 0; pass < so.refine; ++pass) {
@@ -155,7 +198,7 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
     rc.frames = 0;  // all
     auto filter = make_filter(*body_, *shbm_);
     Pipeline p(rc, *dataset_, *body_, *shbm_, *filter, log_);
-    p.set_clip_backgrounds(backgrounds_);
+    p.set_clip_backgrounds(clip_backgrounds_now());
     auto sink = std::make_unique<SampleSink>(wanted);
     SampleSink& got = *sink;
     p.add_sink(std::move(sink));
@@ -168,12 +211,20 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
       at.push_back(smp.frame);
       const std::vector<cv::Mat> sil = renderer.render(*body_, smp.pose, 0, std::uint64_t(smp.frame)).masks;
       for (const int c : clip_cams) {
+        const cv::Size full(cams[std::size_t(c)].width, cams[std::size_t(c)].height);
         cv::Mat m = sil[std::size_t(c)].clone();
         const cv::Mat& mask = smp.masks[std::size_t(c)];
-        if (mask.size() == m.size()) m |= mask;
-        narrow[std::size_t(c)].push_back(m.clone());
+        if (mask.size() == full) {
+          cv::Mat reduced;  // a block with any of the mask in it
+          cv::resize(mask, reduced, m.size(), 0, 0, cv::INTER_AREA);
+          m |= reduced > 0;
+        }
+        cv::Mat near, wide;
+        cv::resize(m, near, full, 0, 0, cv::INTER_NEAREST);
         if (!widen[std::size_t(c)].empty()) cv::dilate(m, m, widen[std::size_t(c)]);
-        exclude[std::size_t(c)].push_back(std::move(m));
+        cv::resize(m, wide, full, 0, 0, cv::INTER_NEAREST);
+        narrow[std::size_t(c)].push_back(std::move(near));
+        exclude[std::size_t(c)].push_back(std::move(wide));
       }
     }
     backgrounds_.resize(cams.size());
@@ -223,7 +274,7 @@ bool Session::calibrate(const std::atomic<bool>& stop) {
                           rc.frames - 1));
     auto filter = make_filter(*body_, *shbm_);
     Pipeline p(rc, *dataset_, *body_, *shbm_, *filter, log_);
-    p.set_clip_backgrounds(backgrounds_);
+    p.set_clip_backgrounds(clip_backgrounds_now());
     auto sink = std::make_unique<CollectSink>(rc_.calibrate_on_silhouettes);
     CollectSink& got = *sink;
     p.add_sink(std::move(sink));
@@ -328,7 +379,7 @@ PipelineResult Session::run_calibrated(const std::atomic<bool>& stop, bool creat
       calibration_seconds_ += first;
     }
   }
-  PipelineResult r = run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop, backgrounds_);
+  PipelineResult r = run_pipeline(rc_, *dataset_, *body_, *shbm_, *filter_, out_, log_, stop, clip_backgrounds_now());
   for (std::size_t c = 0; c < backgrounds_.size(); ++c) {
     if (backgrounds_[c].empty()) continue;
     std::filesystem::create_directories(out_ / "segmentation");

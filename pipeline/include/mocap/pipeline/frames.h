@@ -35,6 +35,11 @@ std::vector<int> clip_sample_frames(int frames, int samples);
 /// its images or its video; an empty Mat where it has none.
 std::vector<cv::Mat> clip_frames(const Dataset& dataset, int camera, const std::vector<int>& frames);
 
+/// Camera c's background from its own clip (a camera without masks or plates): the per-pixel
+/// median of options.clip_samples frames sampled across it (carve::median_image), logged. An
+/// error names the dataset when fewer than 3 of those frames can be read.
+cv::Mat clip_median(const Dataset& dataset, int camera, const carve::SegmentationOptions& options, Logger& log);
+
 /// What every camera saw at one frame. A camera with neither image nor mask sits the frame out.
 struct FrameInput {
   int frame = 0;

@@ -80,11 +80,15 @@ class Session {
   double calibration_seconds_ = 0;
   int calibration_frames_ = 0;
   std::vector<cv::Mat> backgrounds_;  // refine_backgrounds()'s, per camera
+  std::vector<cv::Mat> medians_;      // per camera segmented from its clip, its plain median (once)
   bool refined_ = false;
   double refine_seconds_ = 0;
   std::vector<std::pair<std::string, double>> refine_filled_;  // per camera, the last pass's share filled
 
   std::unique_ptr<FilterHandle> make_filter(const BodyModel& body, const Shbm& shbm);
+  // Per camera, the clip background every pipeline of the session segments against: the
+  // refined one where there is one, else the clip's median, computed once for all of them.
+  std::vector<cv::Mat> clip_backgrounds_now();
 };
 
 }  // namespace mocap::pipeline
