@@ -121,10 +121,6 @@ class SampleSink final : public Sink {
   std::vector<int> frames_;
 };
 
-}  // namespace
-
-namespace {
-
 // `camera` with its images `f` times smaller (pixel centres at integers: x' = (x + 0.5) / f - 0.5).
 Camera scaled_camera(const Camera& camera, int f) {
   if (f == 1) return camera;

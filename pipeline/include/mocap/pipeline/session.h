@@ -50,11 +50,14 @@ class Session {
   /// background plates), tracks the whole clip `refine` times before the run; after each
   /// pass, such a camera's background is the median of the clip's sample frames over the
   /// frames where the tracked model's silhouette and the pass's mask, widened by refine_widen
-  /// of the image's larger side, leave the pixel free (carve::refined_background); a pixel
-  /// free in fewer than refine_min_share of them is filled from the background around it. The later passes and the run
-  /// segment against it; run() writes it to <out>/segmentation/<camera>_background.png. run()
-  /// calls it after the subject calibration (with the calibrated body), then calibrates again
-  /// on the refined masks. False when `stop` interrupted it.
+  /// of the image's larger side, leave the pixel free, and of the largest group of those that
+  /// agrees within refine_agree levels (carve::refined_background). A pixel with fewer than
+  /// refine_min_share of the frames there falls back to the unwidened silhouette and mask
+  /// (refine_fallback_share of the frames), and is otherwise filled from the background
+  /// around it. The later passes and the run segment against it; run() writes it to
+  /// <out>/segmentation/<camera>_background.png. run() calls it after the subject
+  /// calibration (with the calibrated body), then calibrates again on the refined masks.
+  /// False when `stop` interrupted it.
   bool refine_backgrounds(const std::atomic<bool>& stop);
   /// Per camera, the refined background (empty: none).
   const std::vector<cv::Mat>& clip_backgrounds() const { return backgrounds_; }
