@@ -19,7 +19,7 @@ mkdir -p "$out"
 rm -rf "$out/run"
 # Eq. 8 here: on this clip the default bidirectional term pulls the model toward the ghost figure
 # that the clip's median leaves in the masks (the model's IoU 0.107 against eq. 8's 0.264 in session 10;
-# 0.351 against 0.388 with the refined backgrounds of session 12).
+# 0.351 against 0.388 with the refined backgrounds of session 12; 0.525 and 0.525, seed 1, with session 13's).
 "$bin/mocap-run" --dataset "$out/dataset" --filter hsapf --set carve.tolerance=1 --set 'likelihood.mode="eq8"' \
   --set output.overlay_every=10 --set output.overlay_scale=0.25 --out "$out/run" > "$out/run.log" 2>&1
 m="$out/run/metrics.json"

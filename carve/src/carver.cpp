@@ -28,6 +28,7 @@ CarveOptions CarveOptions::from_config(const Config& t) {
   CarveOptions o;
   o.tolerance = int(t.get_in_range("tolerance", std::int64_t(0), 0, 15));
   o.min_views = int(t.get_in_range("min_views", std::int64_t(2), 1, 16));
+  o.init_tolerance = int(t.get_in_range("init_tolerance", std::int64_t(-1), -1, 15));
   return o;
 }
 

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
 
 namespace mocap::pipeline {
 
@@ -61,7 +62,7 @@ double Tracking::likelihood_seconds() const {
   return evaluator_.seconds() + (coarse_ ? coarse_->evaluator.seconds() : 0.0);
 }
 
-Estimate Tracking::step(int f, const VoxelGrid& grid) {
+Estimate Tracking::step(int f, const VoxelGrid& grid, const VoxelGrid* centre_grid) {
   const auto t0 = Clock::now();
   lik_.set_grid(&grid);
   evaluator_.set_likelihood(&lik_);
@@ -69,7 +70,7 @@ Estimate Tracking::step(int f, const VoxelGrid& grid) {
     Eigen::VectorXd q0;
     if (ds_.initial_pose) q0 = read_poses_csv(*ds_.initial_pose, body_, 1)[0];
     else if (ds_.angles) q0 = read_poses_csv(*ds_.angles, body_, ds_.frames)[0];
-    else q0 = likelihood::initial_pose(body_, shbm_, grid, person_centre(grid));
+    else q0 = likelihood::initial_pose(body_, shbm_, grid, person_centre(centre_grid ? *centre_grid : grid));
     filter_.reset(q0);
   }
   // Several steps on one frame (a fit): each its own random streams, frame f * iterations + k.
@@ -169,6 +170,18 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
   co.threads = rc_.threads;
   carve::SilhouetteCarver carver(cams, volume, meshes, co);
   for (const auto& n : carver.notes()) log_.warn(n);
+  // Carving that lets cameras disagree (tolerance > 0, for masks with holes) also keeps clutter
+  // that all but one camera's masks share. The automatic initialisation places the body on the
+  // largest blob's centre, and a block of clutter larger than the person would take it there, so
+  // it can find the centre on frame 0 carved strictly ([carve] init_tolerance, 0: where every
+  // camera agrees; off by default) when that could hold the body; its search around the centre
+  // scores the frame's own hull, whose limbs the strict one may have lost.
+  std::unique_ptr<carve::SilhouetteCarver> strict;
+  if (co.init_tolerance >= 0 && co.init_tolerance < co.tolerance && !ds_.initial_pose && !ds_.angles) {
+    carve::CarveOptions so = co;
+    so.tolerance = co.init_tolerance;
+    strict = std::make_unique<carve::SilhouetteCarver>(cams, volume, meshes, so);
+  }
   Segmentation segmentation(ds_, rc_.segmentation, log_, &backgrounds_);
   Tracking tracking(rc_, ds_, body_, shbm_, filter_);
   const RunContext ctx{ds_, body_, cams, rc_, out, frames};
@@ -190,7 +203,32 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
     auto ts = Clock::now();
     for (auto& s : sinks_) s->carved(in, grid);
     t_sinks += since(ts);
-    const Estimate e = tracking.step(f, grid);
+    VoxelGrid strict_grid;
+    const VoxelGrid* centre_grid = nullptr;
+    if (f == 0 && strict) {
+      const auto t0 = Clock::now();
+      strict->carve(in.masks, strict_grid);
+      t_carve += since(t0);
+      // Used when its largest blob could hold the body: half the body's volume at least.
+      double body_volume = 0;
+      for (const auto& l : body_.links())
+        if (l.shape) body_volume += l.shape->volume();
+      const std::int64_t strict_n = carve::largest_component(strict_grid).count();
+      const double strict_volume = double(strict_n) * std::pow(ds_.voxel_size, 3);
+      if (strict_volume >= 0.5 * body_volume) {
+        centre_grid = &strict_grid;
+        log_.info(
+            fmt::format("frame 0: the automatic initialisation centres the body on the hull carved with tolerance {} "
+                        "(its largest blob {:.3f} m3, the body {:.3f} m3)",
+                        co.init_tolerance, strict_volume, body_volume));
+      } else {
+        log_.info(fmt::format(
+            "frame 0: the hull carved with tolerance {} keeps {:.3f} m3 in its largest blob, under "
+            "half the body's {:.3f} m3: the initialisation centres the body on the hull carved with tolerance {}",
+            co.init_tolerance, strict_volume, body_volume, co.tolerance));
+      }
+    }
+    const Estimate e = tracking.step(f, grid, centre_grid);
     if (e.degenerate || !e.note.empty()) log_.warn(fmt::format("frame {}: {}", f, e.note));
     const JointPositions joints = body_.joint_positions(e.pose);
     ts = Clock::now();

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cstdlib>
 #include <fstream>
@@ -180,6 +181,61 @@ TEST_CASE("the real bodytrack frame: automatic initialisation and a fit; the mod
   MESSAGE("bodytrack sequenceB_1, HS-APF fit: mean silhouette IoU " << iou);
   CHECK(iou >= 0.6);
   CHECK(!cv::imread((out / "overlays" / "00000_CAM3.png").string()).empty());
+}
+
+TEST_CASE("carving with tolerance: [carve] init_tolerance centres the initialisation on frame 0 carved strictly") {
+  // The fixture's walk without its ground-truth angles (so mocap-run initialises itself), and in
+  // three of the four cameras' masks a block bigger than the person, 1.2 m away: with
+  // [carve] tolerance = 1 it carves (the fourth camera may disagree) and is the largest blob of
+  // the hull, so the initialisation, which places the body on the largest blob, would start
+  // there. Carved with tolerance 0 it is gone.
+  const auto d = test::scratch_dir("run-strict-init");
+  const auto cams = pipeline::room_rig();
+  const Eigen::Vector3d lo(0.55, 0.55, 0.0), hi(1.25, 1.25, 1.7);
+  for (std::size_t c = 0; c < cams.size(); ++c) {
+    std::filesystem::create_directories(d / "masks" / cams[c].name);
+    for (int f = 0; f < kFrames; ++f) {
+      const auto name = std::filesystem::path("masks") / cams[c].name / fmt::format("{:04d}.png", f);
+      cv::Mat m = cv::imread((dataset() / name).string(), cv::IMREAD_GRAYSCALE);
+      REQUIRE(!m.empty());
+      if (c < 3) {
+        std::vector<cv::Point> corners;
+        for (int k = 0; k < 8; ++k) {
+          const Eigen::Vector3d p(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z());
+          const Eigen::Vector2d px = cams[c].project(p);
+          REQUIRE(px.allFinite());
+          corners.emplace_back(int(std::lround(px.x())), int(std::lround(px.y())));
+        }
+        std::vector<cv::Point> hull;
+        cv::convexHull(corners, hull);
+        cv::fillConvexPoly(m, hull, cv::Scalar(255));
+      }
+      cv::imwrite((d / name).string(), m);
+    }
+  }
+  std::filesystem::copy(dataset() / "calib", d / "calib");
+  {
+    std::string toml = slurp(dataset() / "dataset.toml");
+    const auto at = toml.find("angles = ");
+    REQUIRE(at != std::string::npos);
+    toml.erase(at, toml.find('\n', at) + 1 - at);
+    std::ofstream(d / "dataset.toml") << toml;
+  }
+  std::filesystem::copy(dataset() / "gt", d / "gt");
+  const Eigen::VectorXd truth = pipeline::walking_motion(body(), 0);
+  REQUIRE(run(fmt::format("--dataset {} --filter apf --frames 1 --set carve.tolerance=1 --set carve.init_tolerance=0 "
+                          "--out {}",
+                          d.string(), (d / "out").string())) == 0);
+  const Eigen::VectorXd q = read_poses_csv(d / "out" / "poses.csv", body(), 1)[0];
+  const double off = (q.head<2>() - truth.head<2>()).norm();
+  MESSAGE("frame 0 initialised " << off << " m from the true root (the block is 1.2 m away)");
+  CHECK(off < 0.15);
+  // Centred on the tolerant hull instead (the default), the body starts on the block.
+  REQUIRE(run(fmt::format("--dataset {} --filter apf --frames 1 --set carve.tolerance=1 --out {}", d.string(),
+                          (d / "tolerant").string())) == 0);
+  const Eigen::VectorXd qt = read_poses_csv(d / "tolerant" / "poses.csv", body(), 1)[0];
+  MESSAGE("initialised on the tolerant hull: " << (qt.head<2>() - truth.head<2>()).norm() << " m from the true root");
+  CHECK((qt.head<2>() - truth.head<2>()).norm() > 0.5);
 }
 
 TEST_CASE("mocap-bench likelihood measures each body against the reference, super-ellipsoids included") {

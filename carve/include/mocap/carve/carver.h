@@ -36,7 +36,11 @@ struct CarveOptions {
   int tolerance = 0;  // cameras that may see background at a kept voxel (masks with holes)
   int min_views = 2;  // cameras that must see a voxel for it to be kept
   int threads = 0;    // 0: all cores
-  /// From a [carve] table: tolerance, min_views.
+  // The tolerance frame 0 is carved with for the automatic initialisation's centre (mocap-run:
+  // when 0 ..= 15 and below `tolerance`, frame 0 is carved a second time with it; -1: the run's
+  // own hull; the carver itself ignores it).
+  int init_tolerance = -1;
+  /// From a [carve] table: tolerance, min_views, init_tolerance.
   static CarveOptions from_config(const Config& table);
   void validate(int cameras) const;
 };

@@ -33,7 +33,9 @@ struct PipelineResult {
 class Tracking {
  public:
   Tracking(const RunConfig& rc, const Dataset& dataset, const BodyModel& body, const Shbm& shbm, FilterHandle& filter);
-  Estimate step(int frame, const VoxelGrid& grid);
+  /// Frame 0's automatic initialisation (no initial pose in the dataset) centres the body on
+  /// the largest blob of `centre_grid` when given, else of `grid`, and searches `grid`.
+  Estimate step(int frame, const VoxelGrid& grid, const VoxelGrid* centre_grid = nullptr);
   /// Adds the tracker's counts and times to `s`.
   void report(RunSummary& s) const;
 
