@@ -185,7 +185,7 @@ TEST_CASE("the real bodytrack frame: automatic initialisation and a fit; the mod
 
 TEST_CASE("carving with tolerance: [carve] init_tolerance centres the initialisation on frame 0 carved strictly") {
   // The fixture's walk without its ground-truth angles (so mocap-run initialises itself), and in
-  // three of the four cameras' masks a block bigger than the person, 1.2 m away: with
+  // three of the four cameras' masks a block bigger than the person, 1.9 m away: with
   // [carve] tolerance = 1 it carves (the fourth camera may disagree) and is the largest blob of
   // the hull, so the initialisation, which places the body on the largest blob, would start
   // there. Carved with tolerance 0 it is gone.
@@ -228,7 +228,7 @@ TEST_CASE("carving with tolerance: [carve] init_tolerance centres the initialisa
                           d.string(), (d / "out").string())) == 0);
   const Eigen::VectorXd q = read_poses_csv(d / "out" / "poses.csv", body(), 1)[0];
   const double off = (q.head<2>() - truth.head<2>()).norm();
-  MESSAGE("frame 0 initialised " << off << " m from the true root (the block is 1.2 m away)");
+  MESSAGE("frame 0 initialised " << off << " m from the true root (the block is 1.9 m away)");
   CHECK(off < 0.15);
   // Centred on the tolerant hull instead (the default), the body starts on the block.
   REQUIRE(run(fmt::format("--dataset {} --filter apf --frames 1 --set carve.tolerance=1 --out {}", d.string(),
