@@ -377,7 +377,7 @@ RenderedFrame SubjectRenderer::render(const BodyModel& subject, const Eigen::Vec
                                          {nhi.x(), nlo.y() + s * (nhi.y() - nlo.y())}};
         for (const auto& n : edge) {
           const Eigen::Vector2d d = cam.distort(n);
-          const double px = cam.fx * d.x() + cam.skew * d.y() + cam.cx, py = cam.fy * d.y() + cam.cy;
+          const double px = cam.fx * (d.x() + cam.skew * d.y()) + cam.cx, py = cam.fy * d.y() + cam.cy;
           plo_x = std::min(plo_x, px);
           phi_x = std::max(phi_x, px);
           plo_y = std::min(plo_y, py);

@@ -121,7 +121,8 @@ class SampleSink final : public Sink {
   std::vector<int> frames_;
 };
 
-// `camera` with its images `f` times smaller (pixel centres at integers: x' = (x + 0.5) / f - 0.5).
+// `camera` with its images `f` times smaller (pixel centres at integers: x' = (x + 0.5) / f - 0.5;
+// the skew is a ratio of fx, unchanged).
 Camera scaled_camera(const Camera& camera, int f) {
   if (f == 1) return camera;
   Camera s = camera;
@@ -129,7 +130,6 @@ Camera scaled_camera(const Camera& camera, int f) {
   s.height = (camera.height + f - 1) / f;
   s.fx = camera.fx / f;
   s.fy = camera.fy / f;
-  s.skew = camera.skew / f;
   s.cx = (camera.cx + 0.5) / f - 0.5;
   s.cy = (camera.cy + 0.5) / f - 0.5;
   return s;
@@ -164,29 +164,24 @@ bool Session::refine_backgrounds(const std::atomic<bool>& stop) {
   const int frames = dataset_->frames;
   const std::vector<int> wanted = clip_sample_frames(frames, so.clip_samples);
   const std::vector<Camera> cams = dataset_->camera_models();
-  // The exclusions are drawn at a reduced size, `shrink` times smaller (about 480 pixels on the
-  // larger side), and enlarged after: the widening (38 pixels at 1920) dwarfs the blocks, and
-  // the rendering, widening and enlarging cost a sixteenth at 1920.
-  std::vector<int> shrink(cams.size(), 1);
+  // The exclusions are drawn at a reduced size, f times smaller (about 480 pixels on the larger
+  // side), and enlarged after: the widening (38 pixels at 1920) dwarfs the blocks, and the
+  // rendering, widening and enlarging cost a sixteenth at 1920. The widening, refine_widen of
+  // the image's larger side, is in reduced pixels.
   std::vector<Camera> small = cams;
+  std::vector<cv::Mat> widen(cams.size());
   for (const int c : clip_cams) {
     const Camera& cam = cams[std::size_t(c)];
-    const int f = std::max(1, std::max(cam.width, cam.height) / 480);
-    shrink[std::size_t(c)] = f;
+    const int larger = std::max(cam.width, cam.height), f = std::max(1, larger / 480);
     small[std::size_t(c)] = scaled_camera(cam, f);
+    const int r = int(std::lround(so.refine_widen * larger / double(f)));
+    if (r > 0) widen[std::size_t(c)] = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
   }
   RenderOptions ro;
   ro.room = false;
   ro.noise_sigma = 0;
   ro.threads = rc_.threads;
   const SubjectRenderer renderer(small, ro);
-  // Per camera, the widening: refine_widen of the image's larger side, in reduced pixels.
-  std::vector<cv::Mat> widen(cams.size());
-  for (const int c : clip_cams) {
-    const Camera& cam = cams[std::size_t(c)];
-    const int r = int(std::lround(so.refine_widen * std::max(cam.width, cam.height) / double(shrink[std::size_t(c)])));
-    if (r > 0) widen[std::size_t(c)] = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
-  }
   for (int pass = 0; pass < so.refine; ++pass) {
     log_.info(fmt::format("segmentation: refining the clip backgrounds, pass {} of {}: tracking frames 0-{}", pass + 1,
                           so.refine, frames - 1));

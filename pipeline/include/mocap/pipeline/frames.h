@@ -83,8 +83,7 @@ class DatasetFrames final : public FrameSource {
 /// Stage 2: background subtraction for the cameras that give images and no masks, each with
 /// its own model trained on the dataset's background plates. A camera without plates (real
 /// footage) gets its background from the clip itself: the per-pixel median of frames sampled
-/// across it (carve::Segmenter::train_from_clip). Every mask is limited to the projection of
-/// the capture volume.
+/// across it (clip_median). Every mask is limited to the projection of the capture volume.
 class Segmentation {
  public:
   /// `backgrounds`, when given, holds per camera a background for the clip segmentation (a
