@@ -73,6 +73,17 @@ std::string RunMetrics::to_json() const {
     j["hull_iou"] = named(hull_iou, r4);
     j["mean_hull_iou"] = r4(*mean_hull_iou);
   }
+  if (!frame_silhouette_iou.empty()) {
+    json f = json::object(), model = json::array(), hull = json::array();
+    for (const auto& v : frame_silhouette_iou) {
+      f["frame"].push_back(v.frame);
+      model.push_back(r4(v.model));
+      hull.push_back(r4(v.hull));
+    }
+    f["model"] = model;
+    f["hull"] = hull;
+    j["frame_silhouette_iou"] = f;
+  }
   j["filter_steps"] = filter_steps;
   j["seconds_per_step"] = round_to(seconds_per_step, 6);
   j["evaluations_per_step"] = evaluations_per_step;
@@ -151,6 +162,15 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
     m.mean_silhouette_iou = opt("mean_silhouette_iou");
     if (j.contains("hull_iou")) m.hull_iou = named_from(j["hull_iou"]);
     m.mean_hull_iou = opt("mean_hull_iou");
+    if (j.contains("frame_silhouette_iou")) {
+      const json& f = j["frame_silhouette_iou"];
+      const auto frames = f.at("frame").get<std::vector<int>>();
+      const auto model = f.at("model").get<std::vector<double>>(), hull = f.at("hull").get<std::vector<double>>();
+      if (model.size() != frames.size() || hull.size() != frames.size())
+        throw Error(
+            fmt::format("{}: not a mocap-run metrics file ('frame_silhouette_iou' lists differ in length)", source));
+      for (std::size_t i = 0; i < frames.size(); ++i) m.frame_silhouette_iou.push_back({frames[i], model[i], hull[i]});
+    }
     m.filter_steps = count_or("filter_steps", std::numeric_limits<std::int64_t>::max());
     m.seconds_per_step = j.value("seconds_per_step", 0.0);
     m.evaluations_per_step = count_or("evaluations_per_step", std::numeric_limits<std::int64_t>::max());

@@ -104,6 +104,8 @@ class OverlaySink final : public Sink {
     const RunContext& c = *ctx_;
     std::filesystem::create_directories(c.out / "overlays");
     const RenderedFrame sil = renderer_->render(c.body, r.estimate.pose, 0, r.frame);
+    double frame_model = 0, frame_hull = 0;
+    int frame_n = 0;
     for (std::size_t k = 0; k < c.cameras.size(); ++k) {
       const cv::Mat& mask = r.input.masks[k];
       cv::Mat colour = colour_picture(r.input, c.dataset, k);
@@ -113,24 +115,33 @@ class OverlaySink final : public Sink {
       cv::findContours(model.clone(), outline, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
       cv::drawContours(colour, outline, -1, {40, 220, 40}, 1, cv::LINE_AA);
       if (!mask.empty()) {
-        if (const auto iou = carve::mask_iou(model, mask)) {
+        const auto iou = carve::mask_iou(model, mask);
+        const auto hull = carve::mask_iou(carve::hull_silhouette(r.grid, c.cameras[k]), mask);
+        if (iou) {
           iou_sum_[k] += *iou;
           ++iou_n_[k];
         }
-        if (const auto iou = carve::mask_iou(carve::hull_silhouette(r.grid, c.cameras[k]), mask)) {
-          hull_sum_[k] += *iou;
+        if (hull) {
+          hull_sum_[k] += *hull;
           ++hull_n_[k];
+        }
+        if (iou && hull) {
+          frame_model += *iou;
+          frame_hull += *hull;
+          ++frame_n;
         }
       }
       write_overlay(c.out / "overlays" / fmt::format("{:05d}_{}.png", r.frame, c.cameras[k].name), colour, c.cameras[k],
                     c.body, r.estimate.pose, c.config.overlay_scale);
     }
+    if (frame_n > 0) frame_iou_.push_back({double(r.frame), frame_model / frame_n, frame_hull / frame_n});
   }
   void finish(RunSummary& s) override {
     for (std::size_t k = 0; k < iou_n_.size(); ++k)
       if (iou_n_[k] > 0) s.silhouette_iou.emplace_back(ctx_->cameras[k].name, iou_sum_[k] / iou_n_[k]);
     for (std::size_t k = 0; k < hull_n_.size(); ++k)
       if (hull_n_[k] > 0) s.hull_iou.emplace_back(ctx_->cameras[k].name, hull_sum_[k] / hull_n_[k]);
+    s.frame_iou = frame_iou_;
   }
 
  private:
@@ -139,6 +150,7 @@ class OverlaySink final : public Sink {
   std::unique_ptr<SubjectRenderer> renderer_;
   std::vector<double> iou_sum_, hull_sum_;
   std::vector<int> iou_n_, hull_n_;
+  std::vector<std::array<double, 3>> frame_iou_;
 };
 
 // What carving worked from: each camera's mask, and the carved hull (every occupied voxel's
@@ -259,6 +271,7 @@ class MetricsSink final : public Sink {
     m.mean_silhouette_iou = mean_of(s.silhouette_iou);
     m.hull_iou = s.hull_iou;
     m.mean_hull_iou = mean_of(s.hull_iou);
+    for (const auto& f : s.frame_iou) m.frame_silhouette_iou.push_back({int(f[0]), f[1], f[2]});
     // The filter steps alone (initialisation aside): what a step costs, and how much of it the
     // likelihood (posing and scoring) takes; the rest is the tracker's own work.
     m.filter_steps = s.steps;

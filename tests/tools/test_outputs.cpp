@@ -35,6 +35,7 @@ TEST_CASE("metrics.json with hostile names (quotes, backslashes, UTF-8, control 
   m.frame_joint_error_mm = {40.0, 41.0, 42.75};
   m.silhouette_iou = {{"C\"1", 0.8593}, {"back\\slash", 0.5}, {"caméra ü", 0.25}, {"tab\tctl\x01", 0.125}};
   m.mean_silhouette_iou = 0.4336;
+  m.frame_silhouette_iou = {{0, 0.41, 0.38}, {10, 0.5, 0.45}};
   m.seconds.track = 1.5;
   m.write(dir / "metrics.json");
   // Read back by nlohmann::json directly (another reader than RunMetrics::read) and by RunMetrics.
@@ -48,6 +49,12 @@ TEST_CASE("metrics.json with hostile names (quotes, backslashes, UTF-8, control 
   CHECK(r.filter == m.filter);
   CHECK(r.silhouette_iou == m.silhouette_iou);
   CHECK(r.frame_joint_error_mm == m.frame_joint_error_mm);
+  CHECK(j["frame_silhouette_iou"]["frame"] == nlohmann::json::array({0, 10}));
+  CHECK(j["frame_silhouette_iou"]["model"][1].get<double>() == doctest::Approx(0.5));
+  CHECK(j["frame_silhouette_iou"]["hull"][0].get<double>() == doctest::Approx(0.38));
+  REQUIRE(r.frame_silhouette_iou.size() == 2);
+  CHECK(r.frame_silhouette_iou[1].frame == 10);
+  CHECK(r.frame_silhouette_iou[1].hull == doctest::Approx(0.45));
   CHECK(*r.mean_joint_error_mm == doctest::Approx(41.25));
   CHECK_FALSE(r.mean_angle_error_deg.has_value());
   // Python's json module, when the machine has Python.

@@ -149,6 +149,11 @@ TEST_CASE("footage without background plates: the background is the clip's media
   const double refined = r["mean_silhouette_iou"].get<double>();
   MESSAGE("refined background: silhouette IoU " << refined);
   CHECK(refined > plain - 0.02);
+  // Per frame with an overlay (every 25th: frame 0 of these 4), the mean over the cameras.
+  const auto& per_frame = r.at("frame_silhouette_iou");
+  CHECK(per_frame.at("frame") == nlohmann::json::array({0}));
+  CHECK(per_frame.at("model")[0].get<double>() == doctest::Approx(refined).epsilon(1e-3));
+  CHECK(per_frame.at("hull")[0].get<double>() == doctest::Approx(r["mean_hull_iou"].get<double>()).epsilon(1e-3));
   const Dataset ds = Dataset::load(d / "ds");
   const pipeline::SubjectRenderer room(ds.camera_models(), {});
   for (std::size_t k = 0; k < ds.cameras.size(); ++k) {

@@ -31,6 +31,12 @@ struct RunMetrics {
   // masks agree with each other (a ceiling on what the model can reach).
   std::vector<std::pair<std::string, double>> hull_iou;
   std::optional<double> mean_hull_iou;
+  // Both per frame with an overlay, each the mean over the cameras: where a clip goes wrong.
+  struct FrameIou {
+    int frame = 0;
+    double model = 0, hull = 0;
+  };
+  std::vector<FrameIou> frame_silhouette_iou;
   // The filter steps alone.
   std::int64_t filter_steps = 0, evaluations_per_step = 0;
   std::int64_t limb_search_moves = 0;  // filter steps on which the limb search moved a limb
