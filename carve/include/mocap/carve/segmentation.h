@@ -28,7 +28,7 @@ struct SegmentationOptions {
   int clip_samples = 50;             // frames sampled evenly across the clip for the median
   double clip_threshold = 25.0;      // levels from the median (the largest channel's) that seed foreground
   double clip_low_threshold = 12.0;  // levels that count as foreground where connected to a seed
-  int fill_holes = 2000;             // pixels: background holes smaller than this inside the person are filled
+  int fill_holes = 50000;            // pixels: background holes smaller than this inside the person are filled
   // Refining the clip's background (mocap-run, pipeline::Session): tracking passes before the
   // run, after each of which a camera's background is the median over the frames where the
   // tracked model's silhouette and the mask, widened by refine_widen of the image's larger side,
