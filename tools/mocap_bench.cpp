@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
                            "bodytrack-sequenceB" / "sequenceB_1";
     if (std::filesystem::exists(bodytrack / "BodyShapeParameters.txt")) lo.bodytrack_dir = bodytrack.string();
     auto* lik =
-        app.add_subcommand("likelihood", "poses scored per second, fast vs reference, 2 and 1 cm, 1 and 2 threads");
+        app.add_subcommand("likelihood", "poses scored per second, fast vs reference, 4, 2 and 1 cm, 1 and 2 threads");
     lik->add_flag("--json", lo.json, "print one JSON object");
     lik->add_option("--poses", lo.poses, "distinct poses scored")->check(CLI::Range(16, 1 << 20));
     lik->add_option("--reference-poses", lo.reference_poses, "poses scored by the reference")

@@ -255,10 +255,12 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
   const std::string j = slurp(dir / "bench.json");
   const auto parsed = nlohmann::json::parse(j);
   const auto& results = parsed.at("results");
-  CHECK(results.size() == (bodytrack ? 12u : 8u));  // bodies x 2 voxel sizes x 1 and 2 threads
+  CHECK(results.size() == (bodytrack ? 18u : 12u));  // bodies x 3 voxel sizes x 1 and 2 threads
   std::set<std::string> bodies_seen;
+  std::set<double> sizes_seen;
   for (const auto& r : results) {
     bodies_seen.insert(r.at("body").get<std::string>());
+    sizes_seen.insert(r.at("voxel_size_m").get<double>());
     CHECK(r.at("counts_match").get<bool>());
     for (const char* key : {"voxel_size_m", "threads", "evals_per_s", "reference_evals_per_s", "speedup_vs_reference"})
       CHECK(r.contains(key));
@@ -267,6 +269,7 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
   CHECK(bodies_seen.count("default") == 1);
   CHECK(bodies_seen.count("superellipsoid") == 1);
   if (bodytrack) CHECK(bodies_seen.count("bodytrack") == 1);
+  CHECK(sizes_seen == std::set<double>{0.01, 0.02, 0.04});  // 4 cm: coarse_to_fine's early layers
 }
 
 TEST_CASE("progress: plain lines when piped, a bar with ETA on a terminal") {

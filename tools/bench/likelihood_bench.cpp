@@ -1,5 +1,6 @@
 // mocap-bench likelihood: evaluations per second of the span rasterizer and of the plain
-// reference in the same run, for voxel sizes 2 and 1 cm on 1 and 2 threads, for each body:
+// reference in the same run, for voxel sizes 4, 2 and 1 cm on 1 and 2 threads (4 cm is the coarse grid of
+// [likelihood] coarse_to_fine's early layers), for each body:
 // the default ellipsoids, the shipped super-ellipsoid body and the bodytrack body, so that the
 // paper's model is measured beside the easy case.
 #include "bench/likelihood_bench.h"
@@ -78,7 +79,7 @@ void bench_body(const std::string& name, const BodyModel& body, const Likelihood
   int parts = 0;
   for (const auto& l : body.links()) parts += l.shape.has_value();
   const int max_threads = std::min(2, tbb::info::default_concurrency());
-  for (const double vs : {0.02, 0.01}) {
+  for (const double vs : {0.04, 0.02, 0.01}) {
     const VoxelGrid Z = pipeline::person_grid(body, truth, vs, 2024);
     likelihood::OverlapLikelihood fast(body, body.shbm());
     fast.set_grid(&Z);
