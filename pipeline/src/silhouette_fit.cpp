@@ -30,17 +30,36 @@ bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEll
   if (s.is_ellipsoid()) return closest <= 1.0;
   // The solid lies in the cube |q|_inf <= 1 (so in the ball of radius sqrt 3) and, its
   // exponents being at most 2, contains the octahedron |q|_1 <= 1 (so the ball of radius
-  // 1/sqrt 3). Between the two, F is convex along the ray (F^(e1/2) is a norm): a
-  // golden-section search for its smallest value on the chord of the outer ball.
+  // 1/sqrt 3).
   if (closest > 3.0) return false;
   if (closest <= 1.0 / 3.0) return true;
+  // The ray's chord of the cube: the minimum of F on it decides.
   const double tc = -b / dd, h = std::sqrt((3.0 - closest) / dd);
   double lo = tc - h, hi = tc + h;
+  for (int m = 0; m < 3; ++m) {
+    if (d[m] == 0.0) {
+      if (std::abs(o[m]) > 1.0) return false;
+      continue;
+    }
+    const double t0 = (-1.0 - o[m]) / d[m], t1 = (1.0 - o[m]) / d[m];
+    lo = std::max(lo, std::min(t0, t1));
+    hi = std::min(hi, std::max(t0, t1));
+  }
+  if (lo > hi) return false;
+  // g = F^(e1/2) is a norm, so convex along the ray, and Lipschitz: |g(a) - g(b)| <= K |a - b|
+  // with K >= max g(v) / |v| (the norm comparisons of the p- and s-norms with the 2-norm).
+  // A golden-section search keeps the minimiser in [lo, hi]: the ray hits as soon as a probe has
+  // F <= 1, and misses as soon as min(g) - K |d| (hi - lo) > 1, when no point of [lo, hi] can reach
+  // the surface. Most rays are settled in a few probes; only those grazing the surface go on.
+  const double p = 2.0 / s.e2, sx = 2.0 / s.e1;
+  auto norm_hi = [](double e) { return e >= 2.0 ? 1.0 : std::pow(2.0, 1.0 / e - 0.5); };
+  const double L = std::max(norm_hi(p), 1.0) * norm_hi(sx) * std::sqrt(dd) * 1.01;
   constexpr double g = 0.6180339887498949;
   double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
   double f1 = normalised_F(o + x1 * d, s.e1, s.e2), f2 = normalised_F(o + x2 * d, s.e1, s.e2);
-  for (int it = 0; it < 40; ++it) {
+  for (int it = 0; it < 60; ++it) {
     if (f1 <= 1.0 || f2 <= 1.0) return true;
+    if (std::min(f1, f2) > SuperEllipsoid::power(1.0 + L * (hi - lo), sx)) return false;
     if (f1 < f2) {
       hi = x2;
       x2 = x1;
