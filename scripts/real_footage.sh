@@ -17,10 +17,9 @@ mkdir -p "$out"
 "$bin/mocap-import" --calib "$p2s/Calib.qca.txt" --video "$p2s"/cam01.mp4 "$p2s"/cam02.mp4 "$p2s"/cam03.mp4 "$p2s"/cam04.mp4 \
   --out "$out/dataset" --force > "$out/import.txt" 2>&1
 rm -rf "$out/run"
-# Eq. 8 here: on this clip the default bidirectional term pulls the model toward the ghost figure
-# that the clip's median leaves in the masks (the model's IoU 0.107 against eq. 8's 0.264 in session 10;
-# 0.351 against 0.388 with the refined backgrounds of session 12; 0.525 and 0.525, seed 1, with session 13's).
-"$bin/mocap-run" --dataset "$out/dataset" --filter hsapf --set carve.tolerance=1 --set 'likelihood.mode="eq8"' \
+# The default likelihood (bidirectional), and the subject calibration also fits the exponents: a
+# real torso is box-like, not an ellipsoid (docs/RESULTS.md "Real footage" has the variants).
+"$bin/mocap-run" --dataset "$out/dataset" --filter hsapf --set carve.tolerance=1 --set body.calibrate_exponents=true \
   --set output.overlay_every=10 --set output.overlay_scale=0.25 --out "$out/run" > "$out/run.log" 2>&1
 m="$out/run/metrics.json"
 num() { grep -o "\"$1\": [-0-9.e]*" "$m" | head -1 | awk '{print $2}'; }
@@ -46,7 +45,7 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   echo '```sh'
   echo "P=../shared/data/mocap/pose2sim"
   echo "build/bin/mocap-import --calib \$P/Calib.qca.txt --video \$P/cam01.mp4 \$P/cam02.mp4 \$P/cam03.mp4 \$P/cam04.mp4 --out pose2sim"
-  echo "build/bin/mocap-run --dataset pose2sim --filter hsapf --set carve.tolerance=1 --set 'likelihood.mode=\"eq8\"' --set output.overlay_every=10 --set output.overlay_scale=0.25"
+  echo "build/bin/mocap-run --dataset pose2sim --filter hsapf --set carve.tolerance=1 --set body.calibrate_exponents=true --set output.overlay_every=10 --set output.overlay_scale=0.25"
   echo '```'
   echo
   echo "What mocap-import found:"
@@ -72,7 +71,7 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   awk -v n="$frames" -v d="$decode" -v f="$fps" -v c="${calib:-0}" -v r="${refine:-0}" 'BEGIN {
     t = n / f;
     printf "Speed: %d frames in %.1f s, %.2f frames/s with decoding; decoding the 4 x %d frames took %.1f s, so %.2f frames/s without it.", n, t, f, n, d, n / (t - d)
-    if (c > 0) printf " Before them, the subject calibration (the default: 30 frames tracked three times, the shapes fitted to their masks; run twice, before and after the refinement) took %.1f s", c
+    if (c > 0) printf " Before them, the subject calibration (30 frames tracked three times, the shapes and their exponents fitted to their masks; run twice, before and after the refinement) took %.1f s", c
     if (r > 0) printf ", and refining the backgrounds (the clip tracked once, the model drawn into 50 frames of each camera) %.1f s", r
     if (c > 0 || r > 0) printf "."
     printf "\n" }'
@@ -84,17 +83,38 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   echo "copy of her showed as a second, ghost figure. Session 12's refinement left her torso in the"
   echo "background wherever the model had missed her in a few of the frames it took the median of; the"
   echo "wider exclusion and the agreeing group take the room instead (docs/carving.md has the variants"
-  echo "on this clip and on a rendered one). Enclosed holes in a mask up to 50,000 pixels (\`fill_holes\`,"
-  echo "2.4% of a 1080x1920 image; 2,000 before session 14) are her too: where she has the room's colour,"
-  echo "her torso was a hole that the model could only overlap. Over seeds 1, 2 and 3 the model's IoU is"
-  echo "0.562, 0.559 and 0.561 (10 frames each, as above); with 2,000-pixel holes 0.525, 0.522 and 0.515,"
-  echo "with session 12's settings 0.379, 0.327 and 0.320. A second"
-  echo "pass does not help (0.503 and 0.495 against one pass's 0.521 and 0.533, seeds 1 and 2, frames 0"
-  echo "and 50), so one pass stays the default. Where the model and the masks"
-  echo "still disagree: the tracker loses her raised leg and arm from about frame 30 to 70 (the"
-  echo "overlays below; with \`tolerance = 1\` the hull is about ten times her volume, so eq. 8 cannot tell"
-  echo "where in it a limb is), her thin limbs (an arm a few pixels off costs much of its IoU) and the"
-  echo "holes a mask keeps at its edge where she has the colour of the room behind her."
+  echo "on this clip and on a rendered one). A second pass does not help (0.503 and 0.495 against one"
+  echo "pass's 0.521 and 0.533, seeds 1 and 2, frames 0 and 50), so one pass stays the default."
+  echo
+  echo "Session 14 took the model's IoU from 0.525 to about 0.6 with three changes, each measured on"
+  echo "every 10th frame as above, on five seeds:"
+  echo
+  echo "- Enclosed holes in a mask up to 50,000 pixels (\`fill_holes\`, 2.4% of a 1080x1920 image; 2,000"
+  echo "  before) are her too: where she has the room's colour, her torso was a hole that the model could"
+  echo "  only overlap."
+  echo "- The default likelihood, no longer eq. 8 alone. With \`tolerance = 1\` the hull is about ten"
+  echo "  times her volume (88,269 voxels of 2 cm at frame 50), so eq. 8 cannot tell where in it a limb"
+  echo "  is; the bidirectional term asks the body to explain the foreground near it."
+  echo "- \`[body] calibrate_exponents\`: the subject calibration also fits each part's exponents (her"
+  echo "  torso is box-like). It makes the calibration slower (97 s here, against 26 s) and the body slower to"
+  echo "  score, which is why it is not the default."
+  echo
+  echo "| settings | seed 1 | seed 2 | seed 3 | seed 4 | seed 5 | mean |"
+  echo "|---|---|---|---|---|---|---|"
+  echo "| session 13 (2,000-pixel holes, eq. 8) | 0.525 | 0.522 | 0.515 | | | |"
+  echo "| 50,000-pixel holes, eq. 8 | 0.562 | 0.559 | 0.561 | 0.560 | 0.563 | 0.561 |"
+  echo "| the same, bidirectional | 0.562 | 0.575 | 0.590 | 0.582 | 0.601 | 0.582 |"
+  echo "| **the same, and the exponents fitted (this command)** | **0.590** | **0.605** | **0.604** | **0.615** | **0.616** | **0.606** |"
+  echo "| eq. 8 and the exponents fitted | 0.590 | 0.614 | | | | |"
+  echo "| this command, \`[filter] budget = 2400\` | 0.610 | 0.603 | 0.592 | | | |"
+  echo
+  echo "Also tried, with the 50,000-pixel holes: \`tolerance = 0\` (0.572 and 0.562, seeds 1 and 2,"
+  echo "eq. 8; 0.544 and 0.570 bidirectional: the strict hull loses a leg where one mask is thin), 20,000"
+  echo "pixels (0.536, 0.546, 0.563), a larger volume than mocap-import's (0.55 to 0.56 with one side moved"
+  echo "out; with all four it takes in the other person and the clutter, 0.03), 60 calibration frames"
+  echo "(0.493, 0.536). Where the model and the masks still disagree: the tracker loses her raised leg"
+  echo "and arm on some frames from about 40 to 70, her thin limbs (an arm a few pixels off costs much of"
+  echo "its IoU), and the holes a mask keeps at its edge where she has the colour of the room behind her."
   echo
   echo "The tracked skeleton (yellow) and the model's outline (green) at frames 0 and 50:"
   echo
