@@ -22,8 +22,9 @@ double normalised_F(const Eigen::Vector3d& q, double e1, double e2) {
   return (e1 == e2 ? xy : SuperEllipsoid::power(xy, e2 / e1)) + SuperEllipsoid::power(z, 2.0 / e1);
 }
 
-// Whether the ray o + t d (t > 0, normalised coordinates) meets the solid F <= 1.
-bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEllipsoid& s) {
+// Whether the ray o + t d (t > 0, normalised coordinates) meets the solid F <= 1; K is
+// s.norm_bound() (the same for every ray of a part).
+bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEllipsoid& s, double K) {
   const double dd = d.squaredNorm(), b = o.dot(d);
   if (b >= 0 || dd <= 0) return false;                  // the shape is behind the camera
   const double closest = o.squaredNorm() - b * b / dd;  // the ray's squared distance to 0
@@ -46,14 +47,11 @@ bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEll
     hi = std::min(hi, std::max(t0, t1));
   }
   if (lo > hi) return false;
-  // g = F^(e1/2) is a norm, so convex along the ray, and Lipschitz: |g(a) - g(b)| <= K |a - b|
-  // with K >= max g(v) / |v| (the norm comparisons of the p- and s-norms with the 2-norm).
+  // g = F^(e1/2) is a norm, so convex along the ray, and Lipschitz: |g(a) - g(b)| <= K |a - b|.
   // A golden-section search keeps the minimiser in [lo, hi]: the ray hits as soon as a probe has
   // F <= 1, and misses as soon as min(g) - K |d| (hi - lo) > 1, when no point of [lo, hi] can reach
   // the surface. Most rays are settled in a few probes; only those grazing the surface go on.
-  const double p = 2.0 / s.e2, sx = 2.0 / s.e1;
-  auto norm_hi = [](double e) { return e >= 2.0 ? 1.0 : std::pow(2.0, 1.0 / e - 0.5); };
-  const double L = std::max(norm_hi(p), 1.0) * norm_hi(sx) * std::sqrt(dd) * 1.01;
+  const double sx = 2.0 / s.e1, L = K * std::sqrt(dd) * 1.01;
   constexpr double g = 0.6180339887498949;
   double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
   double f1 = normalised_F(o + x1 * d, s.e1, s.e2), f2 = normalised_F(o + x2 * d, s.e1, s.e2);
@@ -191,10 +189,11 @@ const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::siz
   if (out.r.area() <= 0) return out;
   const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * ps.Rt;
   const Eigen::Vector3d o = A * (v.centre - ps.c);
+  const double K = s.norm_bound();
   std::size_t k = 0;
   for (int y = out.r.y; y < out.r.y + out.r.height; ++y)
     for (int x = out.r.x; x < out.r.x + out.r.width; ++x, ++k)
-      out.hit[k] = ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s);
+      out.hit[k] = ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s, K);
   return out;
 }
 

@@ -134,7 +134,7 @@ class OverlaySink final : public Sink {
       write_overlay(c.out / "overlays" / fmt::format("{:05d}_{}.png", r.frame, c.cameras[k].name), colour, c.cameras[k],
                     c.body, r.estimate.pose, c.config.overlay_scale);
     }
-    if (frame_n > 0) frame_iou_.push_back({double(r.frame), frame_model / frame_n, frame_hull / frame_n});
+    if (frame_n > 0) frame_iou_.push_back({r.frame, frame_model / frame_n, frame_hull / frame_n});
   }
   void finish(RunSummary& s) override {
     for (std::size_t k = 0; k < iou_n_.size(); ++k)
@@ -150,7 +150,7 @@ class OverlaySink final : public Sink {
   std::unique_ptr<SubjectRenderer> renderer_;
   std::vector<double> iou_sum_, hull_sum_;
   std::vector<int> iou_n_, hull_n_;
-  std::vector<std::array<double, 3>> frame_iou_;
+  std::vector<RunMetrics::FrameIou> frame_iou_;
 };
 
 // What carving worked from: each camera's mask, and the carved hull (every occupied voxel's
@@ -271,7 +271,7 @@ class MetricsSink final : public Sink {
     m.mean_silhouette_iou = mean_of(s.silhouette_iou);
     m.hull_iou = s.hull_iou;
     m.mean_hull_iou = mean_of(s.hull_iou);
-    for (const auto& f : s.frame_iou) m.frame_silhouette_iou.push_back({int(f[0]), f[1], f[2]});
+    m.frame_silhouette_iou = s.frame_iou;
     // The filter steps alone (initialisation aside): what a step costs, and how much of it the
     // likelihood (posing and scoring) takes; the rest is the tracker's own work.
     m.filter_steps = s.steps;

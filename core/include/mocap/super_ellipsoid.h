@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 
 namespace mocap {
@@ -37,6 +38,14 @@ struct SuperEllipsoid {
     if (p == 1.0) return x;
     if (p == 4.0) return (x * x) * (x * x);
     return std::pow(x, p);
+  }
+
+  /// g = F^(e1/2) is a norm of q (exponents in (0, 2]); this is the K with g(q) <= K |q|, from
+  /// the comparisons of the 2/e2- and 2/e1-norms with the 2-norm. So the ball |q| <= 1/K lies
+  /// in the solid, and g is K-Lipschitz.
+  double norm_bound() const {
+    auto hi = [](double p) { return p >= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); };  // ||v||_p <= hi ||v||_2 in 2-D
+    return std::max(hi(2.0 / e2), 1.0) * hi(2.0 / e1);
   }
 
   /// Closed-form volume: 2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) (Jaklic et al. 2000).

@@ -8,9 +8,9 @@
 #include "mocap/dataset.h"
 #include "mocap/filter.h"
 #include "mocap/pipeline/frames.h"
+#include "mocap/pipeline/run_metrics.h"
 #include "mocap/voxel_grid.h"
 
-#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -54,8 +54,8 @@ struct RunSummary {
   std::vector<std::pair<std::string, double>> silhouette_iou;
   /// The carved hull's reprojection against each camera's mask, on the same frames.
   std::vector<std::pair<std::string, double>> hull_iou;
-  /// Both per frame with an overlay (frame, model, hull), each the mean over the cameras.
-  std::vector<std::array<double, 3>> frame_iou;
+  /// Both per frame with an overlay, each the mean over the cameras.
+  std::vector<RunMetrics::FrameIou> frame_iou;
   /// The one speed of a run: frames per second over the whole frame loop (decoding,
   /// segmentation, carving, tracking and the sinks' per-frame work).
   double frames_per_second() const { return frames / std::max(total, 1e-9); }
