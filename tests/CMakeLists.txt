@@ -63,8 +63,8 @@ add_library(test_disk_full MODULE support/disk_full.cpp)
 set_target_properties(test_disk_full PROPERTIES PREFIX "" OUTPUT_NAME disk_full LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(test_disk_full PRIVATE ${CMAKE_DL_LIBS})
 
-mocap_test(tools SOURCES tools/test_run.cpp tools/test_outputs.cpp tools/test_rigs.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp tools/test_video.cpp tools/test_import.cpp tools/test_calibration.cpp
-  LIBRARIES mocap_pipeline opencv_imgcodecs opencv_imgproc opencv_videoio fmt::fmt PARTS run outputs rigs noise synth eval errors video import calibration)
+mocap_test(tools SOURCES tools/test_run.cpp tools/test_outputs.cpp tools/test_rigs.cpp tools/test_noise.cpp tools/test_synth.cpp tools/test_eval.cpp tools/test_errors.cpp tools/test_video.cpp tools/test_import.cpp tools/test_calibration.cpp tools/test_pose_refine.cpp
+  LIBRARIES mocap_pipeline opencv_imgcodecs opencv_imgproc opencv_videoio fmt::fmt PARTS run outputs rigs noise synth eval errors video import calibration pose_refine)
 target_compile_definitions(test_tools PRIVATE MOCAP_TEST_DISK_FULL="${CMAKE_CURRENT_BINARY_DIR}/disk_full.so")
 if(MOCAP_MPI AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(test_tools PRIVATE MOCAP_TEST_MPIRUN="${MPIEXEC_EXECUTABLE}")

@@ -97,6 +97,8 @@ Estimate Tracking::step(int f, const VoxelGrid& grid, const VoxelGrid* centre_gr
   return e;
 }
 
+void Tracking::restart(const Eigen::VectorXd& pose) { filter_.reset(pose); }
+
 void Tracking::report(RunSummary& s) const {
   s.track = seconds_;
   s.evaluations = evaluations();
@@ -184,6 +186,9 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
   }
   Segmentation segmentation(ds_, rc_.segmentation, log_, &backgrounds_);
   Tracking tracking(rc_, ds_, body_, shbm_, filter_);
+  std::unique_ptr<PoseRefiner> refiner;
+  RunSummary::Refine refine_sum;
+  if (rc_.refine.enabled) refiner = std::make_unique<PoseRefiner>(body_, cams, rc_.refine);
   const RunContext ctx{ds_, body_, cams, rc_, out, frames};
   for (auto& s : sinks_) s->begin(ctx);
 
@@ -228,8 +233,21 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
             co.init_tolerance, strict_volume, body_volume, co.tolerance));
       }
     }
-    const Estimate e = tracking.step(f, grid, centre_grid);
+    Estimate e = tracking.step(f, grid, centre_grid);
     if (e.degenerate || !e.note.empty()) log_.warn(fmt::format("frame {}: {}", f, e.note));
+    if (refiner) {
+      // The estimate fitted to this frame's masks; with feedback, the filter goes on from it.
+      const auto tr = Clock::now();
+      const PoseRefiner::Result r = refiner->refine(e.pose, in.masks);
+      e.pose = r.pose;
+      if (rc_.refine.feedback) tracking.restart(e.pose);
+      ++refine_sum.frames;
+      refine_sum.iou_before += r.iou_before;
+      refine_sum.iou_after += r.iou_after;
+      refine_sum.scored += r.scored;
+      refine_sum.moves += r.moves;
+      refine_sum.seconds += since(tr);
+    }
     const JointPositions joints = body_.joint_positions(e.pose);
     ts = Clock::now();
     const FrameRecord rec{f, in, grid, e, joints};
@@ -248,6 +266,10 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
   sum.carve = t_carve;
   sum.sinks = t_sinks;
   tracking.report(sum);
+  if (refiner) {
+    sum.refine = refine_sum;
+    sum.track += refine_sum.seconds;
+  }
   for (auto& s : sinks_) s->finish(sum);
   result.summary = sum;
   return result;

@@ -67,6 +67,7 @@ RunConfig interpret(Config file) {
   r.likelihood = likelihood::LikelihoodOptions::from_config(c.table("likelihood"));
   r.carve = carve::CarveOptions::from_config(c.table("carve"));
   r.segmentation = carve::SegmentationOptions::from_config(c.table("segmentation"));
+  r.refine = PoseRefineOptions::from_config(c.table("refine"));
 
   r.overlay_every = int(c.table("output").get_in_range("overlay_every", std::int64_t(r.overlay_every), 0, 1'000'000));
   r.diagnostics_every = int(c.table("output").get_in_range("diagnostics_every", std::int64_t(0), 0, 1'000'000));

@@ -99,6 +99,13 @@ std::string RunMetrics::to_json() const {
     if (smoothed->mean_joint_error_mm) j["smoothed"]["mean_joint_error_mm"] = r3(*smoothed->mean_joint_error_mm);
     if (smoothed->mean_angle_error_deg) j["smoothed"]["mean_angle_error_deg"] = r3(*smoothed->mean_angle_error_deg);
   }
+  if (pose_refine)
+    j["pose_refine"] = {{"feedback", pose_refine->feedback},
+                        {"seconds", r3(pose_refine->seconds)},
+                        {"mean_iou_before", r4(pose_refine->mean_iou_before)},
+                        {"mean_iou_after", r4(pose_refine->mean_iou_after)},
+                        {"scored_per_frame", r3(pose_refine->scored_per_frame)},
+                        {"moves_per_frame", r3(pose_refine->moves_per_frame)}};
   if (clip_backgrounds)
     j["clip_backgrounds"] = {{"passes", clip_backgrounds->passes},
                              {"seconds", r3(clip_backgrounds->seconds)},
@@ -188,6 +195,17 @@ RunMetrics RunMetrics::from_json(const std::string& text, const std::string& sou
       if (sm.contains("mean_joint_error_mm")) v.mean_joint_error_mm = sm["mean_joint_error_mm"].get<double>();
       if (sm.contains("mean_angle_error_deg")) v.mean_angle_error_deg = sm["mean_angle_error_deg"].get<double>();
       m.smoothed = v;
+    }
+    if (j.contains("pose_refine")) {
+      const json& r = j["pose_refine"];
+      RunMetrics::PoseRefine v;
+      v.feedback = r.at("feedback").get<bool>();
+      v.seconds = r.at("seconds").get<double>();
+      v.mean_iou_before = r.at("mean_iou_before").get<double>();
+      v.mean_iou_after = r.at("mean_iou_after").get<double>();
+      v.scored_per_frame = r.at("scored_per_frame").get<double>();
+      v.moves_per_frame = r.at("moves_per_frame").get<double>();
+      m.pose_refine = v;
     }
     if (j.contains("clip_backgrounds")) {
       const json& c = j["clip_backgrounds"];

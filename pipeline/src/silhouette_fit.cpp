@@ -95,6 +95,48 @@ cv::Rect box_view(const Camera& cam, int w, int h, int k, const Eigen::Vector3d&
 
 }  // namespace
 
+namespace detail {
+
+RayView ray_view(const Camera& cam, int max_width) {
+  RayView v;
+  v.k = reduction(cam.width, max_width);
+  v.w = cam.width / v.k;
+  v.h = cam.height / v.k;
+  v.centre = cam.centre();
+  v.rays.resize(std::size_t(v.w) * std::size_t(v.h));
+  for (int y = 0; y < v.h; ++y)
+    for (int x = 0; x < v.w; ++x) {
+      const Eigen::Vector2d full(x * v.k + v.k / 2, y * v.k + v.k / 2);
+      v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)] =
+          cam.pixel_ray(full).direction.normalized().cast<float>();
+    }
+  return v;
+}
+
+}  // namespace detail
+
+namespace {
+
+// The pixels of camera `cam` (reduced view v) within `roi` that shape s on `link` covers: r, the
+// rectangle of its box's view, and hit, r.area() flags.
+void cast_part(const Camera& cam, const detail::RayView& v, const SuperEllipsoid& s, const LinkPose& link,
+               const cv::Rect& roi, cv::Rect& r, std::vector<std::uint8_t>& hit) {
+  const likelihood::PosedShape ps = likelihood::posed(s, link);
+  const Eigen::Vector3d ext = ps.half_extent();
+  r = box_view(cam, v.w, v.h, v.k, ps.c - ext, ps.c + ext) & roi;
+  hit.assign(std::size_t(std::max(r.area(), 0)), 0);
+  if (r.area() <= 0) return;
+  const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * ps.Rt;
+  const Eigen::Vector3d o = A * (v.centre - ps.c);
+  const double K = s.norm_bound();
+  std::size_t k = 0;
+  for (int y = r.y; y < r.y + r.height; ++y)
+    for (int x = r.x; x < r.x + r.width; ++x, ++k)
+      hit[k] = ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s, K);
+}
+
+}  // namespace
+
 cv::Mat reduced_mask(const cv::Mat& mask, int max_width) {
   if (mask.empty()) return {};
   // Point samples: reduced pixel (u, v) is full-size pixel (u k + k/2, v k + k/2), the pixel
@@ -116,21 +158,7 @@ SilhouetteScorer::SilhouetteScorer(const BodyModel& body, const std::vector<Came
   if (poses.empty()) throw Error("silhouette fit: no frames");
   for (int l = 0; l < body.link_count(); ++l)
     if (body.links()[std::size_t(l)].shape) links_.push_back(l);
-  for (const Camera& cam : cameras_) {
-    View v;
-    v.k = reduction(cam.width, max_width);
-    v.w = cam.width / v.k;
-    v.h = cam.height / v.k;
-    v.centre = cam.centre();
-    v.rays.resize(std::size_t(v.w) * std::size_t(v.h));
-    for (int y = 0; y < v.h; ++y)
-      for (int x = 0; x < v.w; ++x) {
-        const Eigen::Vector2d full(x * v.k + v.k / 2, y * v.k + v.k / 2);
-        v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)] =
-            cam.pixel_ray(full).direction.normalized().cast<float>();
-      }
-    views_.push_back(std::move(v));
-  }
+  for (const Camera& cam : cameras_) views_.push_back(detail::ray_view(cam, max_width));
   for (std::size_t f = 0; f < poses.size(); ++f) {
     body.check_pose(poses[f], "silhouette fit");
     if (masks_[f].size() != cameras_.size())
@@ -179,21 +207,9 @@ const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::siz
                                     : (slot[0].used <= slot[1].used ? slot[0] : slot[1]);
   out.used = ++fr.tick;
   if (same(out)) return out;
-  const View& v = views_[c];
-  const likelihood::PosedShape ps = likelihood::posed(s, fr.links[std::size_t(links_[part])]);
-  const Eigen::Vector3d ext = ps.half_extent();
   out.valid = true;
   out.shape = s;
-  out.r = box_view(cameras_[c], v.w, v.h, v.k, ps.c - ext, ps.c + ext) & fr.roi[c];
-  out.hit.assign(std::size_t(std::max(out.r.area(), 0)), 0);
-  if (out.r.area() <= 0) return out;
-  const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * ps.Rt;
-  const Eigen::Vector3d o = A * (v.centre - ps.c);
-  const double K = s.norm_bound();
-  std::size_t k = 0;
-  for (int y = out.r.y; y < out.r.y + out.r.height; ++y)
-    for (int x = out.r.x; x < out.r.x + out.r.width; ++x, ++k)
-      out.hit[k] = ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s, K);
+  cast_part(cameras_[c], views_[c], s, fr.links[std::size_t(links_[part])], fr.roi[c], out.r, out.hit);
   return out;
 }
 
@@ -349,6 +365,214 @@ double SilhouetteScorer::part_precision(std::size_t part, std::size_t frame,
       }
   }
   return own > 0 ? double(in) / double(own) : 0.0;
+}
+
+PoseRefineOptions PoseRefineOptions::from_config(const Config& t) {
+  PoseRefineOptions o;
+  o.enabled = t.get<bool>("pose", o.enabled);
+  o.max_width = int(t.get_in_range("max_width", std::int64_t(o.max_width), 16, 4096));
+  o.rounds = int(t.get_in_range("rounds", std::int64_t(o.rounds), 1, 12));
+  o.step_deg = t.get_in_range("step_deg", o.step_deg, 0.01, 45.0);
+  o.step_m = t.get_in_range("step_m", o.step_m, 0.0001, 0.5);
+  o.margin = t.get_in_range("margin", o.margin, 0.0, 2.0);
+  o.feedback = t.get<bool>("feedback", o.feedback);
+  return o;
+}
+
+PoseRefiner::PoseRefiner(const BodyModel& body, const std::vector<Camera>& cameras, const PoseRefineOptions& options)
+    : body_(body), cameras_(cameras), o_(options) {
+  for (const Camera& cam : cameras_) views_.push_back(detail::ray_view(cam, o_.max_width));
+  for (int l = 0; l < body.link_count(); ++l)
+    if (body.links()[std::size_t(l)].shape) links_.push_back(l);
+}
+
+namespace {
+
+bool same_link(const LinkPose& a, const LinkPose& b) { return a.R == b.R && a.p == b.p; }
+
+struct Pixels {
+  cv::Rect r;
+  std::vector<std::uint8_t> hit;
+};
+
+// One camera's part of a refinement: the reduced mask, the ROI, the body's pixels and counts.
+struct CamState {
+  cv::Mat mask;
+  cv::Rect roi;
+  std::int64_t mask_in_roi = 0, s = 0, sm = 0;  // |M ∩ roi|, |S|, |S ∩ M|
+  std::vector<std::uint8_t> count;              // parts covering each ROI pixel
+  std::vector<Pixels> parts;                    // per shaped link
+  // A candidate's: the changed parts' new pixels, and the totals with them.
+  std::vector<Pixels> next;
+  std::int64_t next_s = 0, next_sm = 0;
+  std::vector<int> delta;
+
+  void add(const Pixels& px, int sign) {
+    std::size_t i = 0;
+    for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+      std::uint8_t* n = count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
+      const std::uint8_t* mm = mask.ptr<std::uint8_t>(y) + px.r.x;
+      for (int x = 0; x < px.r.width; ++x, ++i) {
+        if (!px.hit[i]) continue;
+        const bool was = n[x] != 0;
+        n[x] = std::uint8_t(n[x] + sign);
+        const int d = int(n[x] != 0) - int(was);
+        s += d;
+        sm += d * (mm[x] != 0);
+      }
+    }
+  }
+  // The totals if the parts `changed` had the pixels `next` (same order).
+  void try_change(const std::vector<std::size_t>& changed) {
+    next_s = s;
+    next_sm = sm;
+    cv::Rect u;
+    for (std::size_t k = 0; k < changed.size(); ++k) u |= parts[changed[k]].r | next[k].r;
+    if (u.area() <= 0) return;
+    delta.assign(std::size_t(u.area()), 0);
+    auto acc = [&](const Pixels& px, int sign) {
+      std::size_t i = 0;
+      for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+        int* d = delta.data() + std::size_t(y - u.y) * std::size_t(u.width) + std::size_t(px.r.x - u.x);
+        for (int x = 0; x < px.r.width; ++x, ++i) d[x] += sign * px.hit[i];
+      }
+    };
+    for (std::size_t k = 0; k < changed.size(); ++k) {
+      acc(parts[changed[k]], -1);
+      acc(next[k], 1);
+    }
+    std::size_t i = 0;
+    for (int y = u.y; y < u.y + u.height; ++y) {
+      const std::uint8_t* n = count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(u.x - roi.x);
+      const std::uint8_t* mm = mask.ptr<std::uint8_t>(y) + u.x;
+      for (int x = 0; x < u.width; ++x, ++i) {
+        if (!delta[i]) continue;
+        const int d = int(n[x] + delta[i] != 0) - int(n[x] != 0);
+        next_s += d;
+        next_sm += d * (mm[x] != 0);
+      }
+    }
+  }
+};
+
+}  // namespace
+
+PoseRefiner::Result PoseRefiner::refine(const Eigen::VectorXd& pose, const std::vector<cv::Mat>& masks) const {
+  body_.check_pose(pose, "silhouette refinement");
+  if (masks.size() != cameras_.size())
+    throw Error(fmt::format("silhouette refinement: {} masks for {} cameras", masks.size(), cameras_.size()));
+  Result res;
+  Eigen::VectorXd q = body_.clamp(pose);
+  std::vector<LinkPose> links = body_.forward(q);
+  const std::size_t P = links_.size(), C = cameras_.size();
+  auto shape = [&](std::size_t p) -> const SuperEllipsoid& { return *body_.links()[std::size_t(links_[p])].shape; };
+
+  // The ROIs: the view of the starting body's box, widened by the margin.
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (std::size_t p = 0; p < P; ++p) {
+    const likelihood::PosedShape s = likelihood::posed(shape(p), links[std::size_t(links_[p])]);
+    lo = lo.cwiseMin(s.c - s.half_extent());
+    hi = hi.cwiseMax(s.c + s.half_extent());
+  }
+  lo -= Eigen::Vector3d::Constant(o_.margin);
+  hi += Eigen::Vector3d::Constant(o_.margin);
+  std::vector<CamState> cams(C);
+  std::vector<std::size_t> active;
+  for (std::size_t c = 0; c < C; ++c) {
+    const Camera& cam = cameras_[c];
+    const detail::RayView& v = views_[c];
+    if (masks[c].empty()) continue;
+    if (masks[c].cols != cam.width || masks[c].rows != cam.height || masks[c].type() != CV_8U)
+      throw Error(fmt::format("silhouette refinement: camera '{}': mask {}x{}, expected {}x{}", cam.name, masks[c].cols,
+                              masks[c].rows, cam.width, cam.height));
+    CamState& cs = cams[c];
+    cs.mask = reduced_mask(masks[c], o_.max_width);
+    cs.roi = box_view(cam, v.w, v.h, v.k, lo, hi);
+    if (cs.roi.area() <= 0) continue;
+    cs.mask_in_roi = cv::countNonZero(cs.mask(cs.roi));
+    cs.count.assign(std::size_t(cs.roi.area()), 0);
+    active.push_back(c);
+  }
+  if (active.empty()) {
+    res.pose = q;
+    return res;
+  }
+  tbb::parallel_for(std::size_t(0), active.size(), [&](std::size_t a) {
+    const std::size_t c = active[a];
+    CamState& cs = cams[c];
+    cs.parts.resize(P);
+    for (std::size_t p = 0; p < P; ++p) {
+      cast_part(cameras_[c], views_[c], shape(p), links[std::size_t(links_[p])], cs.roi, cs.parts[p].r,
+                cs.parts[p].hit);
+      cs.add(cs.parts[p], 1);
+    }
+  });
+  auto iou = [&](bool next) {
+    double inter = 0, uni = 0;
+    for (const std::size_t c : active) {
+      const CamState& cs = cams[c];
+      const std::int64_t s = next ? cs.next_s : cs.s, sm = next ? cs.next_sm : cs.sm;
+      inter += double(sm);
+      uni += double(s + cs.mask_in_roi - sm);
+    }
+    return uni > 0 ? inter / uni : 0.0;
+  };
+  double best = iou(false);
+  res.iou_before = best;
+  ++res.scored;
+
+  const double deg = 3.14159265358979323846 / 180.0;
+  std::vector<std::size_t> changed;
+  for (int round = 0; round < o_.rounds; ++round) {
+    const double scale = std::ldexp(1.0, -round);
+    for (int d = 0; d < body_.dof_count(); ++d) {
+      const Dof& dof = body_.dofs()[std::size_t(d)];
+      const double step = scale * (dof.rotational() ? o_.step_deg * deg : o_.step_m);
+      // +step, then -step if that did not help; a kept step is tried again in its direction.
+      for (int dir : {1, -1}) {
+        bool kept = false;
+        for (int again = 0; again < 4; ++again) {
+          Eigen::VectorXd cand = q;
+          cand[d] = std::clamp(q[d] + dir * step, dof.min, dof.max);
+          if (cand[d] == q[d]) break;
+          const std::vector<LinkPose> cl = body_.forward(cand);
+          changed.clear();
+          for (std::size_t p = 0; p < P; ++p)
+            if (!same_link(cl[std::size_t(links_[p])], links[std::size_t(links_[p])])) changed.push_back(p);
+          tbb::parallel_for(std::size_t(0), active.size(), [&](std::size_t a) {
+            const std::size_t c = active[a];
+            CamState& cs = cams[c];
+            cs.next.resize(changed.size());
+            for (std::size_t k = 0; k < changed.size(); ++k)
+              cast_part(cameras_[c], views_[c], shape(changed[k]), cl[std::size_t(links_[changed[k]])], cs.roi,
+                        cs.next[k].r, cs.next[k].hit);
+            cs.try_change(changed);
+          });
+          ++res.scored;
+          const double v = iou(true);
+          if (!(v > best + 1e-9)) break;
+          // Kept: the changed parts' new pixels replace their old ones.
+          for (const std::size_t c : active) {
+            CamState& cs = cams[c];
+            for (std::size_t k = 0; k < changed.size(); ++k) {
+              cs.add(cs.parts[changed[k]], -1);
+              cs.parts[changed[k]] = std::move(cs.next[k]);
+              cs.add(cs.parts[changed[k]], 1);
+            }
+          }
+          best = v;
+          q = std::move(cand);
+          links = cl;
+          ++res.moves;
+          kept = true;
+        }
+        if (kept) break;
+      }
+    }
+  }
+  res.iou_after = best;
+  res.pose = q;
+  return res;
 }
 
 }  // namespace mocap::pipeline

@@ -282,6 +282,12 @@ class MetricsSink final : public Sink {
     m.likelihood_share_of_steps = s.step_likelihood_seconds / std::max(s.step_seconds, 1e-9);
     m.seconds = {s.decode, s.segment, s.carve, s.track};
     if (ctx_->config.smoothing > 0 && !poses_.empty()) m.smoothed = smoothed(ctx_->config.smoothing);
+    if (s.refine && s.refine->frames > 0) {
+      const double nf = s.refine->frames;
+      m.pose_refine = RunMetrics::PoseRefine{ctx_->config.refine.feedback,  s.refine->seconds,
+                                             s.refine->iou_before / nf,     s.refine->iou_after / nf,
+                                             double(s.refine->scored) / nf, double(s.refine->moves) / nf};
+    }
     m.write(ctx_->out / "metrics.json");
   }
 

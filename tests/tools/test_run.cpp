@@ -503,3 +503,30 @@ TEST_CASE("[run] smoothing: poses_smoothed.csv is the fixed-lag Gaussian mean of
   CHECK(m["smoothed"]["mean_joint_error_mm"].get<double>() > 0);
   CHECK(m["smoothed"]["mean_angle_error_deg"].get<double>() > 0);
 }
+
+TEST_CASE("[refine] pose: the estimates fitted to the masks are closer to the truth, on any number of threads") {
+  double error[2] = {0, 0};
+  for (const bool refine : {false, true}) {
+    const auto out = test::scratch_dir(refine ? "run-refine" : "run-refine-off");
+    REQUIRE(
+        run(fmt::format("--dataset {} --filter apf --out {} --threads 2 --set refine.pose={} --set refine.feedback={}",
+                        dataset().string(), out.string(), refine, refine)) == 0);
+    const auto m = nlohmann::json::parse(slurp(out / "metrics.json"));
+    error[refine] = m["mean_joint_error_mm"].get<double>();
+    CHECK(m.contains("pose_refine") == refine);
+    if (!refine) continue;
+    const auto& r = m["pose_refine"];
+    CHECK(r["feedback"] == true);
+    CHECK(r["mean_iou_after"].get<double>() > r["mean_iou_before"].get<double>());
+    CHECK(r["moves_per_frame"].get<double>() > 0);
+    CHECK(r["seconds"].get<double>() > 0);
+    // The refinement runs its cameras in parallel: one thread gives the same poses.
+    const auto one = test::scratch_dir("run-refine-1");
+    REQUIRE(run(fmt::format("--dataset {} --filter apf --out {} --threads 1 --set refine.pose=true --set "
+                            "refine.feedback=true",
+                            dataset().string(), one.string())) == 0);
+    CHECK(slurp(one / "poses.csv") == slurp(out / "poses.csv"));
+  }
+  MESSAGE("mean joint error " << error[0] << " mm, refined " << error[1] << " mm");
+  CHECK(error[1] < error[0]);
+}

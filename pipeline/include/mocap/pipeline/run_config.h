@@ -8,6 +8,7 @@
 #include "mocap/carve/segmentation.h"
 #include "mocap/likelihood/overlap_likelihood.h"
 #include "mocap/likelihood/shape_fit.h"
+#include "mocap/pipeline/silhouette_fit.h"
 
 #include <cstdint>
 #include <filesystem>
@@ -43,6 +44,7 @@ struct RunConfig {
   likelihood::LikelihoodOptions likelihood;  // [likelihood]
   carve::CarveOptions carve;                 // [carve]
   carve::SegmentationOptions segmentation;   // [segmentation]
+  PoseRefineOptions refine;                  // [refine]: each estimate fitted to the masks
   int overlay_every = 25;                    // [output] overlay_every (0: no overlays)
   double overlay_scale = 1.0;                // [output] overlay_scale: overlays resized by it (0.05 ..= 1)
   int diagnostics_every = 0;                 // [output] diagnostics_every: masks and the carved hull (0: none)

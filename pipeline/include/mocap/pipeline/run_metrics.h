@@ -69,6 +69,15 @@ struct RunMetrics {
     std::optional<double> mean_joint_error_mm, mean_angle_error_deg;
   };
   std::optional<Smoothed> smoothed;
+  // [refine] pose: each frame's estimate fitted to the masks after the filter's step (its
+  // seconds are part of seconds.track, not of the filter steps'); the mean IoU over the frames
+  // at the refinement's reduced size, before and after, poses scored and steps kept a frame.
+  struct PoseRefine {
+    bool feedback = false;
+    double seconds = 0, mean_iou_before = 0, mean_iou_after = 0;
+    double scored_per_frame = 0, moves_per_frame = 0;
+  };
+  std::optional<PoseRefine> pose_refine;
 
   /// The JSON text (figures rounded as documented: mm, deg and frames/s to 0.001, IoU and
   /// shares to 0.0001).

@@ -17,6 +17,7 @@
 
 #include "mocap/body_model.h"
 #include "mocap/camera.h"
+#include "mocap/config.h"
 #include "mocap/likelihood/shape_fit.h"
 
 #include <opencv2/core.hpp>
@@ -29,6 +30,16 @@ namespace mocap::pipeline {
 
 /// A camera's mask reduced for the scorer (keep these rather than full-size masks).
 cv::Mat reduced_mask(const cv::Mat& mask, int max_width);
+
+namespace detail {
+/// One camera at the reduced size: each reduced pixel's ray, through the lens model.
+struct RayView {
+  int w = 0, h = 0, k = 1;            // size, and full-size pixels per reduced pixel
+  std::vector<Eigen::Vector3f> rays;  // each pixel's ray direction (world, unit)
+  Eigen::Vector3d centre;
+};
+RayView ray_view(const Camera& cam, int max_width);
+}  // namespace detail
 
 class SilhouetteScorer final : public likelihood::ShapeScorer {
  public:
@@ -48,11 +59,7 @@ class SilhouetteScorer final : public likelihood::ShapeScorer {
   }
 
  private:
-  struct View {                         // one camera at the reduced size
-    int w = 0, h = 0, k = 1;            // size, and full-size pixels per reduced pixel
-    std::vector<Eigen::Vector3f> rays;  // each pixel's ray direction (world, unit)
-    Eigen::Vector3d centre;
-  };
+  using View = detail::RayView;
   // A part's pixels in one camera for one shape: two of these per part, frame and camera, so
   // that a fit's candidate and the shape it would replace are both kept (a step changes one
   // part, and the others' pixels are reused).
@@ -98,6 +105,45 @@ class SilhouetteScorer final : public likelihood::ShapeScorer {
   std::vector<View> views_;
   std::vector<Frame> frames_;
   std::vector<std::vector<cv::Mat>> masks_;
+};
+
+/// [refine]: each frame's estimate moved, after the filter's step, to the nearby pose whose
+/// silhouettes match the masks best (docs/trackers.md, "Silhouette refinement"). The filter
+/// scores the carved hull, which with masks that disagree (tolerance > 0) is much larger than
+/// the person and says little about where in it a limb is; the masks say it in each camera.
+/// A coordinate pattern search: each DoF in turn, root first, is moved by ±step and kept where
+/// the IoU of the body's silhouettes with the masks (summed over the cameras, within the view
+/// of the body's box widened by `margin`) rises; the steps halve each round. Deterministic.
+struct PoseRefineOptions {
+  bool enabled = false;   // [refine] pose
+  int max_width = 320;    // [refine] max_width: the masks reduced to this many pixels across
+  int rounds = 3;         // [refine] rounds: step halvings
+  double step_deg = 4.0;  // [refine] step_deg: a rotational DoF's first step
+  double step_m = 0.02;   // [refine] step_m: a translational DoF's first step
+  double margin = 0.3;    // [refine] margin, metres
+  bool feedback = false;  // [refine] feedback: the filter goes on from the refined pose
+  static PoseRefineOptions from_config(const Config& table);
+};
+
+class PoseRefiner {
+ public:
+  PoseRefiner(const BodyModel& body, const std::vector<Camera>& cameras, const PoseRefineOptions& options);
+
+  struct Result {
+    Eigen::VectorXd pose;
+    double iou_before = 0, iou_after = 0;  // at the reduced size
+    int moves = 0;                         // steps kept
+    int scored = 0;                        // poses scored
+  };
+  /// masks: per camera, full size, CV_8U (an empty Mat: the camera sits this frame out).
+  Result refine(const Eigen::VectorXd& pose, const std::vector<cv::Mat>& masks) const;
+
+ private:
+  const BodyModel& body_;
+  std::vector<Camera> cameras_;
+  std::vector<detail::RayView> views_;
+  std::vector<int> links_;  // the links with a shape
+  PoseRefineOptions o_;
 };
 
 }  // namespace mocap::pipeline

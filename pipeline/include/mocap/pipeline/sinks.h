@@ -50,6 +50,14 @@ struct RunSummary {
   std::int64_t evaluations = 0, steps = 0, step_evaluations = 0;
   std::int64_t limb_search_moves = 0;  // frames on which the limb search moved a limb
   double step_seconds = 0, step_likelihood_seconds = 0;
+  /// [refine] pose: seconds, poses scored and steps kept, and the IoU (at the reduced size,
+  /// summed over the frames) before and after.
+  struct Refine {
+    int frames = 0;
+    double seconds = 0, iou_before = 0, iou_after = 0;
+    std::int64_t scored = 0, moves = 0;
+  };
+  std::optional<Refine> refine;
   /// The model's silhouette against each camera's mask (the overlay sink fills it).
   std::vector<std::pair<std::string, double>> silhouette_iou;
   /// The carved hull's reprojection against each camera's mask, on the same frames.
