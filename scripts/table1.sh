@@ -47,6 +47,7 @@ start=$(date +%s)
 "$bin/mocap-eval" "$root/configs/eval/budget.toml" --out "$out/budget"
 "$bin/mocap-eval" "$root/configs/eval/coarse-to-fine.toml" --out "$out/coarse-to-fine"
 "$bin/mocap-eval" "$root/configs/eval/likelihood.toml" --out "$out/likelihood"
+"$bin/mocap-eval" "$root/configs/eval/refine.toml" --out "$out/refine"
 
 # The real frame: automatic initialisation and a 40-step fit with each tracker.
 for f in spf apf hsapf; do
@@ -115,6 +116,7 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
   echo "build/bin/mocap-eval configs/eval/budget.toml --out eval-out/budget                  # accuracy against budget"
   echo "build/bin/mocap-eval configs/eval/coarse-to-fine.toml --out eval-out/coarse-to-fine  # coarse-to-fine scoring"
+  echo "build/bin/mocap-eval configs/eval/refine.toml --out eval-out/refine                  # silhouette refinement"
   echo "build/bin/mocap-eval configs/eval/likelihood.toml --out eval-out/likelihood          # eq. 8 against bidirectional"
   echo "mpirun -np 2 build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1-np2"
   echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
@@ -229,6 +231,10 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo
   sed -e '1,/^## /{/^## /!d}' "$out/budget/results.md" | sed -n '/^## /p; /with `filter.budget` swept/,/^$/p; /^| filter.budget/,/^$/p; /!\[sweep\]/p' \
     | sed -e 's/^## \(.*\)/### \1\n/' -e 's/](\(sweep_[^)]*\.png\))/](results\/budget_\1)\n/' | uniq
+  echo
+  echo "## Silhouette refinement"
+  echo
+  bash "$root/scripts/refine_section.sh" "$out/refine/results.md"
   echo
   echo "## Coarse-to-fine scoring"
   echo

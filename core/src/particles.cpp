@@ -194,6 +194,18 @@ void MotionModel::moved(const Eigen::VectorXd& estimate, const std::vector<int>&
   }
 }
 
+void MotionModel::corrected(const Eigen::VectorXd& from, const Eigen::VectorXd& to) {
+  if (last_.size() != to.size()) return;
+  for (const int d : dofs_) {
+    const Dof& dof = body_->dofs()[std::size_t(d)];
+    double change = to[d] - from[d];
+    if (dof.rotational()) change = std::remainder(change, 2 * std::numbers::pi);
+    // As update() weighs a change: had `to` been the estimate, the velocity would differ by this.
+    velocity_[d] += (dof.link == 0 && !dof.rotational() ? 1.0 : damping_) * change;
+  }
+  last_ = to;
+}
+
 LimbSearch::LimbSearch(const BodyModel& body, const Config& o, Logger* log)
     : body_(&body),
       log_(log),
@@ -391,6 +403,26 @@ void Population::reset(const Eigen::VectorXd& q, const char* who) {
   w = Eigen::VectorXd::Constant(n, 1.0 / n);
   recovery.reset();
   motion.reset(estimate);
+}
+
+void shift_particles(Eigen::MatrixXd& X, const Eigen::VectorXd& from, const Eigen::VectorXd& to,
+                     const BodyModel& body) {
+  for (int d = 0; d < body.dof_count(); ++d) {
+    const Dof& dof = body.dofs()[std::size_t(d)];
+    double change = to[d] - from[d];
+    if (dof.rotational()) change = std::remainder(change, 2 * std::numbers::pi);
+    if (change == 0) continue;
+    X.row(d) = (X.row(d).array() + change).cwiseMax(dof.min).cwiseMin(dof.max);
+  }
+}
+
+void Population::correct(const Eigen::VectorXd& q, const char* who) {
+  require_started();
+  body.check_pose(q, std::string(who) + ": corrected pose");
+  const Eigen::VectorXd to = body.clamp(q);
+  shift_particles(X, estimate, to, body);
+  motion.corrected(estimate, to);
+  estimate = to;
 }
 
 void Population::require_started() const {

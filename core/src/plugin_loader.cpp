@@ -213,6 +213,14 @@ void FilterHandle::reset(const Eigen::VectorXd& initial_pose) {
     throw Error(fmt::format("filter '{}' ({}): reset: {}", name(), origin(), err));
 }
 
+void FilterHandle::correct(const Eigen::VectorXd& pose) {
+  std::string err;
+  if (pose.size() != dof_count_)
+    throw Error(fmt::format("filter '{}' ({}): correct: a pose of {} values for a body of {} DoFs", name(), origin(),
+                            pose.size(), dof_count_));
+  if (!instance_->correct(pose, err)) throw Error(fmt::format("filter '{}' ({}): correct: {}", name(), origin(), err));
+}
+
 Estimate FilterHandle::step(const FrameContext& frame) {
   std::string err;
   Estimate e;

@@ -97,7 +97,7 @@ Estimate Tracking::step(int f, const VoxelGrid& grid, const VoxelGrid* centre_gr
   return e;
 }
 
-void Tracking::restart(const Eigen::VectorXd& pose) { filter_.reset(pose); }
+void Tracking::correct(const Eigen::VectorXd& pose) { filter_.correct(pose); }
 
 void Tracking::report(RunSummary& s) const {
   s.track = seconds_;
@@ -240,7 +240,7 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
       const auto tr = Clock::now();
       const PoseRefiner::Result r = refiner->refine(e.pose, in.masks);
       e.pose = r.pose;
-      if (rc_.refine.feedback) tracking.restart(e.pose);
+      if (rc_.refine.feedback) tracking.correct(e.pose);
       ++refine_sum.frames;
       refine_sum.iou_before += r.iou_before;
       refine_sum.iou_after += r.iou_after;

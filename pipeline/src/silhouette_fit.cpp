@@ -57,7 +57,9 @@ bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEll
   double f1 = normalised_F(o + x1 * d, s.e1, s.e2), f2 = normalised_F(o + x2 * d, s.e1, s.e2);
   for (int it = 0; it < 60; ++it) {
     if (f1 <= 1.0 || f2 <= 1.0) return true;
-    if (std::min(f1, f2) > SuperEllipsoid::power(1.0 + L * (hi - lo), sx)) return false;
+    // (1 + x)^s >= 1 + s x (s = 2 / e1 >= 1): the power is needed only past that.
+    const double fmin = std::min(f1, f2), x = L * (hi - lo);
+    if (fmin > 1.0 + sx * x && fmin > SuperEllipsoid::power(1.0 + x, sx)) return false;
     if (f1 < f2) {
       hi = x2;
       x2 = x1;
@@ -77,6 +79,25 @@ bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEll
 
 // The reduced-image rectangle that holds the view of the world box [lo, hi] (all of the image
 // when a corner is behind the camera), widened by 2 pixels.
+// The same for the box c + R [-a, a] (a part's own box, tighter than its world-aligned one).
+cv::Rect corners_view(const Camera& cam, int w, int h, int k, const Eigen::Vector3d& c, const Eigen::Matrix3d& R,
+                      const Eigen::Vector3d& a) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d p =
+        c + R * Eigen::Vector3d(i & 1 ? a.x() : -a.x(), i & 2 ? a.y() : -a.y(), i & 4 ? a.z() : -a.z());
+    if (cam.to_camera(p).z() <= 0.05) return {0, 0, w, h};
+    const Eigen::Vector2d px = (cam.project(p) + Eigen::Vector2d::Constant(0.5)) / double(k);
+    x0 = std::min(x0, px.x());
+    y0 = std::min(y0, px.y());
+    x1 = std::max(x1, px.x());
+    y1 = std::max(y1, px.y());
+  }
+  const int a0 = std::max(0, int(std::floor(x0)) - 2), c0 = std::min(w, int(std::ceil(x1)) + 3);
+  const int b0 = std::max(0, int(std::floor(y0)) - 2), d0 = std::min(h, int(std::ceil(y1)) + 3);
+  return a0 < c0 && b0 < d0 ? cv::Rect(a0, b0, c0 - a0, d0 - b0) : cv::Rect();
+}
+
 cv::Rect box_view(const Camera& cam, int w, int h, int k, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (int i = 0; i < 8; ++i) {
@@ -122,8 +143,7 @@ namespace {
 void cast_part(const Camera& cam, const detail::RayView& v, const SuperEllipsoid& s, const LinkPose& link,
                const cv::Rect& roi, cv::Rect& r, std::vector<std::uint8_t>& hit) {
   const likelihood::PosedShape ps = likelihood::posed(s, link);
-  const Eigen::Vector3d ext = ps.half_extent();
-  r = box_view(cam, v.w, v.h, v.k, ps.c - ext, ps.c + ext) & roi;
+  r = corners_view(cam, v.w, v.h, v.k, ps.c, ps.Rt.transpose(), s.semi_axes) & roi;
   hit.assign(std::size_t(std::max(r.area(), 0)), 0);
   if (r.area() <= 0) return;
   const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * ps.Rt;

@@ -45,6 +45,7 @@ class AnnealedParticleFilter final : public Filter {
   }
 
   void reset(const Eigen::VectorXd& q) override { p_.reset(q, "apf"); }
+  void correct(const Eigen::VectorXd& q) override { p_.correct(q, "apf"); }
 
   Estimate step(const FrameContext& f) override {
     p_.require_started();

@@ -25,6 +25,12 @@ class HoldFilter final : public mocap::Filter {
     pose_ = body_.clamp(initial_pose);
   }
 
+  void correct(const Eigen::VectorXd& pose) override {
+    if (pose_.size() == 0) throw mocap::Error("correct() before reset()");
+    body_.check_pose(pose, "hold: corrected pose");
+    pose_ = body_.clamp(pose);
+  }
+
   mocap::Estimate step(const mocap::FrameContext& frame) override {
     if (pose_.size() == 0) throw mocap::Error("step() before reset()");
     mocap::Estimate e;

@@ -77,6 +77,15 @@ class HierarchicalAnnealedFilter final : public Filter {
     motion_.reset(estimate_);
   }
 
+  void correct(const Eigen::VectorXd& q) override {
+    if (X_.empty()) throw Error("correct() before reset()");
+    body_.check_pose(q, "hsapf: corrected pose");
+    const Eigen::VectorXd to = body_.clamp(q);
+    for (Eigen::MatrixXd& X : X_) shift_particles(X, estimate_, to, body_);
+    motion_.corrected(estimate_, to);
+    estimate_ = to;
+  }
+
   Estimate step(const FrameContext& f) override {
     if (X_.empty()) throw Error("step() before reset()");
     const int m = shbm_.size();

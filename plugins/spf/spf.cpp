@@ -36,6 +36,7 @@ class StandardParticleFilter final : public Filter {
   }
 
   void reset(const Eigen::VectorXd& q) override { p_.reset(q, "spf"); }
+  void correct(const Eigen::VectorXd& q) override { p_.correct(q, "spf"); }
 
   Estimate step(const FrameContext& f) override {
     p_.require_started();

@@ -152,6 +152,58 @@ TEST_CASE("the velocity motion model: the root's displacement, angles by damping
   CHECK(X.isZero());
 }
 
+TEST_CASE("a corrected estimate: the particles shift by the correction, the velocity counts the corrected pose") {
+  const BodyModel& b = body();
+  const int tx = b.dof_index("root_tx"), yaw = b.dof_index("root_yaw"), knee = b.dof_index("lknee_flex");
+  Eigen::VectorXd q = b.standing_pose(0.0, 0.0);
+  q[yaw] = kPi - 0.05;
+  q[knee] = 0.3;
+  Eigen::VectorXd to = q;
+  to[tx] += 0.02;
+  to[yaw] = -kPi + 0.03;  // +0.08 rad across the cut
+  to[knee] = -0.5;        // below the knee's limit of 0: clamped
+  Eigen::MatrixXd X = q.replicate(1, 3);
+  X(knee, 1) = 0.9;
+  X(yaw, 2) = kPi - 0.2;
+  shift_particles(X, q, b.clamp(to), b);
+  CHECK(X(tx, 0) == doctest::Approx(q[tx] + 0.02));
+  // The shorter turn, +0.08 (not -2 pi + 0.08); like propagation, the limits clamp (at pi).
+  CHECK(X(yaw, 2) == doctest::Approx(kPi - 0.12));
+  CHECK(X(yaw, 0) == kPi);
+  CHECK(X(knee, 0) == 0.0);                   // 0.3 - 0.3, inside the limits
+  CHECK(X(knee, 1) == doctest::Approx(0.6));  // the spread kept: 0.9 - 0.3
+  for (int i = 0; i < 3; ++i) CHECK(b.within_limits(X.col(i)));
+  // The velocity model: update(q1) then corrected(q1, q2) predicts as update(q2) would have.
+  MotionModel a(b, MotionModel::Kind::Velocity, 0.5), direct(b, MotionModel::Kind::Velocity, 0.5);
+  a.reset(q);
+  direct.reset(q);
+  Eigen::VectorXd q1 = q, q2 = q;
+  q1[tx] += 0.04;
+  q1[knee] += 0.2;
+  q2[tx] += 0.01;
+  q2[knee] += 0.3;
+  q2[yaw] = -kPi + 0.05;
+  a.update(q1, false);
+  a.corrected(q1, q2);
+  direct.update(q2, false);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(b.dof_count(), 1), D = A;
+  a.predict(A);
+  direct.predict(D);
+  CHECK(A.isApprox(D, 1e-12));
+  CHECK(A(tx, 0) == doctest::Approx(0.01));
+  CHECK(A(knee, 0) == doctest::Approx(0.15));
+  // And the next frame's change is measured from the corrected pose.
+  Eigen::VectorXd q3 = q2;
+  q3[knee] += 0.1;
+  a.update(q3, false);
+  direct.update(q3, false);
+  A.setZero();
+  D.setZero();
+  a.predict(A);
+  direct.predict(D);
+  CHECK(A.isApprox(D, 1e-12));
+}
+
 TEST_CASE("motion models from [filter] options: names, the older root_velocity, bad values named") {
   const BodyModel& b = body();
   auto from = [&](const std::string& text) {

@@ -57,7 +57,10 @@ struct Run {
 
 // Tracks `frames` frames of the built-in walking scene with the plugin file `name`.so; with
 // `coarse`, the host also offers the frame at twice the voxel size (coarse-to-fine).
-Run track(const std::string& name, int frames, int threads, const std::string& options = "", bool coarse = false) {
+// With `oracle`, each frame's estimate is corrected to the true pose after the step (the host's
+// Filter::correct, as [refine] feedback does).
+Run track(const std::string& name, int frames, int threads, const std::string& options = "", bool coarse = false,
+          bool oracle = false) {
   const BodyModel subject = body().varied(7, 0.10);
   Loaded loaded("type = \"" + name + "\"\n" + options, 3);
   FilterHandle* filter = loaded.filter.get();
@@ -82,6 +85,7 @@ Run track(const std::string& name, int frames, int threads, const std::string& o
     double m = 0;
     for (std::size_t j = 0; j < est.size(); ++j) m += (est[j] - ref[j]).norm() * 1000 / 15.0;
     r.mean_error_mm += m / frames;
+    if (oracle) filter->correct(truth);
   }
   r.fine_evaluations = ev.evaluations();
   r.coarse_evaluations = coarse_ev.evaluations();
@@ -166,6 +170,23 @@ TEST_CASE("every tracker follows a walking person far better than holding still"
     CHECK(r.mean_error_mm < 150);
     CHECK(r.mean_error_mm < hold.mean_error_mm / 3);
   }
+}
+
+TEST_CASE("correct: every tracker goes on from the corrected estimate") {
+  for (const char* name : {"spf", "apf", "hsapf"}) {
+    const Run plain = track(name, 12, 2), corrected = track(name, 12, 2, "", false, true);
+    MESSAGE(std::string(name) << ": mean joint error " << plain.mean_error_mm
+                              << " mm, corrected to the truth after each frame " << corrected.mean_error_mm << " mm");
+    CHECK(corrected.mean_error_mm < plain.mean_error_mm);
+  }
+  // hold: the next estimate is the corrected pose itself.
+  Loaded loaded("type = \"hold\"\nscore = false\n", 1);
+  const Eigen::VectorXd q = pipeline::walking_motion(body(), 5);
+  CHECK_THROWS_AS(loaded.filter->correct(q), Error);  // before reset()
+  loaded.filter->reset(pipeline::walking_motion(body(), 0));
+  loaded.filter->correct(q);
+  CHECK(loaded.filter->step({1, nullptr, nullptr}).pose.isApprox(body().clamp(q)));
+  CHECK_THROWS_AS(loaded.filter->correct(Eigen::VectorXd::Zero(3)), Error);
 }
 
 TEST_CASE("coarse-to-fine: every layer but a frame's last is scored on the coarse grid, and the walk is followed") {

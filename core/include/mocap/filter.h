@@ -56,6 +56,11 @@ class Filter {
   virtual void reset(const Eigen::VectorXd& initial_pose) = 0;
   /// Filter one frame.
   virtual Estimate step(const FrameContext& frame) = 0;
+  /// After step(): the host moved the frame's estimate to `pose` (the [refine] feedback, a fit
+  /// of the estimate to the masks). The next frame goes on from there. By default the filter
+  /// starts again around it; the shipped trackers move their particles by the correction
+  /// instead (mocap::shift_particles), keeping their spread and their motion model's velocity.
+  virtual void correct(const Eigen::VectorXd& pose) { reset(pose); }
 };
 
 }  // namespace mocap

@@ -107,6 +107,9 @@ class MotionModel {
   /// After update(): the estimate's `dofs` were moved (a LimbSearch jump), which is not motion:
   /// those DoFs start again from `estimate` with no velocity.
   void moved(const Eigen::VectorXd& estimate, const std::vector<int>& dofs);
+  /// After update(): the estimate `from` was corrected to `to` (Filter::correct). The velocity
+  /// takes the correction as update() would have taken it had `to` been the estimate.
+  void corrected(const Eigen::VectorXd& from, const Eigen::VectorXd& to);
 
  private:
   const BodyModel* body_;
@@ -198,6 +201,10 @@ Eigen::VectorXd default_sigma(const BodyModel& body);
 /// evaluations each particle costs a frame (APF: its layers), at least 1.
 int particle_count(const Config& options, std::int64_t default_n, int evaluations_per_particle = 1);
 
+/// Every particle (a column of X) moved by to - from (a rotational DoF by the shorter turn),
+/// then clamped into the limits: a correction of the estimate carried by the whole cloud.
+void shift_particles(Eigen::MatrixXd& X, const Eigen::VectorXd& from, const Eigen::VectorXd& to, const BodyModel& body);
+
 struct Population {
   /// n = particle_count(options, default_n, evaluations_per_particle).
   Population(const BodyModel& body, const Config& options, std::int64_t default_n, std::uint64_t seed,
@@ -207,6 +214,9 @@ struct Population {
   void reset(const Eigen::VectorXd& q, const char* who);
   /// Throws mocap::Error if reset() was never called.
   void require_started() const;
+  /// Filter::correct: the particles shifted by the estimate's correction to q (checked,
+  /// clamped), the motion model told, the estimate q.
+  void correct(const Eigen::VectorXd& q, const char* who);
 
   const BodyModel& body;
   std::uint64_t seed;

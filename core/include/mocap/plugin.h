@@ -25,7 +25,7 @@
 #include <stdexcept>
 #include <string>
 
-#define MOCAP_PLUGIN_ABI_VERSION 3u
+#define MOCAP_PLUGIN_ABI_VERSION 4u
 #define MOCAP_PLUGIN_KIND_FILTER 1u
 #define MOCAP_PLUGIN_ENTRY_SYMBOL "mocap_plugin_entry"
 
@@ -72,6 +72,7 @@ class FilterInterface {
   virtual ~FilterInterface() = default;
   virtual bool reset(const Eigen::VectorXd& pose, std::string& error) noexcept = 0;
   virtual bool step(const FrameContext& frame, Estimate& out, std::string& error) noexcept = 0;
+  virtual bool correct(const Eigen::VectorXd& pose, std::string& error) noexcept = 0;
 };
 
 /// In-tree plugins also register themselves here when compiled into a program (tests).
@@ -91,6 +92,9 @@ class FilterAdapter final : public FilterInterface {
   explicit FilterAdapter(const FilterSetup& setup) : impl_(setup) {}
   bool reset(const Eigen::VectorXd& pose, std::string& error) noexcept override {
     return guard(error, [&] { impl_.reset(pose); });
+  }
+  bool correct(const Eigen::VectorXd& pose, std::string& error) noexcept override {
+    return guard(error, [&] { impl_.correct(pose); });
   }
   // `out.pose` comes sized by the host and is filled without reallocation: what crosses the
   // boundary is freed by the side that allocated it.

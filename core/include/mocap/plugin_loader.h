@@ -33,6 +33,8 @@ class FilterHandle {
 
   void reset(const Eigen::VectorXd& initial_pose);
   Estimate step(const FrameContext& frame);
+  /// The last estimate moved to `pose` by the host (Filter::correct).
+  void correct(const Eigen::VectorXd& pose);
   std::string name() const;
   /// The file it came from, or "built-in" for a statically registered plugin.
   std::string origin() const;

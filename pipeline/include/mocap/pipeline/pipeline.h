@@ -37,8 +37,8 @@ class Tracking {
   /// the largest blob of `centre_grid` when given, else of `grid`, and searches `grid`.
   Estimate step(int frame, const VoxelGrid& grid, const VoxelGrid* centre_grid = nullptr);
   /// Adds the tracker's counts and times to `s`.
-  /// The filter starts again from this pose (the [refine] feedback).
-  void restart(const Eigen::VectorXd& pose);
+  /// The last estimate corrected to this pose (the [refine] feedback, Filter::correct).
+  void correct(const Eigen::VectorXd& pose);
   void report(RunSummary& s) const;
 
  private:

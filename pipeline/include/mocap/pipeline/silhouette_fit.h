@@ -121,7 +121,7 @@ struct PoseRefineOptions {
   double step_deg = 4.0;  // [refine] step_deg: a rotational DoF's first step
   double step_m = 0.02;   // [refine] step_m: a translational DoF's first step
   double margin = 0.3;    // [refine] margin, metres
-  bool feedback = false;  // [refine] feedback: the filter goes on from the refined pose
+  bool feedback = true;   // [refine] feedback: the filter goes on from the refined pose
   static PoseRefineOptions from_config(const Config& table);
 };
 
