@@ -73,7 +73,7 @@ TEST_CASE("refusals name the file and the reason") {
                        doctest::Contains("no_entry.so: not a mocap plugin: no entry point mocap_plugin_entry()"),
                        Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("bad_abi.so"), s.get()),
-                       doctest::Contains("bad_abi.so: plugin ABI version 999 but this mocap speaks version 3"), Error);
+                       doctest::Contains("bad_abi.so: plugin ABI version 999 but this mocap speaks version 4"), Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("wrong_kind.so"), s.get()),
                        doctest::Contains("wrong_kind.so: plugin is of kind 7, not a filter plugin"), Error);
   CHECK_THROWS_WITH_AS(loader.create(bad("wrong_build.so"), s.get()),
