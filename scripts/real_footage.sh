@@ -17,9 +17,11 @@ mkdir -p "$out"
 "$bin/mocap-import" --calib "$p2s/Calib.qca.txt" --video "$p2s"/cam01.mp4 "$p2s"/cam02.mp4 "$p2s"/cam03.mp4 "$p2s"/cam04.mp4 \
   --out "$out/dataset" --force > "$out/import.txt" 2>&1
 rm -rf "$out/run"
-# The default likelihood (bidirectional), and the subject calibration also fits the exponents: a
-# real torso is box-like, not an ellipsoid (docs/RESULTS.md "Real footage" has the variants).
+# The default likelihood (bidirectional), the subject calibration also fits the exponents (a real
+# torso is box-like, not an ellipsoid), and each frame's estimate is fitted to the masks
+# (docs/RESULTS.md "Real footage" has the variants).
 "$bin/mocap-run" --dataset "$out/dataset" --filter hsapf --set carve.tolerance=1 --set body.calibrate_exponents=true \
+  --set refine.pose=true \
   --set output.overlay_every=10 --set output.overlay_scale=0.25 --out "$out/run" > "$out/run.log" 2>&1
 m="$out/run/metrics.json"
 num() { grep -o "\"$1\": [-0-9.e]*" "$m" | head -1 | awk '{print $2}'; }
@@ -33,6 +35,10 @@ fps=$(num fps_whole_run)
 calib=$(sed -n '/"calibration": {/,/}/p' "$m" | grep -o '"seconds": [0-9.]*' | awk '{print $2}')
 # So does the refinement of the clip backgrounds ([segmentation] refine, the default).
 refine=$(sed -n '/"clip_backgrounds": {/,/"filled"/p' "$m" | grep -o '"seconds": [0-9.]*' | awk '{print $2}')
+# And the silhouette refinement of each frame's estimate ([refine] pose), part of the frame loop.
+pose_refine=$(sed -n '/"pose_refine": {/,/}/p' "$m" | grep -o '"seconds": [0-9.]*' | awk '{print $2}')
+iou_before=$(sed -n '/"pose_refine": {/,/}/p' "$m" | grep -o '"mean_iou_before": [0-9.]*' | awk '{print $2}')
+iou_after=$(sed -n '/"pose_refine": {/,/}/p' "$m" | grep -o '"mean_iou_after": [0-9.]*' | awk '{print $2}')
 filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p' | grep -o '"cam0[1-4]": [0-9.]*' |
   awk '{printf "%s%.1f%%", (NR > 1 ? ", " : ""), 100 * $2}')
 {
@@ -45,7 +51,7 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   echo '```sh'
   echo "P=../shared/data/mocap/pose2sim"
   echo "build/bin/mocap-import --calib \$P/Calib.qca.txt --video \$P/cam01.mp4 \$P/cam02.mp4 \$P/cam03.mp4 \$P/cam04.mp4 --out pose2sim"
-  echo "build/bin/mocap-run --dataset pose2sim --filter hsapf --set carve.tolerance=1 --set body.calibrate_exponents=true --set output.overlay_every=10 --set output.overlay_scale=0.25"
+  echo "build/bin/mocap-run --dataset pose2sim --filter hsapf --set carve.tolerance=1 --set body.calibrate_exponents=true --set refine.pose=true --set output.overlay_every=10 --set output.overlay_scale=0.25"
   echo '```'
   echo
   echo "What mocap-import found:"
@@ -68,9 +74,10 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   echo "| tracked model | $(per_camera silhouette_iou) | $(num mean_silhouette_iou) |"
   echo "| carved hull | $(per_camera hull_iou) | $(num mean_hull_iou) |"
   echo
-  awk -v n="$frames" -v d="$decode" -v f="$fps" -v c="${calib:-0}" -v r="${refine:-0}" 'BEGIN {
+  awk -v n="$frames" -v d="$decode" -v f="$fps" -v c="${calib:-0}" -v r="${refine:-0}" -v p="${pose_refine:-0}" 'BEGIN {
     t = n / f;
     printf "Speed: %d frames in %.1f s, %.2f frames/s with decoding; decoding the 4 x %d frames took %.1f s, so %.2f frames/s without it.", n, t, f, n, d, n / (t - d)
+    if (p > 0) printf " Fitting each frame'"'"'s estimate to the masks took %.1f s of the %.1f s (%.2f s a frame).", p, t, p / n
     if (c > 0) printf " Before them, the subject calibration (30 frames tracked three times, the shapes and their exponents fitted to their masks; run twice, before and after the refinement) took %.1f s", c
     if (r > 0) printf ", and refining the backgrounds (the clip tracked once, the model drawn into 50 frames of each camera) %.1f s", r
     if (c > 0 || r > 0) printf "."

@@ -188,7 +188,7 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
   Tracking tracking(rc_, ds_, body_, shbm_, filter_);
   std::unique_ptr<PoseRefiner> refiner;
   RunSummary::Refine refine_sum;
-  if (rc_.refine.enabled) refiner = std::make_unique<PoseRefiner>(body_, cams, rc_.refine);
+  if (rc_.refine.enabled) refiner = std::make_unique<PoseRefiner>(body_, cams, rc_.refine, rc_.threads);
   const RunContext ctx{ds_, body_, cams, rc_, out, frames};
   for (auto& s : sinks_) s->begin(ctx);
 

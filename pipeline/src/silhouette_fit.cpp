@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
@@ -15,27 +16,30 @@ namespace {
 
 int reduction(int width, int max_width) { return std::max(1, (width + max_width - 1) / max_width); }
 
-// The inside-outside function in the shape's normalised coordinates (q = diag(1/a) local).
-double normalised_F(const Eigen::Vector3d& q, double e1, double e2) {
-  const double x = std::abs(q.x()), y = std::abs(q.y()), z = std::abs(q.z());
-  const double xy = SuperEllipsoid::power(x, 2.0 / e2) + SuperEllipsoid::power(y, 2.0 / e2);
-  return (e1 == e2 ? xy : SuperEllipsoid::power(xy, e2 / e1)) + SuperEllipsoid::power(z, 2.0 / e1);
+// The squared radii of a ball inside the solid and of one around it, in normalised coordinates:
+// g = F^(e1/2) is a norm with |q| / C <= g(q) <= K |q| (K = s.norm_bound(); C from the same
+// comparisons of the 2/e2- and 2/e1-norms with the 2-norm the other way), with a margin far
+// above rounding.
+std::pair<double, double> ball_bounds(const SuperEllipsoid& s) {
+  auto lo = [](double p) { return p >= 2.0 ? std::pow(2.0, 0.5 - 1.0 / p) : 1.0; };  // ||v||_2 <= lo ||v||_p in 2-D
+  const double K = s.norm_bound(), C = std::max(lo(2.0 / s.e2), 1.0) * lo(2.0 / s.e1);
+  return {(1.0 - 1e-9) / (K * K), std::min(3.0, C * C * (1.0 + 1e-9))};
 }
 
-// Whether the ray o + t d (t > 0, normalised coordinates) meets the solid F <= 1; K is
-// s.norm_bound() (the same for every ray of a part).
-bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEllipsoid& s, double K) {
+// Whether the ray o + t d (t > 0, normalised coordinates q = diag(1/a) local) meets the solid
+// F <= 1.
+bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEllipsoid& s, double inner2,
+              double outer2) {
   const double dd = d.squaredNorm(), b = o.dot(d);
   if (b >= 0 || dd <= 0) return false;                  // the shape is behind the camera
   const double closest = o.squaredNorm() - b * b / dd;  // the ray's squared distance to 0
   if (s.is_ellipsoid()) return closest <= 1.0;
-  // The solid lies in the cube |q|_inf <= 1 (so in the ball of radius sqrt 3) and, its
-  // exponents being at most 2, contains the octahedron |q|_1 <= 1 (so the ball of radius
-  // 1/sqrt 3).
-  if (closest > 3.0) return false;
-  if (closest <= 1.0 / 3.0) return true;
+  // The solid lies in the cube |q|_inf <= 1 and in the ball of squared radius outer2, and
+  // contains the ball of squared radius inner2 (ball_bounds()).
+  if (closest > outer2) return false;
+  if (closest <= inner2) return true;
   // The ray's chord of the cube: the minimum of F on it decides.
-  const double tc = -b / dd, h = std::sqrt((3.0 - closest) / dd);
+  const double tc = -b / dd, h = std::sqrt((outer2 - closest) / dd);
   double lo = tc - h, hi = tc + h;
   for (int m = 0; m < 3; ++m) {
     if (d[m] == 0.0) {
@@ -47,34 +51,57 @@ bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEll
     hi = std::min(hi, std::max(t0, t1));
   }
   if (lo > hi) return false;
-  // g = F^(e1/2) is a norm, so convex along the ray, and Lipschitz: |g(a) - g(b)| <= K |a - b|.
-  // A golden-section search keeps the minimiser in [lo, hi]: the ray hits as soon as a probe has
-  // F <= 1, and misses as soon as min(g) - K |d| (hi - lo) > 1, when no point of [lo, hi] can reach
-  // the surface. Most rays are settled in a few probes; only those grazing the surface go on.
-  const double sx = 2.0 / s.e1, L = K * std::sqrt(dd) * 1.01;
-  constexpr double g = 0.6180339887498949;
-  double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
-  double f1 = normalised_F(o + x1 * d, s.e1, s.e2), f2 = normalised_F(o + x2 * d, s.e1, s.e2);
-  for (int it = 0; it < 60; ++it) {
-    if (f1 <= 1.0 || f2 <= 1.0) return true;
-    // (1 + x)^s >= 1 + s x (s = 2 / e1 >= 1): the power is needed only past that.
-    const double fmin = std::min(f1, f2), x = L * (hi - lo);
-    if (fmin > 1.0 + sx * x && fmin > SuperEllipsoid::power(1.0 + x, sx)) return false;
-    if (f1 < f2) {
-      hi = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = hi - g * (hi - lo);
-      f1 = normalised_F(o + x1 * d, s.e1, s.e2);
-    } else {
-      lo = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = lo + g * (hi - lo);
-      f2 = normalised_F(o + x2 * d, s.e1, s.e2);
+  // F is convex along the ray (F = g^(2/e1), g = F^(e1/2) a norm, 2/e1 >= 1), so each probe's
+  // tangent lies below it. Kelley's cutting planes: the tangents at the ends of [a, b], where the
+  // slope is < 0 at a and > 0 at b, meet below the minimum of F on [a, b]. The ray misses as soon
+  // as that bound is over 1, and hits as soon as a probe (at the tangents' meeting point) is
+  // inside. The slopes cost no power function beyond F's own: d|v|^e/dt = e |v|^e / v dv/dt.
+  const double p = 2.0 / s.e2, sz = 2.0 / s.e1, r = s.e2 / s.e1;
+  auto probe = [&](double t, double& F, double& dF) {
+    const Eigen::Vector3d q = o + t * d;
+    auto term = [](double v, double dv, double e, double& val) {
+      val = SuperEllipsoid::power(std::abs(v), e);
+      return v != 0.0 ? e * val / v * dv : 0.0;  // at 0 the slope is 0 (e > 1) or 0 is a subgradient (e = 1)
+    };
+    double X, Y, Z;
+    const double dX = term(q.x(), d.x(), p, X), dY = term(q.y(), d.y(), p, Y), dZ = term(q.z(), d.z(), sz, Z);
+    const double S = X + Y;
+    double T = S, dT = dX + dY;
+    if (r != 1.0) {
+      T = SuperEllipsoid::power(S, r);
+      dT = S > 0 ? r * T / S * dT : 0.0;
     }
+    F = T + Z;
+    dF = dT + dZ;
+  };
+  double ta = lo, tb = hi, Fa, Da, Fb, Db;
+  probe(ta, Fa, Da);
+  if (Fa <= 1.0) return true;
+  if (Da >= 0) return false;  // F rises from ta: its minimum on [ta, tb] is F(ta) > 1
+  probe(tb, Fb, Db);
+  if (Fb <= 1.0) return true;
+  if (Db <= 0) return false;
+  for (int it = 0; it < 60; ++it) {
+    double t = (Fb - Fa + Da * ta - Db * tb) / (Da - Db);
+    if (!(t > ta && t < tb)) t = 0.5 * (ta + tb);
+    if (Fa + Da * (t - ta) > 1.0 + 1e-12) return false;
+    double Ft, Dt;
+    probe(t, Ft, Dt);
+    if (Ft <= 1.0) return true;
+    if (Dt < 0) {
+      ta = t;
+      Fa = Ft;
+      Da = Dt;
+    } else if (Dt > 0) {
+      tb = t;
+      Fb = Ft;
+      Db = Dt;
+    } else {
+      return false;  // the minimum, over 1
+    }
+    if (tb - ta <= 1e-12 * (hi - lo)) return false;
   }
-  return f1 <= 1.0 || f2 <= 1.0;
+  return false;
 }
 
 // The reduced-image rectangle that holds the view of the world box [lo, hi] (all of the image
@@ -148,11 +175,12 @@ void cast_part(const Camera& cam, const detail::RayView& v, const SuperEllipsoid
   if (r.area() <= 0) return;
   const Eigen::Matrix3d A = s.semi_axes.cwiseInverse().asDiagonal() * ps.Rt;
   const Eigen::Vector3d o = A * (v.centre - ps.c);
-  const double K = s.norm_bound();
+  const auto [inner2, outer2] = ball_bounds(s);
   std::size_t k = 0;
   for (int y = r.y; y < r.y + r.height; ++y)
     for (int x = r.x; x < r.x + r.width; ++x, ++k)
-      hit[k] = ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s, K);
+      hit[k] =
+          ray_hits(o, A * v.rays[std::size_t(y) * std::size_t(v.w) + std::size_t(x)].cast<double>(), s, inner2, outer2);
 }
 
 }  // namespace
@@ -399,8 +427,12 @@ PoseRefineOptions PoseRefineOptions::from_config(const Config& t) {
   return o;
 }
 
-PoseRefiner::PoseRefiner(const BodyModel& body, const std::vector<Camera>& cameras, const PoseRefineOptions& options)
-    : body_(body), cameras_(cameras), o_(options) {
+PoseRefiner::PoseRefiner(const BodyModel& body, const std::vector<Camera>& cameras, const PoseRefineOptions& options,
+                         int threads)
+    : body_(body),
+      cameras_(cameras),
+      o_(options),
+      arena_(std::make_unique<tbb::task_arena>(threads > 0 ? threads : tbb::info::default_concurrency())) {
   for (const Camera& cam : cameras_) views_.push_back(detail::ray_view(cam, o_.max_width));
   for (int l = 0; l < body.link_count(); ++l)
     if (body.links()[std::size_t(l)].shape) links_.push_back(l);
@@ -477,7 +509,15 @@ struct CamState {
 
 }  // namespace
 
+PoseRefiner::~PoseRefiner() = default;
+
 PoseRefiner::Result PoseRefiner::refine(const Eigen::VectorXd& pose, const std::vector<cv::Mat>& masks) const {
+  Result res;
+  arena_->execute([&] { res = refine_in(pose, masks); });
+  return res;
+}
+
+PoseRefiner::Result PoseRefiner::refine_in(const Eigen::VectorXd& pose, const std::vector<cv::Mat>& masks) const {
   body_.check_pose(pose, "silhouette refinement");
   if (masks.size() != cameras_.size())
     throw Error(fmt::format("silhouette refinement: {} masks for {} cameras", masks.size(), cameras_.size()));

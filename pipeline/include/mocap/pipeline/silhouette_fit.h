@@ -21,8 +21,10 @@
 #include "mocap/likelihood/shape_fit.h"
 
 #include <opencv2/core.hpp>
+#include <tbb/task_arena.h>
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -127,7 +129,10 @@ struct PoseRefineOptions {
 
 class PoseRefiner {
  public:
-  PoseRefiner(const BodyModel& body, const std::vector<Camera>& cameras, const PoseRefineOptions& options);
+  /// threads: 0 for all cores.
+  PoseRefiner(const BodyModel& body, const std::vector<Camera>& cameras, const PoseRefineOptions& options,
+              int threads = 0);
+  ~PoseRefiner();
 
   struct Result {
     Eigen::VectorXd pose;
@@ -139,11 +144,14 @@ class PoseRefiner {
   Result refine(const Eigen::VectorXd& pose, const std::vector<cv::Mat>& masks) const;
 
  private:
+  Result refine_in(const Eigen::VectorXd& pose, const std::vector<cv::Mat>& masks) const;
+
   const BodyModel& body_;
   std::vector<Camera> cameras_;
   std::vector<detail::RayView> views_;
   std::vector<int> links_;  // the links with a shape
   PoseRefineOptions o_;
+  std::unique_ptr<tbb::task_arena> arena_;
 };
 
 }  // namespace mocap::pipeline
