@@ -104,9 +104,8 @@ bool ray_hits(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SuperEll
   return false;
 }
 
-// The reduced-image rectangle that holds the view of the world box [lo, hi] (all of the image
+// The reduced-image rectangle that holds the view of the box c + R [-a, a] (all of the image
 // when a corner is behind the camera), widened by 2 pixels.
-// The same for the box c + R [-a, a] (a part's own box, tighter than its world-aligned one).
 cv::Rect corners_view(const Camera& cam, int w, int h, int k, const Eigen::Vector3d& c, const Eigen::Matrix3d& R,
                       const Eigen::Vector3d& a) {
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
@@ -125,20 +124,68 @@ cv::Rect corners_view(const Camera& cam, int w, int h, int k, const Eigen::Vecto
   return a0 < c0 && b0 < d0 ? cv::Rect(a0, b0, c0 - a0, d0 - b0) : cv::Rect();
 }
 
+// The same for the world-aligned box [lo, hi].
 cv::Rect box_view(const Camera& cam, int w, int h, int k, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d p(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
-    if (cam.to_camera(p).z() <= 0.05) return {0, 0, w, h};
-    const Eigen::Vector2d px = (cam.project(p) + Eigen::Vector2d::Constant(0.5)) / double(k);
-    x0 = std::min(x0, px.x());
-    y0 = std::min(y0, px.y());
-    x1 = std::max(x1, px.x());
-    y1 = std::max(y1, px.y());
+  return corners_view(cam, w, h, k, 0.5 * (lo + hi), Eigen::Matrix3d::Identity(), 0.5 * (hi - lo));
+}
+
+// A part's pixels in one camera: the rectangle r, and r.area() flags.
+struct PixelSpan {
+  const cv::Rect& r;
+  const std::vector<std::uint8_t>& hit;
+};
+
+// Adds (sign 1) or removes (-1) a part's pixels to `count` (the parts covering each pixel of
+// `roi`), and to the silhouette's pixel count s and its count within the mask: a pixel joins or
+// leaves the silhouette only where its count goes from or to 0.
+void add_coverage(std::vector<std::uint8_t>& count, const cv::Rect& roi, const cv::Mat& mask, PixelSpan px, int sign,
+                  std::int64_t& s, std::int64_t& sm) {
+  std::size_t i = 0;
+  for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+    std::uint8_t* n = count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
+    const std::uint8_t* mm = mask.ptr<std::uint8_t>(y) + px.r.x;
+    for (int x = 0; x < px.r.width; ++x, ++i) {
+      if (!px.hit[i]) continue;
+      const bool was = n[x] != 0;
+      n[x] = std::uint8_t(n[x] + sign);
+      const int d = int(n[x] != 0) - int(was);
+      s += d;
+      sm += d * (mm[x] != 0);
+    }
   }
-  const int a = std::max(0, int(std::floor(x0)) - 2), c = std::min(w, int(std::ceil(x1)) + 3);
-  const int b = std::max(0, int(std::floor(y0)) - 2), d = std::min(h, int(std::ceil(y1)) + 3);
-  return a < c && b < d ? cv::Rect(a, b, c - a, d - b) : cv::Rect();
+}
+
+// What s and sm (add_coverage) would become if the parts' pixels `removed` left `count` and
+// `added` came, counted over those pixels only; `count` is left as it is.
+void totals_with(const std::vector<std::uint8_t>& count, const cv::Rect& roi, const cv::Mat& mask,
+                 std::span<const PixelSpan> removed, std::span<const PixelSpan> added, std::int64_t& s,
+                 std::int64_t& sm) {
+  cv::Rect u;
+  for (const PixelSpan& px : removed) u |= px.r;
+  for (const PixelSpan& px : added) u |= px.r;
+  if (u.area() <= 0) return;
+  thread_local std::vector<int> delta;
+  delta.assign(std::size_t(u.area()), 0);
+  auto acc = [&](const PixelSpan& px, int sign) {
+    std::size_t i = 0;
+    for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
+      int* d = delta.data() + std::size_t(y - u.y) * std::size_t(u.width) + std::size_t(px.r.x - u.x);
+      for (int x = 0; x < px.r.width; ++x, ++i) d[x] += sign * px.hit[i];
+    }
+  };
+  for (const PixelSpan& px : removed) acc(px, -1);
+  for (const PixelSpan& px : added) acc(px, 1);
+  std::size_t i = 0;
+  for (int y = u.y; y < u.y + u.height; ++y) {
+    const std::uint8_t* n = count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(u.x - roi.x);
+    const std::uint8_t* mm = mask.ptr<std::uint8_t>(y) + u.x;
+    for (int x = 0; x < u.width; ++x, ++i) {
+      if (!delta[i]) continue;
+      const int d = int(n[x] + delta[i] != 0) - int(n[x] != 0);
+      s += d;
+      sm += d * (mm[x] != 0);
+    }
+  }
 }
 
 }  // namespace
@@ -262,23 +309,8 @@ const SilhouetteScorer::PartPixels& SilhouetteScorer::pixels(Frame& fr, std::siz
 }
 
 void SilhouetteScorer::cover(Frame& fr, std::size_t c, const PartPixels& px, int sign) {
-  // A pixel joins or leaves the silhouette only where its count goes from or to 0.
-  const cv::Rect roi = fr.roi[c];
   Coverage& cov = fr.cover[c];
-  const cv::Mat& m = *fr.mask[c];
-  std::size_t i = 0;
-  for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-    std::uint8_t* n = cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
-    const std::uint8_t* mm = m.ptr<std::uint8_t>(y) + px.r.x;
-    for (int x = 0; x < px.r.width; ++x, ++i) {
-      if (!px.hit[i]) continue;
-      const bool was = n[x] != 0;
-      n[x] = std::uint8_t(n[x] + sign);
-      const int d = int(n[x] != 0) - int(was);
-      cov.s += d;
-      cov.sm += d * (mm[x] != 0);
-    }
-  }
+  add_coverage(cov.count, fr.roi[c], *fr.mask[c], {px.r, px.hit}, sign, cov.s, cov.sm);
 }
 
 void SilhouetteScorer::commit(Frame& fr, std::size_t part, const SuperEllipsoid& s) {
@@ -330,40 +362,16 @@ double SilhouetteScorer::score(Frame& fr, const std::vector<SuperEllipsoid>& sha
     std::int64_t s = cov.s, sm = cov.sm;
     if (!changed.empty()) {
       // Over the changed parts' old and new pixels: each pixel's count with the changes.
-      cv::Rect u;
-      const PartPixels* old_px[kMaxChanged];
-      const PartPixels* new_px[kMaxChanged];
-      for (std::size_t k = 0; k < changed.size(); ++k) {
-        old_px[k] = &pixels(fr, c, changed[k], fr.base[changed[k]]);  // the base first: it stays cached
-        new_px[k] = &pixels(fr, c, changed[k], shapes[changed[k]]);
-        u |= old_px[k]->r;
-        u |= new_px[k]->r;
+      std::vector<PixelSpan> old_px, new_px;
+      for (const std::size_t p : changed) {
+        const PartPixels& o = pixels(fr, c, p, fr.base[p]);  // the base first: it stays cached
+        old_px.push_back({o.r, o.hit});
       }
-      if (u.area() > 0) {
-        thread_local std::vector<int> delta;
-        delta.assign(std::size_t(u.area()), 0);
-        for (std::size_t k = 0; k < changed.size(); ++k)
-          for (const auto& [px, sign] : {std::pair{old_px[k], -1}, std::pair{new_px[k], 1}}) {
-            std::size_t i = 0;
-            for (int y = px->r.y; y < px->r.y + px->r.height; ++y) {
-              int* d = delta.data() + std::size_t(y - u.y) * std::size_t(u.width) + std::size_t(px->r.x - u.x);
-              for (int x = 0; x < px->r.width; ++x, ++i) d[x] += sign * px->hit[i];
-            }
-          }
-        const cv::Mat& m = *fr.mask[c];
-        std::size_t i = 0;
-        for (int y = u.y; y < u.y + u.height; ++y) {
-          const std::uint8_t* n =
-              cov.count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(u.x - roi.x);
-          const std::uint8_t* mm = m.ptr<std::uint8_t>(y) + u.x;
-          for (int x = 0; x < u.width; ++x, ++i) {
-            if (!delta[i]) continue;
-            const int d = int(n[x] + delta[i] != 0) - int(n[x] != 0);
-            s += d;
-            sm += d * (mm[x] != 0);
-          }
-        }
+      for (const std::size_t p : changed) {
+        const PartPixels& n = pixels(fr, c, p, shapes[p]);
+        new_px.push_back({n.r, n.hit});
       }
+      totals_with(cov.count, roi, *fr.mask[c], old_px, new_px, s, sm);
     }
     inter += double(sm);
     uni += double(s + fr.mask_in_roi[c] - sm);
@@ -457,53 +465,18 @@ struct CamState {
   // A candidate's: the changed parts' new pixels, and the totals with them.
   std::vector<Pixels> next;
   std::int64_t next_s = 0, next_sm = 0;
-  std::vector<int> delta;
 
-  void add(const Pixels& px, int sign) {
-    std::size_t i = 0;
-    for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-      std::uint8_t* n = count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(px.r.x - roi.x);
-      const std::uint8_t* mm = mask.ptr<std::uint8_t>(y) + px.r.x;
-      for (int x = 0; x < px.r.width; ++x, ++i) {
-        if (!px.hit[i]) continue;
-        const bool was = n[x] != 0;
-        n[x] = std::uint8_t(n[x] + sign);
-        const int d = int(n[x] != 0) - int(was);
-        s += d;
-        sm += d * (mm[x] != 0);
-      }
-    }
-  }
+  void add(const Pixels& px, int sign) { add_coverage(count, roi, mask, {px.r, px.hit}, sign, s, sm); }
   // The totals if the parts `changed` had the pixels `next` (same order).
   void try_change(const std::vector<std::size_t>& changed) {
     next_s = s;
     next_sm = sm;
-    cv::Rect u;
-    for (std::size_t k = 0; k < changed.size(); ++k) u |= parts[changed[k]].r | next[k].r;
-    if (u.area() <= 0) return;
-    delta.assign(std::size_t(u.area()), 0);
-    auto acc = [&](const Pixels& px, int sign) {
-      std::size_t i = 0;
-      for (int y = px.r.y; y < px.r.y + px.r.height; ++y) {
-        int* d = delta.data() + std::size_t(y - u.y) * std::size_t(u.width) + std::size_t(px.r.x - u.x);
-        for (int x = 0; x < px.r.width; ++x, ++i) d[x] += sign * px.hit[i];
-      }
-    };
+    std::vector<PixelSpan> old_px, new_px;
     for (std::size_t k = 0; k < changed.size(); ++k) {
-      acc(parts[changed[k]], -1);
-      acc(next[k], 1);
+      old_px.push_back({parts[changed[k]].r, parts[changed[k]].hit});
+      new_px.push_back({next[k].r, next[k].hit});
     }
-    std::size_t i = 0;
-    for (int y = u.y; y < u.y + u.height; ++y) {
-      const std::uint8_t* n = count.data() + std::size_t(y - roi.y) * std::size_t(roi.width) + std::size_t(u.x - roi.x);
-      const std::uint8_t* mm = mask.ptr<std::uint8_t>(y) + u.x;
-      for (int x = 0; x < u.width; ++x, ++i) {
-        if (!delta[i]) continue;
-        const int d = int(n[x] + delta[i] != 0) - int(n[x] != 0);
-        next_s += d;
-        next_sm += d * (mm[x] != 0);
-      }
-    }
+    totals_with(count, roi, mask, old_px, new_px, next_s, next_sm);
   }
 };
 
