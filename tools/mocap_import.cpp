@@ -58,6 +58,11 @@ int main(int argc, char** argv) {
                s.volume_max.z(), s.volume_estimated ? "estimated from the cameras" : "given", o.voxel_size);
     fmt::print("  picture   {} (each camera's first frame, the volume drawn in)\n", (o.out / "rig.png").string());
     fmt::print("  next      mocap-run --dataset {} --filter hsapf\n", o.out.string());
+    // What the Pose2Sim clip is tracked with (README, "Bring your own rig"): masks that disagree
+    // carved with one camera's dissent allowed, box-like parts, and each estimate fitted to them.
+    fmt::print(
+        "            (footage without masks, 3 cameras or more: add --set carve.tolerance=1 --set "
+        "body.calibrate_exponents=true --set refine.pose=true)\n");
     return pipeline::kOk;
   });
 }
