@@ -111,7 +111,7 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   echo "| session 13 (2,000-pixel holes, eq. 8) | 0.525 | 0.522 | 0.515 | | | |"
   echo "| 50,000-pixel holes, eq. 8 | 0.562 | 0.559 | 0.561 | 0.560 | 0.563 | 0.561 |"
   echo "| the same, bidirectional | 0.562 | 0.575 | 0.590 | 0.582 | 0.601 | 0.582 |"
-  echo "| **the same, and the exponents fitted (this command)** | **0.590** | **0.605** | **0.604** | **0.615** | **0.616** | **0.606** |"
+  echo "| the same, and the exponents fitted (session 14's command) | 0.590 | 0.605 | 0.604 | 0.615 | 0.616 | 0.606 |"
   echo "| eq. 8 and the exponents fitted | 0.590 | 0.614 | | | | |"
   echo "| this command, \`[filter] budget = 2400\` | 0.610 | 0.603 | 0.592 | | | |"
   echo
@@ -122,6 +122,25 @@ filled=$(sed -n '/"clip_backgrounds": {/,/}/p' "$m" | sed -n '/"filled": {/,/}/p
   echo "(0.493, 0.536). Where the model and the masks still disagree: the tracker loses her raised leg"
   echo "and arm on some frames from about 40 to 70, her thin limbs (an arm a few pixels off costs much of"
   echo "its IoU), and the holes a mask keeps at its edge where she has the colour of the room behind her."
+  echo
+  echo "Session 15 added \`[refine] pose\` (docs/trackers.md, \"Silhouette refinement\"): after each frame's"
+  echo "filter step, a pattern search over the DoFs moves the estimate to where the body's silhouettes match"
+  echo "the four masks best, and the filter goes on from there (its particles moved with it). It runs in the"
+  echo "calibration's and the background refinement's tracking too, so the shapes and the backgrounds are"
+  echo "fitted to better poses. The hull at \`tolerance = 1\` cannot say where her limbs are; the masks can."
+  echo "Model IoU, every 10th frame as above:"
+  echo
+  echo "| settings | seed 1 | seed 2 | seed 3 | seed 4 | seed 5 | mean |"
+  echo "|---|---|---|---|---|---|---|"
+  echo "| session 14's command | 0.590 | 0.605 | 0.604 | 0.615 | 0.616 | 0.606 |"
+  echo "| refined, the refined pose only reported (\`feedback = false\`) | 0.687 | 0.676 | | | | |"
+  echo "| refined, the filter restarted from it (\`reset()\`, tried) | 0.678 | | | | | |"
+  echo "| **refined, the particles moved with it (this command)** | **0.694** | **0.684** | **0.667** | **0.701** | **0.654** | **0.680** |"
+  echo
+  echo "The refinement's own figures for this run (metrics.json's \`pose_refine\`): the IoU at its reduced size"
+  echo "goes from $iou_before after the filter's step to $iou_after, a frame on average. What is left: the first"
+  echo "frame (0.61, the initialisation), her thin forearms (a few reduced pixels across), and the holes a"
+  echo "mask keeps at its edge where she has the room's colour."
   echo
   echo "The tracked skeleton (yellow) and the model's outline (green) at frames 0 and 50:"
   echo

@@ -18,3 +18,8 @@ awk -F'|' '/^## /{ds=substr($0,4); next}
     if (!header) {print "| motion | tracker | μ | σ | μθ | frames/s tracking | frames/s whole run |"; print "|---|---|---|---|---|---|---|"; header=1}
     t=$2; gsub(/^ +| +$/, "", t)
     printf "| %s | %s | %s | %s | %s | %s | %s |\n", ds, t, $3, $4, $5, $7, $8 }' "$md" | sed 's/  */ /g'
+echo
+echo "Each tracker's mean joint error per frame (mean over the seeds), on the walk 02_01 and the run and leap 49_04:"
+echo
+echo "![walk 02_01](results/refine_error_walk-02-01.png)"
+echo "![run and leap 49_04](results/refine_error_run-and-leap-49-04.png)"

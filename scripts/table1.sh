@@ -85,6 +85,7 @@ for suite in table1 velocity motions; do
 done
 for p in "$out/alpha-sweep"/sweep_*.png; do cp "$p" "$pics/$(basename "$p")"; done
 for p in "$out/budget"/sweep_*.png; do cp "$p" "$pics/budget_$(basename "$p")"; done
+for m in walk-02-01 run-and-leap-49-04; do cp "$out/refine/error_$m.png" "$pics/refine_error_$m.png"; done
 for c in 1 2 3 4; do cp "$out/bodytrack/hsapf/overlays/00000_CAM$c.png" "$pics/bodytrack_hsapf_CAM$c.png"; done
 for f in 00000 00050; do
   for c in 1 2 3 4; do cp "$out/pose2sim/run/overlays/${f}_cam0$c.png" "$pics/pose2sim_${f}_cam0$c.png"; done
@@ -116,8 +117,8 @@ mem=$(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)
   echo "build/bin/mocap-eval configs/eval/subject.toml --out eval-out/subject                # calibration against the true body"
   echo "build/bin/mocap-eval configs/eval/budget.toml --out eval-out/budget                  # accuracy against budget"
   echo "build/bin/mocap-eval configs/eval/coarse-to-fine.toml --out eval-out/coarse-to-fine  # coarse-to-fine scoring"
-  echo "build/bin/mocap-eval configs/eval/refine.toml --out eval-out/refine                  # silhouette refinement"
   echo "build/bin/mocap-eval configs/eval/likelihood.toml --out eval-out/likelihood          # eq. 8 against bidirectional"
+  echo "build/bin/mocap-eval configs/eval/refine.toml --out eval-out/refine                  # silhouette refinement"
   echo "mpirun -np 2 build/bin/mocap-eval configs/eval/table1.toml --out eval-out/table1-np2"
   echo "build/bin/mocap-run --config configs/bodytrack/fit.toml --dataset ../shared/data/bodytrack-sequenceB/sequenceB_1   # type = spf | apf | hsapf"
   echo '```'

@@ -129,7 +129,19 @@ void plot_lines(const std::filesystem::path& file, const std::string& title, con
       for (std::size_t i = 0; i < n && i < (*labels)[k].size(); ++i)
         cv::putText(img, (*labels)[k][i], pt(i) + cv::Point(7, -6 + 14 * int(k)), cv::FONT_HERSHEY_SIMPLEX, 0.4, col, 1,
                     cv::LINE_AA);
-    cv::putText(img, names[k], {L + 10 + int(k) * 150, H - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, col, 2, cv::LINE_AA);
+  }
+  // The legend: the names side by side, each as wide as its text, smaller when they would not fit.
+  double scale = 0.5;
+  auto legend_width = [&](double sc) {
+    int w = 0;
+    for (const auto& n : names) w += cv::getTextSize(n, cv::FONT_HERSHEY_SIMPLEX, sc, 2, nullptr).width + 24;
+    return w;
+  };
+  while (scale > 0.3 && L + 10 + legend_width(scale) > W - R) scale -= 0.05;
+  int x = L + 10;
+  for (std::size_t k = 0; k < ys.size() && k < names.size(); ++k) {
+    cv::putText(img, names[k], {x, H - 10}, cv::FONT_HERSHEY_SIMPLEX, scale, kColours[k % 6], 2, cv::LINE_AA);
+    x += cv::getTextSize(names[k], cv::FONT_HERSHEY_SIMPLEX, scale, 2, nullptr).width + 24;
   }
   write_png(file, img);
 }
