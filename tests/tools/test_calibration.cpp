@@ -5,6 +5,7 @@
 #include "mocap/pipeline/render.h"
 #include "mocap/pipeline/scene.h"
 #include "mocap/pipeline/silhouette_fit.h"
+#include "support/clean_masks.h"
 #include "support/shape_subjects.h"
 #include "support/test_paths.h"
 
@@ -23,12 +24,7 @@ constexpr int kWidth = 320;  // the width the calibration reduces masks to
 struct Scene {
   BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
   std::vector<Camera> cams = pipeline::room_rig();
-  pipeline::SubjectRenderer renderer{cams, [] {
-                                       pipeline::RenderOptions ro;
-                                       ro.room = false;
-                                       ro.noise_sigma = 0;
-                                       return ro;
-                                     }()};
+  pipeline::SubjectRenderer renderer{cams, test::clean_masks()};
   std::vector<Eigen::VectorXd> poses = [this] {
     std::vector<Eigen::VectorXd> p;
     for (int f = 0; f < 8; ++f) p.push_back(pipeline::walking_motion(body, 4 * f));

@@ -8,7 +8,7 @@
 #include "mocap/pipeline/run_config.h"
 #include "mocap/pipeline/scene.h"
 #include "mocap/pipeline/silhouette_fit.h"
-#include "support/shape_subjects.h"
+#include "support/clean_masks.h"
 #include "support/test_paths.h"
 
 #include <doctest/doctest.h>
@@ -23,12 +23,7 @@ namespace {
 struct Scene {
   BodyModel body = BodyModel::load(test::config_dir() / "body" / "default.toml");
   std::vector<Camera> cams = pipeline::room_rig();
-  pipeline::SubjectRenderer renderer{cams, [] {
-                                       pipeline::RenderOptions ro;
-                                       ro.room = false;
-                                       ro.noise_sigma = 0;
-                                       return ro;
-                                     }()};
+  pipeline::SubjectRenderer renderer{cams, test::clean_masks()};
 };
 
 const Scene& scene() {
