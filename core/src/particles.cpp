@@ -153,6 +153,20 @@ const char* MotionModel::name(Kind kind) {
   return "?";
 }
 
+namespace {
+
+// A DoF's change from `from` to `to`; a rotation's by the shorter turn.
+double dof_change(const Dof& dof, double from, double to) {
+  return dof.rotational() ? std::remainder(to - from, 2 * std::numbers::pi) : to - from;
+}
+
+}  // namespace
+
+double MotionModel::weight(int d) const {
+  const Dof& dof = body_->dofs()[std::size_t(d)];
+  return dof.link == 0 && !dof.rotational() ? 1.0 : damping_;
+}
+
 void MotionModel::reset(const Eigen::VectorXd& pose) {
   last_ = pose;
   velocity_.setZero();
@@ -176,12 +190,9 @@ void MotionModel::update(const Eigen::VectorXd& estimate, bool held) {
       velocity_[d] = 0;
       continue;
     }
-    const Dof& dof = body_->dofs()[std::size_t(d)];
-    double change = estimate[d] - last_[d];
-    if (dof.rotational()) change = std::remainder(change, 2 * std::numbers::pi);
     // The root's position keeps its whole displacement (a body in flight keeps going); the
     // angles, whose per-frame estimates are noisier, a damped share.
-    velocity_[d] = (dof.link == 0 && !dof.rotational() ? 1.0 : damping_) * change;
+    velocity_[d] = weight(d) * dof_change(body_->dofs()[std::size_t(d)], last_[d], estimate[d]);
   }
   last_ = estimate;
 }
@@ -197,11 +208,8 @@ void MotionModel::moved(const Eigen::VectorXd& estimate, const std::vector<int>&
 void MotionModel::corrected(const Eigen::VectorXd& from, const Eigen::VectorXd& to) {
   if (last_.size() != to.size()) return;
   for (const int d : dofs_) {
-    const Dof& dof = body_->dofs()[std::size_t(d)];
-    double change = to[d] - from[d];
-    if (dof.rotational()) change = std::remainder(change, 2 * std::numbers::pi);
-    // As update() weighs a change: had `to` been the estimate, the velocity would differ by this.
-    velocity_[d] += (dof.link == 0 && !dof.rotational() ? 1.0 : damping_) * change;
+    // Had `to` been the estimate, update() would have made the velocity differ by this.
+    velocity_[d] += weight(d) * dof_change(body_->dofs()[std::size_t(d)], from[d], to[d]);
   }
   last_ = to;
 }
@@ -409,8 +417,7 @@ void shift_particles(Eigen::MatrixXd& X, const Eigen::VectorXd& from, const Eige
                      const BodyModel& body) {
   for (int d = 0; d < body.dof_count(); ++d) {
     const Dof& dof = body.dofs()[std::size_t(d)];
-    double change = to[d] - from[d];
-    if (dof.rotational()) change = std::remainder(change, 2 * std::numbers::pi);
+    const double change = dof_change(dof, from[d], to[d]);
     if (change == 0) continue;
     X.row(d) = (X.row(d).array() + change).cwiseMax(dof.min).cwiseMin(dof.max);
   }

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace mocap::pipeline {
 
@@ -17,12 +18,10 @@ namespace {
 int reduction(int width, int max_width) { return std::max(1, (width + max_width - 1) / max_width); }
 
 // The squared radii of a ball inside the solid and of one around it, in normalised coordinates:
-// g = F^(e1/2) is a norm with |q| / C <= g(q) <= K |q| (K = s.norm_bound(); C from the same
-// comparisons of the 2/e2- and 2/e1-norms with the 2-norm the other way), with a margin far
-// above rounding.
+// g = F^(e1/2) is a norm with |q| / C <= g(q) <= K |q| (K = s.norm_bound(), C = s.radius_bound()),
+// with a margin far above rounding.
 std::pair<double, double> ball_bounds(const SuperEllipsoid& s) {
-  auto lo = [](double p) { return p >= 2.0 ? std::pow(2.0, 0.5 - 1.0 / p) : 1.0; };  // ||v||_2 <= lo ||v||_p in 2-D
-  const double K = s.norm_bound(), C = std::max(lo(2.0 / s.e2), 1.0) * lo(2.0 / s.e1);
+  const double K = s.norm_bound(), C = s.radius_bound();
   return {(1.0 - 1e-9) / (K * K), std::min(3.0, C * C * (1.0 + 1e-9))};
 }
 
@@ -127,6 +126,18 @@ cv::Rect corners_view(const Camera& cam, int w, int h, int k, const Eigen::Vecto
 // The same for the world-aligned box [lo, hi].
 cv::Rect box_view(const Camera& cam, int w, int h, int k, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   return corners_view(cam, w, h, k, 0.5 * (lo + hi), Eigen::Matrix3d::Identity(), 0.5 * (hi - lo));
+}
+
+// The world box around the shapes of `links` (posed by `poses`) widened by `margin`.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> body_box(const BodyModel& body, const std::vector<int>& links,
+                                                     const std::vector<LinkPose>& poses, double margin) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const int l : links) {
+    const likelihood::PosedShape s = likelihood::posed(*body.links()[std::size_t(l)].shape, poses[std::size_t(l)]);
+    lo = lo.cwiseMin(s.c - s.half_extent());
+    hi = hi.cwiseMax(s.c + s.half_extent());
+  }
+  return {lo - Eigen::Vector3d::Constant(margin), hi + Eigen::Vector3d::Constant(margin)};
 }
 
 // A part's pixels in one camera: the rectangle r, and r.area() flags.
@@ -261,14 +272,7 @@ SilhouetteScorer::SilhouetteScorer(const BodyModel& body, const std::vector<Came
           fmt::format("silhouette fit: frame {} has {} masks for {} cameras", f, masks_[f].size(), cameras_.size()));
     Frame fr;
     fr.links = body.forward(poses[f]);
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-    for (const int l : links_) {
-      const likelihood::PosedShape s = likelihood::posed(*body.links()[std::size_t(l)].shape, fr.links[std::size_t(l)]);
-      lo = lo.cwiseMin(s.c - s.half_extent());
-      hi = hi.cwiseMax(s.c + s.half_extent());
-    }
-    lo -= Eigen::Vector3d::Constant(margin);
-    hi += Eigen::Vector3d::Constant(margin);
+    const auto [lo, hi] = body_box(body, links_, fr.links, margin);
     for (std::size_t c = 0; c < cameras_.size(); ++c) {
       const View& v = views_[c];
       const cv::Mat& m = masks_[f][c];
@@ -501,14 +505,7 @@ PoseRefiner::Result PoseRefiner::refine_in(const Eigen::VectorXd& pose, const st
   auto shape = [&](std::size_t p) -> const SuperEllipsoid& { return *body_.links()[std::size_t(links_[p])].shape; };
 
   // The ROIs: the view of the starting body's box, widened by the margin.
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-  for (std::size_t p = 0; p < P; ++p) {
-    const likelihood::PosedShape s = likelihood::posed(shape(p), links[std::size_t(links_[p])]);
-    lo = lo.cwiseMin(s.c - s.half_extent());
-    hi = hi.cwiseMax(s.c + s.half_extent());
-  }
-  lo -= Eigen::Vector3d::Constant(o_.margin);
-  hi += Eigen::Vector3d::Constant(o_.margin);
+  const auto [lo, hi] = body_box(body_, links_, links, o_.margin);
   std::vector<CamState> cams(C);
   std::vector<std::size_t> active;
   for (std::size_t c = 0; c < C; ++c) {
@@ -554,7 +551,7 @@ PoseRefiner::Result PoseRefiner::refine_in(const Eigen::VectorXd& pose, const st
   res.iou_before = best;
   ++res.scored;
 
-  const double deg = 3.14159265358979323846 / 180.0;
+  const double deg = std::numbers::pi / 180.0;
   std::vector<std::size_t> changed;
   for (int round = 0; round < o_.rounds; ++round) {
     const double scale = std::ldexp(1.0, -round);

@@ -112,6 +112,10 @@ class MotionModel {
   void corrected(const Eigen::VectorXd& from, const Eigen::VectorXd& to);
 
  private:
+  // The share of DoF d's last change that its velocity keeps: all of the root's position's, the
+  // damping's of an angle's.
+  double weight(int d) const;
+
   const BodyModel* body_;
   Kind kind_;
   double damping_;

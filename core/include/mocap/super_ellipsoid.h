@@ -48,6 +48,13 @@ struct SuperEllipsoid {
     return std::max(hi(2.0 / e2), 1.0) * hi(2.0 / e1);
   }
 
+  /// The C with |q| <= C g(q), from the same comparisons the other way: the solid lies in the
+  /// ball |q| <= C (at most sqrt 3, the cube's corner).
+  double radius_bound() const {
+    auto lo = [](double p) { return p >= 2.0 ? std::pow(2.0, 0.5 - 1.0 / p) : 1.0; };  // ||v||_2 <= lo ||v||_p in 2-D
+    return std::max(lo(2.0 / e2), 1.0) * lo(2.0 / e1);
+  }
+
   /// Closed-form volume: 2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) (Jaklic et al. 2000).
   double volume() const;
 };
