@@ -47,9 +47,10 @@ inline SuperBounds super_bounds(double e1, double e2) {
   return {(1.0 / hi) * (1 - 1e-6), (1.0 / lo) * (1 + 1e-6)};
 }
 
-constexpr int kLevels = 5;   // heights of the inner shapes of a super-ellipsoid
-constexpr int kBoxes = 3;    // inner boxes per height (cross-sections that are not round)
-constexpr int kFacets = 10;  // outer slabs |u . q| <= h(u) beyond the box (not round)
+constexpr int kLevels = 5;       // heights of the inner boxes of a super-ellipsoid (not round)
+constexpr int kRoundLevels = 9;  // heights of the inner cylinders (round cross-sections)
+constexpr int kBoxes = 3;        // inner boxes per height (cross-sections that are not round)
+constexpr int kFacets = 10;      // outer slabs |u . q| <= h(u) beyond the box (not round)
 
 // What depends on a super-ellipsoid's exponents only, made once per exponent pair and thread
 // and shared by every link that has them: its profile functions at kTable + 1 points (see
@@ -83,17 +84,20 @@ struct SuperTables {
       uz[f] = dirs[f][2];
       uh[f] = dual(dual(std::abs(ux[f]), std::abs(uy[f]), p), std::abs(uz[f]), s) * (1 + 1e-6);
     }
-    // Inner shapes at five heights w: where the cross-section's p-radius R equals the height
-    // (the rim), half of it, halfway to the tip, and two near the tip (for rows along the
-    // axis, which leave by the end caps). At each, the cylinder rho <= R (round) or the boxes
-    // with their corner on the p-circle of radius R: the square and two oblongs.
+    // Inner shapes at heights w, each touching the surface. Not round: at five heights (where
+    // the cross-section's p-radius R equals the height, the rim; half of it; halfway to the
+    // tip; two near the tip, for rows along the axis, which leave by the end caps), the boxes
+    // with their corner on the p-circle of radius R: the square and two oblongs. Round: the
+    // cylinders rho <= R at nine heights, five of them between 0.4 and 0.93 of the rim's
+    // height, where a round part's side wall turns into its end cap (a cylinder costs a
+    // fifth of a level of boxes, and five heights left a third of the rows of the bodytrack
+    // body's large round parts to the probes).
     bounds = super_bounds(e1, e2);
     const double rim = std::pow(0.5, 1.0 / s);
     const double ws[kLevels] = {0.5 * rim, rim, 0.5 * (1.0 + rim), 0.99, 0.999};
     for (int l = 0; l < kLevels; ++l) {
       const double R = std::pow(1.0 - std::pow(ws[l], s), 1.0 / s);
       w[l] = ws[l] * (1 - 1e-6);
-      r2[l] = R * R * (1 - 2e-6);
       const double sq = R * std::pow(0.5, 1.0 / p), a = 0.97 * R, b = R * std::pow(1.0 - std::pow(0.97, p), 1.0 / p);
       const double bxs[kBoxes] = {sq, a, b}, bys[kBoxes] = {sq, b, a};
       for (int i = 0; i < kBoxes; ++i) {
@@ -101,10 +105,18 @@ struct SuperTables {
         by[l][i] = bys[i] * (1 - 1e-6);
       }
     }
+    const double rws[kRoundLevels] = {0.4 * rim, 0.6 * rim,         0.75 * rim, 0.85 * rim, 0.93 * rim,
+                                      rim,       0.5 * (1.0 + rim), 0.99,       0.999};
+    for (int l = 0; l < kRoundLevels; ++l) {
+      const double R = std::pow(1.0 - std::pow(rws[l], s), 1.0 / s);
+      rw[l] = rws[l] * (1 - 1e-6);
+      r2[l] = R * R * (1 - 2e-6);
+    }
   }
   SuperBounds bounds;  // the inner and outer balls
   double ux[kFacets], uy[kFacets], uz[kFacets], uh[kFacets];
-  double w[kLevels], r2[kLevels], bx[kLevels][kBoxes], by[kLevels][kBoxes];
+  double w[kLevels], bx[kLevels][kBoxes], by[kLevels][kBoxes];
+  double rw[kRoundLevels], r2[kRoundLevels];
 };
 
 namespace {
@@ -354,9 +366,11 @@ struct SuperRows {
   double inv_nn;                  // 1 / |n|^2
   double inv_nxy;                 // 1 / (n0^2 + n1^2), or kBig for rows along the local z axis
   double c_in2, c_out2, gz, top;
-  // Inner shapes, each with a corner or rim on the surface, at kLevels heights |qz| <= w[l]:
-  // round, the cylinders rho <= r[l]; otherwise the boxes |qx| <= bx[l][i], |qy| <= by[l][i].
-  double w[kLevels], r2[kLevels], bx[kLevels][kBoxes], by[kLevels][kBoxes];
+  // Inner shapes, each with a corner or rim on the surface: round, the cylinders rho^2 <= r2[l],
+  // |qz| <= rw[l] at kRoundLevels heights; otherwise the boxes |qx| <= bx[l][i],
+  // |qy| <= by[l][i], |qz| <= w[l] at kLevels heights.
+  double w[kLevels], bx[kLevels][kBoxes], by[kLevels][kBoxes];
+  double rw[kRoundLevels], r2[kRoundLevels];
   // Outer slabs: directions u, the support function h(u) of the solid, 1 / (u . n) (or kBig).
   double ux[kFacets], uy[kFacets], uz[kFacets], uh[kFacets], inv_un[kFacets];
 };
@@ -397,6 +411,104 @@ struct SuperRows {
   return std::int32_t(std::min(std::max(v, lo), hi));
 }
 
+// Cuts each line's rows, as line_footprints left them, to the shadow along z of the solid's
+// outer shape, so that rows the shape cannot reach are not bracketed at all. Ninv's columns
+// are the local axes in index units. Round cross-sections (e2 = 1): the cylinder rho <= 1,
+// |qz| <= 1, whose shadow is the ellipse E of its end disc swept along the projected axis a,
+// E + [-a, a]; its boundary is the two end copies E +- a and the two segments between their
+// tangent points +-p, so a line's chord is the least and greatest of its crossings with these
+// four pieces (every crossing is a point of the shadow). Other cross-sections: the box
+// |q_m| <= 1, whose shadow is the hull of its projected corners, bounded by projected edges:
+// the least and greatest crossing of the twelve edges. Everything is widened a little
+// (factor 1 + 1e-5, 1e-6 voxel), which an outer bound can afford.
+template <bool Round>
+[[gnu::always_inline]] inline void shadow_footprints(Target& t, const Eigen::Matrix3d& Ninv, const Eigen::Vector3d& gc,
+                                                     int j0, int j1) {
+  constexpr double g = 1 + 1e-5, widen = 1e-6;
+  std::int32_t* __restrict a_out = t.line_i0;
+  std::int32_t* __restrict b_out = t.line_i1;
+  const int lines = j1 - j0 + 1;
+  const double top = double(t.Z.nx());
+  auto cut = [&](int l, double xlo, double xhi) __attribute__((always_inline)) {
+    const double lo = std::min(std::max(std::ceil(xlo + gc.x() - widen), -1.0), top);
+    const double hi = std::min(std::max(std::floor(xhi + gc.x() + widen), -1.0), top);
+    a_out[l] = std::max(a_out[l], std::int32_t(lo));
+    b_out[l] = std::min(b_out[l], std::int32_t(hi));
+  };
+  if constexpr (Round) {
+    // E = {v : v^T S^-1 v <= 1}, S = L L^T, L = the disc's axes (x, y parts). S + eps I
+    // contains it and is never singular (a disc seen edge-on); an axis too short to take a
+    // tangent of is folded into the ellipse instead: E + [-a, a] lies in E + disc(|a|), whose
+    // support sqrt(u^T S u) + |a| is at most that of S + (2 |a| sqrt(tr S) + |a|^2) I.
+    const double Px = Ninv(0, 0) * g, Py = Ninv(1, 0) * g, Qx = Ninv(0, 1) * g, Qy = Ninv(1, 1) * g;
+    double ax = Ninv(0, 2) * g, ay = Ninv(1, 2) * g;
+    double s00 = Px * Px + Qx * Qx, s01 = Px * Py + Qx * Qy, s11 = Py * Py + Qy * Qy;
+    const double a2 = ax * ax + ay * ay;
+    const bool sweep = a2 >= 1e-8;
+    double eps = 1e-4;
+    if (!sweep) {
+      const double d = std::sqrt(a2);
+      eps += 2 * d * std::sqrt(s00 + s11) + d * d;
+      ax = ay = 0.0;
+    }
+    s00 += eps;
+    s11 += eps;
+    const double det = s00 * s11 - s01 * s01, inv_s11 = 1.0 / s11;
+    // Tangent points of E for the direction a: the support point S n / sqrt(n^T S n), n ⊥ a.
+    double px = 0.0, py = 0.0;
+    if (sweep) {
+      const double nx = -ay, ny = ax;
+      const double sx = s00 * nx + s01 * ny, sy = s01 * nx + s11 * ny;
+      const double inv = 1.0 / std::sqrt(nx * sx + ny * sy);
+      px = sx * inv;
+      py = sy * inv;
+    }
+    const double inv_ay = ay != 0.0 ? 1.0 / ay : kBig;
+    for (int l = 0; l < lines; ++l) {
+      const double dy = (j0 + l) - gc.y();
+      double xlo = kBig, xhi = -kBig;
+      for (const double sg : {-1.0, 1.0}) {
+        const double y = dy - sg * ay, e = det * (s11 - y * y);
+        const double h = std::sqrt(e > 0.0 ? e : 0.0) * inv_s11, c = s01 * y * inv_s11 + sg * ax;
+        xlo = e >= 0.0 ? std::min(xlo, c - h) : xlo;
+        xhi = e >= 0.0 ? std::max(xhi, c + h) : xhi;
+        const double tau = (dy - sg * py) * inv_ay, x = sg * px + tau * ax;
+        const bool on = sweep & (std::abs(tau) <= 1.0);
+        xlo = on ? std::min(xlo, x) : xlo;
+        xhi = on ? std::max(xhi, x) : xhi;
+      }
+      cut(l, xlo, xhi);
+    }
+  } else {
+    // The twelve edges m + tau v, |tau| <= 1: v one axis, m = +-(one other) +-(the third).
+    double mx[12], my[12], vx[12], inv_vy[12];
+    int e = 0;
+    for (int a = 0; a < 3; ++a) {
+      const int b = (a + 1) % 3, c = (a + 2) % 3;
+      for (const double sb : {-1.0, 1.0})
+        for (const double sc : {-1.0, 1.0}) {
+          mx[e] = (sb * Ninv(0, b) + sc * Ninv(0, c)) * g;
+          my[e] = (sb * Ninv(1, b) + sc * Ninv(1, c)) * g;
+          vx[e] = Ninv(0, a) * g;
+          inv_vy[e] = Ninv(1, a) != 0.0 ? 1.0 / (Ninv(1, a) * g) : kBig;
+          ++e;
+        }
+    }
+    for (int l = 0; l < lines; ++l) {
+      const double dy = (j0 + l) - gc.y();
+      double xlo = kBig, xhi = -kBig;
+#pragma GCC unroll 12
+      for (int k = 0; k < 12; ++k) {
+        const double tau = (dy - my[k]) * inv_vy[k], x = mx[k] + tau * vx[k];
+        const bool on = std::abs(tau) <= 1.0;
+        xlo = on ? std::min(xlo, x) : xlo;
+        xhi = on ? std::max(xhi, x) : xhi;
+      }
+      cut(l, xlo, xhi);
+    }
+  }
+}
+
 // Pass 1, branch-free so that it vectorises: each row's q0, its outer range [k0, k1] of centres
 // (empty: k0 > k1), its inner range [i0, i1] (empty: i0 > i1; inside it every centre is inside)
 // and a probe centre `mid` (the row's point nearest the shape's centre) for rows with no inner
@@ -433,19 +545,24 @@ template <bool Round>
     }
     double ilo, ihi;
     ball_chord(k, x, y, z, k.c_in2, ilo, ihi);
+    if constexpr (Round) {
 #pragma GCC unroll 16
-    for (int l = 0; l < kLevels; ++l) {
-      double zlo = -kBig, zhi = kBig;
-      slab(z, k.inv_n2, k.w[l], zlo, zhi);
-      if constexpr (Round) {
-        double jlo, jhi;
-        cylinder_chord(k, x, y, k.r2[l], jlo, jhi);
-        jlo = std::max(jlo, zlo);
-        jhi = std::min(jhi, zhi);
+      for (int l = 0; l < kRoundLevels; ++l) {
+        double jlo = -kBig, jhi = kBig;
+        slab(z, k.inv_n2, k.rw[l], jlo, jhi);
+        double clo, chi;
+        cylinder_chord(k, x, y, k.r2[l], clo, chi);
+        jlo = std::max(jlo, clo);
+        jhi = std::min(jhi, chi);
         const bool hit = jlo <= jhi;
         ilo = hit ? std::min(ilo, jlo) : ilo;
         ihi = hit ? std::max(ihi, jhi) : ihi;
-      } else {
+      }
+    } else {
+#pragma GCC unroll 16
+      for (int l = 0; l < kLevels; ++l) {
+        double zlo = -kBig, zhi = kBig;
+        slab(z, k.inv_n2, k.w[l], zlo, zhi);
 #pragma GCC unroll 16
         for (int i = 0; i < kBoxes; ++i) {
           double jlo = zlo, jhi = zhi;
@@ -562,7 +679,8 @@ template <bool Round>
     rows.inv_un[f] = un != 0.0 ? 1.0 / un : kBig;
   }
   std::copy_n(tab.w, kLevels, rows.w);
-  std::copy_n(tab.r2, kLevels, rows.r2);
+  std::copy_n(tab.rw, kRoundLevels, rows.rw);
+  std::copy_n(tab.r2, kRoundLevels, rows.r2);
   std::copy_n(&tab.bx[0][0], kLevels * kBoxes, &rows.bx[0][0]);
   std::copy_n(&tab.by[0][0], kLevels * kBoxes, &rows.by[0][0]);
   Tally c;
@@ -669,8 +787,9 @@ template <bool Round>
   };
   // Rows of the footprint of the outer ball (closed form per line, as for an ellipsoid: the
   // ball is the ellipsoid u^T M u <= 1 with M = N^T N / c_out^2 in index units), cut to the
-  // box's AABB.
+  // box's AABB and to the shadow of the outer cylinder or box (N^-1 = Rt^T diag(a / vs)).
   line_footprints(t, N.transpose() * N / (sb.c_out * sb.c_out), gc, j0, j1, double(ib0), double(ib1), 1e-6);
+  shadow_footprints<Round>(t, s.Rt.transpose() * (e.semi_axes / vs).asDiagonal(), gc, j0, j1);
   gather_rows(t, gc, j0, j1, flush);
   commit(t, c);
 }

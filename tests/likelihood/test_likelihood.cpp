@@ -119,8 +119,8 @@ TEST_CASE("exponents from 0.1 to 2: counts equal the reference for 1500 random p
 TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], degenerate cases included") {
   // Shapes straight into the rasterizer and the plain reference: random orientation, size and
   // place; every fourth shape axis-aligned on the voxel lattice (surfaces through centres,
-  // parts tangent to rows); very thin parts; parts partly or wholly outside the grid; pairs that
-  // overlap; exponents at the ends of the range.
+  // parts tangent to rows), a third of those tilted by a hair; very thin parts; parts partly or wholly outside the
+  // grid; pairs that overlap; exponents at the ends of the range.
   const VoxelGrid Z = noise_grid({-0.6, -0.5, -0.4}, {0.6, 0.7, 0.8}, 0.02, 21);
   SpanRasterizer raster(Z);
   Rng rng(99, 0, 0, 0);
@@ -152,6 +152,13 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
         const int turn = int(rng.uniform() * 3);
         ps.Rt = turn == 0 ? Eigen::Matrix3d::Identity()
                           : Eigen::Matrix3d(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::Unit(turn)));
+        if (n % 3 == 0) {
+          // Nearly aligned: tilted by 1e-9 to 1e-3 rad, so that the axis's shadow is a very short
+          // sweep or the shape is seen nearly edge-on.
+          const Eigen::Vector3d axis(rng.normal(), rng.normal(), rng.normal());
+          ps.Rt =
+              Eigen::Matrix3d(Eigen::AngleAxisd(std::pow(10.0, -9.0 + 6.0 * rng.uniform()), axis.normalized())) * ps.Rt;
+        }
         for (int a = 0; a < 3; ++a)
           ps.c[a] = Z.origin()[a] + 0.01 * double(int(rng.uniform() * double(Z.dims()[a]) * 2));
       } else {
