@@ -3,10 +3,11 @@
 // For each shape, every z-row (ix, iy) that crosses it gets the interval of voxel centres
 // inside (convex shapes meet a line in one interval). For ellipsoids (exponents 1, 1) it is
 // found in closed form: a quadratic per row, the footprint of rows from the projected ellipse.
-// For other super-ellipsoids each row's interval is bracketed in closed form between chords of
-// shapes known to lie inside it (an inscribed ball, and boxes or cylinders at five heights with
-// corners on the surface) and outside it (a circumscribed ball cut by the bounding box or
-// cylinder and by support-function slabs); each end is then found from its inner bracket
+// For other super-ellipsoids the rows are those of the shadow of the outer cylinder or box, and
+// each row's interval is bracketed in closed form between chords of shapes known to lie inside
+// it (an inscribed ball, and boxes at five heights or cylinders at nine, with corners on the
+// surface) and outside it (a circumscribed ball cut by the bounding box or cylinder and by
+// support-function slabs); each end is then found from its inner bracket
 // outwards, screening centres with exact monotone bounds from tabulated profile functions, and
 // the rare centres the bounds cannot settle go to the inside-outside function
 // (docs/likelihood.md). Intervals are
