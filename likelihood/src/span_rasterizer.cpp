@@ -89,9 +89,8 @@ struct SuperTables {
     // tip; two near the tip, for rows along the axis, which leave by the end caps), the boxes
     // with their corner on the p-circle of radius R: the square and two oblongs. Round: the
     // cylinders rho <= R at nine heights, five of them between 0.4 and 0.93 of the rim's
-    // height, where a round part's side wall turns into its end cap (a cylinder costs a
-    // fifth of a level of boxes, and five heights left a third of the rows of the bodytrack
-    // body's large round parts to the probes).
+    // height, where a round part's side wall turns into its end cap (at 2 cm, nine heights
+    // leave 0.52 open ends a round row to the probes, five left 0.76; docs/likelihood.md).
     bounds = super_bounds(e1, e2);
     const double rim = std::pow(0.5, 1.0 / s);
     const double ws[kLevels] = {0.5 * rim, rim, 0.5 * (1.0 + rim), 0.99, 0.999};
