@@ -119,8 +119,8 @@ TEST_CASE("exponents from 0.1 to 2: counts equal the reference for 1500 random p
 TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], degenerate cases included") {
   // Shapes straight into the rasterizer and the plain reference: random orientation, size and
   // place; every fourth shape axis-aligned on the voxel lattice (surfaces through centres,
-  // parts tangent to rows), a third of those tilted by a hair; very thin parts; parts partly or wholly outside the
-  // grid; pairs that overlap; exponents at the ends of the range.
+  // parts tangent to rows), a third of those tilted by a hair; very thin parts; parts partly
+  // or wholly outside the grid; pairs that overlap; exponents at the ends of the range.
   const VoxelGrid Z = noise_grid({-0.6, -0.5, -0.4}, {0.6, 0.7, 0.8}, 0.02, 21);
   SpanRasterizer raster(Z);
   Rng rng(99, 0, 0, 0);
