@@ -33,18 +33,13 @@ struct SuperBounds {
   double c_in, c_out;
 };
 
-// Norm comparison in n = 2 dimensions: ||v||_p >= k_lo ||v||_2 (the other way, for the whole
-// solid: SuperEllipsoid::norm_bound).
-inline double norm_lo(double p) { return p <= 2.0 ? 1.0 : std::pow(2.0, 1.0 / p - 0.5); }
-
+// From the norm comparisons of SuperEllipsoid: the inscribed ball 1 / norm_bound() and the
+// circumscribed ball radius_bound(), each with a margin far above rounding.
 inline SuperBounds super_bounds(double e1, double e2) {
   SuperEllipsoid shape;
   shape.e1 = e1;
   shape.e2 = e2;
-  const double p = 2.0 / e2, s = 2.0 / e1;
-  // F^(1/s) = ||(rho_p(x, y), z)||_s: bound rho_p by ||(x, y)||_2, then the outer s-norm.
-  const double hi = shape.norm_bound(), lo = std::min(norm_lo(p), 1.0) * norm_lo(s);
-  return {(1.0 / hi) * (1 - 1e-6), (1.0 / lo) * (1 + 1e-6)};
+  return {(1.0 / shape.norm_bound()) * (1 - 1e-6), shape.radius_bound() * (1 + 1e-6)};
 }
 
 constexpr int kLevels = 5;       // heights of the inner boxes of a super-ellipsoid (not round)
