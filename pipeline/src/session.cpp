@@ -51,6 +51,10 @@ Session::Session(RunConfig rc, std::string config_name, const std::filesystem::p
   // The body's per-frame motions are for its motion_fps; a dataset at another rate scales them.
   body_ = std::make_unique<BodyModel>(loaded.at_frame_rate(dataset_->fps));
   shbm_ = std::make_unique<Shbm>(rc_.shbm_file ? Shbm::load(*rc_.shbm_file, *body_) : body_->shbm());
+  // The ground truth is read now, not first when the metrics begin (after the subject
+  // calibration and the background refinement): a broken file fails the run before any work.
+  if (dataset_->joints) (void)read_joints_csv(*dataset_->joints, dataset_->frames);
+  if (dataset_->angles) (void)read_poses_csv(*dataset_->angles, *body_, dataset_->frames);
   for (const auto& name : rc_.shape_fit.links) {
     const int l = body_->link_index(name);
     if (l < 0 || !body_->links()[std::size_t(l)].shape)
