@@ -75,6 +75,10 @@ std::string run_ds(const fs::path& d, const std::string& extra = "") {
   return fmt::format("{} --dataset {} --filter apf --out {} {}", tool("mocap-run"), (d / "ds").string(),
                      (d / "out").string(), extra);
 }
+// The same without the subject calibration, for cases about what the run itself does with a
+// fault (the calibration tracks the same frames first: two cases keep it, so that it meets a
+// broken mask and a broken image too, and the others need not pay for it again).
+std::string run_ds_uncalibrated(const fs::path& d) { return run_ds(d, "--set body.calibrate=false"); }
 std::string run_cfg(const fs::path& d, const std::string& config_text) {
   put(d / "run.toml", config_text);
   return fmt::format("{} --config {} --dataset {} --out {}", tool("mocap-run"), (d / "run.toml").string(),
@@ -307,7 +311,7 @@ std::vector<Case> cases() {
                "corrupt PNG",
                [](auto d) {
                  put(d / "ds" / "masks" / "C3" / "0002.png", "\x89PNG\r\n\x1a\n" + garbage());
-                 return run_ds(d);
+                 return run_ds_uncalibrated(d);
                },
                0,
                {"0002.png", "C3 sits this frame out"},
@@ -317,7 +321,7 @@ std::vector<Case> cases() {
                [](auto d) {
                  fs::remove(d / "ds" / "masks" / "C1" / "0001.png");
                  fs::remove(d / "ds" / "masks" / "C1" / "0002.png");
-                 return run_ds(d);
+                 return run_ds_uncalibrated(d);
                },
                0,
                {"frame 1:", "frame 2:", "C1 sits this frame out"},
@@ -327,7 +331,7 @@ std::vector<Case> cases() {
                [](auto d) {
                  fs::remove(d / "ds" / "masks" / "C4" / "0000.png");
                  fs::create_directories(d / "ds" / "masks" / "C4" / "0000.png");
-                 return run_ds(d);
+                 return run_ds_uncalibrated(d);
                },
                0,
                {"0000.png", "C4 sits this frame out"},
@@ -357,7 +361,7 @@ std::vector<Case> cases() {
                  images_only(d);
                  cv::imwrite((d / "ds" / "images" / "C3" / "0001.png").string(),
                              cv::Mat(240, 320, CV_8U, cv::Scalar(9)));
-                 return run_ds(d);
+                 return run_ds_uncalibrated(d);
                },
                0,
                {"0001.png", "C3 sits this frame out"},
@@ -615,15 +619,18 @@ std::vector<Case> cases() {
   };
   c.push_back({"disk",
                "full while mocap-run writes its outputs",
-               [=](auto d) { return disk_full(20000, run_ds(d)); },
+               [=](auto d) { return disk_full(20000, run_ds_uncalibrated(d)); },
                1,
                {"write failed: No space left on device"}});
-  c.push_back(
-      {"disk",
-       "full at the end of a run (the last outputs)",
-       [=](auto d) { return disk_full(20000, run_cfg(d, "[filter]\ntype = \"apf\"\n[output]\noverlay_every = 0\n")); },
-       1,
-       {"write failed: No space left on device"}});
+  c.push_back({"disk",
+               "full at the end of a run (the last outputs)",
+               [=](auto d) {
+                 return disk_full(
+                     20000,
+                     run_cfg(d, "[filter]\ntype = \"apf\"\n[body]\ncalibrate = false\n[output]\noverlay_every = 0\n"));
+               },
+               1,
+               {"write failed: No space left on device"}});
   c.push_back({"disk",
                "full while mocap-synth writes a dataset",
                [=](auto d) {
@@ -649,7 +656,7 @@ std::vector<Case> cases() {
                "an unreadable mask (the run goes on)",
                [=](auto d) {
                  fs::permissions(d / "ds" / "masks" / "C1" / "0001.png", fs::perms::none);
-                 return as_user(d, run_ds(d));
+                 return as_user(d, run_ds_uncalibrated(d));
                },
                0,
                {"0001.png", "C1 sits this frame out"},
