@@ -21,6 +21,8 @@ struct RowBatch {
   // left to a scan.
   alignas(64) double q0x[kSize], q0y[kSize], q0z[kSize];
   alignas(64) std::int32_t i0[kSize], i1[kSize], mid[kSize], scan[kSize];
+  // Super-ellipsoids: each row's outer and inner chord (t units) while the brackets are built.
+  alignas(64) double olo[kSize], ohi[kSize], ilo[kSize], ihi[kSize];
   // Super-ellipsoids: the row ends not settled by the brackets, two per row at most: the end's
   // id (2 r for a row's low end, 2 r + 1 for its high end), its centre known inside and its
   // centre known outside, and the screen of the last probe.
@@ -503,18 +505,18 @@ template <bool Round>
   }
 }
 
-// Pass 1, branch-free so that it vectorises: each row's q0, its outer range [k0, k1] of centres
-// (empty: k0 > k1), its inner range [i0, i1] (empty: i0 > i1; inside it every centre is inside)
-// and a probe centre `mid` (the row's point nearest the shape's centre) for rows with no inner
-// range.
+// Pass 1, as loops over the rows, each branch-free so that it vectorises: one for the base
+// chords, one per outer slab, one per height of inner shapes, one for the ranges. One loop that
+// did all of it per row (its chords kept in registers) was 15 to 20% slower at 4 cm, where a
+// batch holds a part's 20-odd rows, and no faster at 2 cm (docs/likelihood.md, session 17).
+// 1a: each row's q0, its chord of the outer ball cut by the cylinder or box and the slab
+// |qz| <= 1, and its chord of the inner ball.
 template <bool Round>
-[[gnu::always_inline]] inline void super_rows(const SuperRows k, const int n, const double* __restrict dx_in,
-                                              const double* __restrict dy_in, double* __restrict qx,
-                                              double* __restrict qy, double* __restrict qz,
-                                              std::int32_t* __restrict k0_out, std::int32_t* __restrict k1_out,
-                                              std::int32_t* __restrict i0_out, std::int32_t* __restrict i1_out,
-                                              std::int32_t* __restrict mid_out) {
-  constexpr double kG = 1e-6;  // voxel units: slack on the closed-form ends
+[[gnu::always_inline]] inline void super_rows_base(const SuperRows& k, const int n, const double* __restrict dx_in,
+                                                   const double* __restrict dy_in, double* __restrict qx,
+                                                   double* __restrict qy, double* __restrict qz,
+                                                   double* __restrict olo_out, double* __restrict ohi_out,
+                                                   double* __restrict ilo_out, double* __restrict ihi_out) {
   for (int r = 0; r < n; ++r) {
     const double dx = dx_in[r], dy = dy_in[r];
     const double x = k.N00 * dx + k.N01 * dy, y = k.N10 * dx + k.N11 * dy, z = k.N20 * dx + k.N21 * dy;
@@ -533,49 +535,88 @@ template <bool Round>
       slab(y, k.inv_n1, 1.0 + 1e-6, olo, ohi);
     }
     slab(z, k.inv_n2, 1.0 + 1e-6, olo, ohi);
-    if constexpr (!Round) {
-#pragma GCC unroll 16
-      for (int f = 0; f < kFacets; ++f) slab(k.ux[f] * x + k.uy[f] * y + k.uz[f] * z, k.inv_un[f], k.uh[f], olo, ohi);
-    }
+    olo_out[r] = olo;
+    ohi_out[r] = ohi;
     double ilo, ihi;
     ball_chord(k, x, y, z, k.c_in2, ilo, ihi);
-    if constexpr (Round) {
+    ilo_out[r] = ilo;
+    ihi_out[r] = ihi;
+  }
+}
+
+// 1b (cross-sections that are not round): outer slab f, |u . q| <= h(u), cut into the outer chords.
+[[gnu::always_inline]] inline void super_rows_facet(const SuperRows& k, const int f, const int n,
+                                                    const double* __restrict qx, const double* __restrict qy,
+                                                    const double* __restrict qz, double* __restrict olo,
+                                                    double* __restrict ohi) {
+  const double ux = k.ux[f], uy = k.uy[f], uz = k.uz[f], inv = k.inv_un[f], h = k.uh[f];
+  for (int r = 0; r < n; ++r) {
+    double lo = olo[r], hi = ohi[r];
+    slab(ux * qx[r] + uy * qy[r] + uz * qz[r], inv, h, lo, hi);
+    olo[r] = lo;
+    ohi[r] = hi;
+  }
+}
+
+// 1c: the inner shapes of height level l, whose chords join the inner chord's hull: round, the
+// cylinder rho^2 <= r2[l], |qz| <= rw[l]; otherwise the three boxes of height w[l].
+template <bool Round>
+[[gnu::always_inline]] inline void super_rows_inner(const SuperRows& k, const int l, const int n,
+                                                    const double* __restrict qx, const double* __restrict qy,
+                                                    const double* __restrict qz, double* __restrict ilo_io,
+                                                    double* __restrict ihi_io) {
+  if constexpr (Round) {
+    const double rw = k.rw[l], r2 = k.r2[l];
+    for (int r = 0; r < n; ++r) {
+      double jlo = -kBig, jhi = kBig;
+      slab(qz[r], k.inv_n2, rw, jlo, jhi);
+      double clo, chi;
+      cylinder_chord(k, qx[r], qy[r], r2, clo, chi);
+      jlo = std::max(jlo, clo);
+      jhi = std::min(jhi, chi);
+      const bool hit = jlo <= jhi;
+      ilo_io[r] = hit ? std::min(ilo_io[r], jlo) : ilo_io[r];
+      ihi_io[r] = hit ? std::max(ihi_io[r], jhi) : ihi_io[r];
+    }
+  } else {
+    const double w = k.w[l];
+    for (int r = 0; r < n; ++r) {
+      double zlo = -kBig, zhi = kBig;
+      slab(qz[r], k.inv_n2, w, zlo, zhi);
+      double ilo = ilo_io[r], ihi = ihi_io[r];
 #pragma GCC unroll 16
-      for (int l = 0; l < kRoundLevels; ++l) {
-        double jlo = -kBig, jhi = kBig;
-        slab(z, k.inv_n2, k.rw[l], jlo, jhi);
-        double clo, chi;
-        cylinder_chord(k, x, y, k.r2[l], clo, chi);
-        jlo = std::max(jlo, clo);
-        jhi = std::min(jhi, chi);
+      for (int i = 0; i < kBoxes; ++i) {
+        double jlo = zlo, jhi = zhi;
+        slab(qx[r], k.inv_n0, k.bx[l][i], jlo, jhi);
+        slab(qy[r], k.inv_n1, k.by[l][i], jlo, jhi);
         const bool hit = jlo <= jhi;
         ilo = hit ? std::min(ilo, jlo) : ilo;
         ihi = hit ? std::max(ihi, jhi) : ihi;
       }
-    } else {
-#pragma GCC unroll 16
-      for (int l = 0; l < kLevels; ++l) {
-        double zlo = -kBig, zhi = kBig;
-        slab(z, k.inv_n2, k.w[l], zlo, zhi);
-#pragma GCC unroll 16
-        for (int i = 0; i < kBoxes; ++i) {
-          double jlo = zlo, jhi = zhi;
-          slab(x, k.inv_n0, k.bx[l][i], jlo, jhi);
-          slab(y, k.inv_n1, k.by[l][i], jlo, jhi);
-          const bool hit = jlo <= jhi;
-          ilo = hit ? std::min(ilo, jlo) : ilo;
-          ihi = hit ? std::max(ihi, jhi) : ihi;
-        }
-      }
+      ilo_io[r] = ilo;
+      ihi_io[r] = ihi;
     }
-    // As centre indices k = t + gz. Outer: every centre outside [k0, k1] is outside.
-    const double top = k.top;
-    const std::int32_t k0 = clamp_index(std::ceil(olo + k.gz - kG), 0.0, top + 1);
-    const std::int32_t k1 = clamp_index(std::floor(ohi + k.gz + kG), -1.0, top);
-    // Inner: every centre in [i0, i1] is inside (within the outer range by construction).
-    const std::int32_t i0 = std::max(clamp_index(std::ceil(ilo + k.gz + kG), 0.0, top + 1), k0);
-    const std::int32_t i1 = std::min(clamp_index(std::floor(ihi + k.gz - kG), -1.0, top), k1);
-    const double B = (x * k.n0 + y * k.n1 + z * k.n2) * k.inv_nn;
+  }
+}
+
+// 1d: as centre indices, the outer range [k0, k1] (empty: k0 > k1; every centre outside it is
+// outside), the inner range [i0, i1] (empty: i0 > i1; every centre in it is inside) and a probe
+// centre `mid` (the row's point nearest the shape's centre) for rows with no inner range.
+[[gnu::always_inline]] inline void super_rows_ranges(const SuperRows& k, const int n, const double* __restrict qx,
+                                                     const double* __restrict qy, const double* __restrict qz,
+                                                     const double* __restrict olo, const double* __restrict ohi,
+                                                     const double* __restrict ilo, const double* __restrict ihi,
+                                                     std::int32_t* __restrict k0_out, std::int32_t* __restrict k1_out,
+                                                     std::int32_t* __restrict i0_out, std::int32_t* __restrict i1_out,
+                                                     std::int32_t* __restrict mid_out) {
+  constexpr double kG = 1e-6;  // voxel units: slack on the closed-form ends
+  const double top = k.top;
+  for (int r = 0; r < n; ++r) {
+    const std::int32_t k0 = clamp_index(std::ceil(olo[r] + k.gz - kG), 0.0, top + 1);
+    const std::int32_t k1 = clamp_index(std::floor(ohi[r] + k.gz + kG), -1.0, top);
+    const std::int32_t i0 = std::max(clamp_index(std::ceil(ilo[r] + k.gz + kG), 0.0, top + 1), k0);
+    const std::int32_t i1 = std::min(clamp_index(std::floor(ihi[r] + k.gz - kG), -1.0, top), k1);
+    const double B = (qx[r] * k.n0 + qy[r] * k.n1 + qz[r] * k.n2) * k.inv_nn;
     k0_out[r] = k0;
     k1_out[r] = k1;
     i0_out[r] = i0;
@@ -681,7 +722,12 @@ template <bool Round>
   RowBatch& b = *t.batch;
   auto flush = [&]() __attribute__((always_inline)) {
     const int n = b.n;
-    super_rows<Round>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.k0, b.k1, b.i0, b.i1, b.mid);
+    super_rows_base<Round>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.olo, b.ohi, b.ilo, b.ihi);
+    if constexpr (!Round)
+      for (int f = 0; f < kFacets; ++f) super_rows_facet(rows, f, n, b.q0x, b.q0y, b.q0z, b.olo, b.ohi);
+    for (int l = 0; l < (Round ? kRoundLevels : kLevels); ++l)
+      super_rows_inner<Round>(rows, l, n, b.q0x, b.q0y, b.q0z, b.ilo, b.ihi);
+    super_rows_ranges(rows, n, b.q0x, b.q0y, b.q0z, b.olo, b.ohi, b.ilo, b.ihi, b.k0, b.k1, b.i0, b.i1, b.mid);
     const double* __restrict qx = b.q0x;
     const double* __restrict qy = b.q0y;
     const double* __restrict qz = b.q0z;
