@@ -54,6 +54,8 @@ void ParticleEvaluator::evaluate_into(const Eigen::MatrixXd& poses, int level, d
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
 }
 
+void ParticleEvaluator::run(const std::function<void()>& fn) { impl_->arena.execute(fn); }
+
 int ParticleEvaluator::threads() const { return impl_->threads; }
 std::int64_t ParticleEvaluator::evaluations() const { return impl_->evaluations.load(); }
 double ParticleEvaluator::seconds() const { return double(impl_->nanoseconds.load()) * 1e-9; }

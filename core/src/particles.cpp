@@ -7,6 +7,8 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <fmt/format.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -27,11 +29,18 @@ Eigen::VectorXd normalized_weights(const Eigen::VectorXd& lw, double beta, bool*
     if (degenerate) *degenerate = true;
     return w;
   }
+  // The exponentials in parallel (in the caller's task arena: a filter's step runs in the
+  // evaluator's, ParticleEvaluator::run), each a function of its own weight; the sum in order,
+  // so the weights are the same bits on any number of threads.
+  auto exps = [&](Eigen::Index j0, Eigen::Index j1) {
+    for (Eigen::Index j = j0; j < j1; ++j) w[j] = std::isfinite(lw[j]) ? std::exp(beta * (lw[j] - mx)) : 0.0;
+  };
+  if (n >= 2048)
+    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 512),
+                      [&](const tbb::blocked_range<Eigen::Index>& r) { exps(r.begin(), r.end()); });
+  else exps(0, n);
   double sum = 0;
-  for (Eigen::Index j = 0; j < n; ++j) {
-    w[j] = std::isfinite(lw[j]) ? std::exp(beta * (lw[j] - mx)) : 0.0;
-    sum += w[j];
-  }
+  for (Eigen::Index j = 0; j < n; ++j) sum += w[j];
   w /= sum;  // the largest term is exp(0) = 1, so sum >= 1
   if (degenerate) *degenerate = false;
   return w;
@@ -76,15 +85,19 @@ Eigen::MatrixXd resampled(const Eigen::MatrixXd& X, const Eigen::VectorXd& w, in
 void propagate(Eigen::MatrixXd& X, const Eigen::VectorXd& sigma, const BodyModel& body, std::uint64_t seed,
                std::uint64_t frame, std::uint64_t stage) {
   const int d = body.dof_count();
-  for (Eigen::Index j = 0; j < X.cols(); ++j) {
-    Rng rng(seed, frame, stage, std::uint64_t(j));
-    for (int i = 0; i < d; ++i) {
-      const double z = rng.normal();  // drawn for every DoF, so streams do not depend on sigma's zeros
-      if (sigma[i] > 0) X(i, j) += sigma[i] * z;
-      const Dof& dof = body.dofs()[std::size_t(i)];
-      X(i, j) = std::clamp(X(i, j), dof.min, dof.max);
+  // Each particle from its own stream, so in parallel (the caller's task arena) and the same on
+  // any number of threads.
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, X.cols(), 64), [&](const tbb::blocked_range<Eigen::Index>& r) {
+    for (Eigen::Index j = r.begin(); j != r.end(); ++j) {
+      Rng rng(seed, frame, stage, std::uint64_t(j));
+      for (int i = 0; i < d; ++i) {
+        const double z = rng.normal();  // drawn for every DoF, so streams do not depend on sigma's zeros
+        if (sigma[i] > 0) X(i, j) += sigma[i] * z;
+        const Dof& dof = body.dofs()[std::size_t(i)];
+        X(i, j) = std::clamp(X(i, j), dof.min, dof.max);
+      }
     }
-  }
+  });
 }
 
 Eigen::MatrixXd initial_particles(const BodyModel& body, const Eigen::VectorXd& pose, int n,

@@ -85,10 +85,12 @@ Estimate Tracking::step(int f, const VoxelGrid& grid, const VoxelGrid* centre_gr
     coarse_->evaluator.set_likelihood(&coarse_->lik);
     coarse = &coarse_->evaluator;
   }
-  for (int k = 0; k < rc_.iterations; ++k) {
-    e = filter_.step({f * rc_.iterations + k, &evaluator_, coarse});
-    limb_moves_ += e.limbs_moved;
-  }
+  evaluator_.run([&] {
+    for (int k = 0; k < rc_.iterations; ++k) {
+      e = filter_.step({f * rc_.iterations + k, &evaluator_, coarse});
+      limb_moves_ += e.limbs_moved;
+    }
+  });
   step_seconds_ += since(ts);
   steps_ += rc_.iterations;
   step_evals_ += evaluations() - evals0;

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 
 namespace mocap {
@@ -48,6 +49,10 @@ class ParticleEvaluator {
     log_weights.resize(poses.cols());
     evaluate_into(poses, level, log_weights.data());
   }
+
+  /// Runs fn on the evaluator's threads (its task arena), so that the parallel work of a
+  /// filter's step besides scoring (propagation, weights) uses as many threads as the scoring.
+  void run(const std::function<void()>& fn);
 
   int threads() const;
   /// Poses scored since construction or the last reset_count().
