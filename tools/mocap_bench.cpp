@@ -1,7 +1,7 @@
 // mocap-bench: throughput of mocap's hot paths against their reference implementations,
 // measured in the same run.
 //
-//   mocap-bench likelihood [--json] [--poses N] [--seconds S] [--body FILE]... [--bodytrack DIR]
+//   mocap-bench likelihood [--json] [--poses N] [--seconds S] [--rounds R] [--body FILE]... [--bodytrack DIR]
 //   mocap-bench carve [--json] [--seconds S]
 #include "bench/carve_bench.h"
 #include "bench/likelihood_bench.h"
@@ -31,7 +31,11 @@ int main(int argc, char** argv) {
     lik->add_option("--poses", lo.poses, "distinct poses scored")->check(CLI::Range(16, 1 << 20));
     lik->add_option("--reference-poses", lo.reference_poses, "poses scored by the reference")
         ->check(CLI::Range(1, 1 << 16));
-    lik->add_option("--seconds", lo.seconds, "minimum time per measurement")->check(CLI::Range(0.05, 600.0));
+    lik->add_option("--seconds", lo.seconds, "minimum time per measurement, split over the rounds")
+        ->check(CLI::Range(0.05, 600.0));
+    lik->add_option("--rounds", lo.rounds,
+                    "rounds in which the bodies take turns; each rate is the body's best round (default 3)")
+        ->check(CLI::Range(1, 100));
     lik->add_option("--body", lo.body_files,
                     "body file (repeat for several; default: default.toml and superellipsoid.toml)")
         ->check(CLI::ExistingFile);

@@ -244,7 +244,7 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
   // The bodytrack body comes from the real sequence's BodyShapeParameters.txt, when it is there.
   const bool bodytrack = test::have_data("bodytrack-sequenceB/sequenceB_1/BodyShapeParameters.txt");
   const std::string cmd = fmt::format(
-      "{} likelihood --json --poses 64 --reference-poses 8 --seconds 0.05 --body {} --body {} {} > {} 2> {}",
+      "{} likelihood --json --poses 64 --reference-poses 8 --seconds 0.05 --rounds 2 --body {} --body {} {} > {} 2> {}",
       (test::bin_dir() / "mocap-bench").string(), (bodies / "default.toml").string(),
       (bodies / "superellipsoid.toml").string(),
       bodytrack ? "--bodytrack " + (test::data_dir() / "bodytrack-sequenceB" / "sequenceB_1").string() : std::string(),
@@ -265,7 +265,14 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
     for (const char* key : {"voxel_size_m", "threads", "evals_per_s", "reference_evals_per_s", "speedup_vs_reference"})
       CHECK(r.contains(key));
     CHECK(r.at("evals_per_s").get<double>() > 0);
+    // The best of the rounds, in which the bodies took turns.
+    CHECK(r.at("evals_per_s_worst_round").get<double>() <= r.at("evals_per_s").get<double>());
+    CHECK(r.at("evals_per_s_worst_round").get<double>() > 0);
   }
+  CHECK(parsed.at("rounds").get<int>() == 2);
+  // Listed body by body, in the order given.
+  CHECK(results.front().at("body") == "default");
+  CHECK(results.back().at("body") == (bodytrack ? "bodytrack" : "superellipsoid"));
   CHECK(bodies_seen.count("default") == 1);
   CHECK(bodies_seen.count("superellipsoid") == 1);
   if (bodytrack) CHECK(bodies_seen.count("bodytrack") == 1);

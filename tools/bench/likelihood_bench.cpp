@@ -16,8 +16,11 @@
 #include <nlohmann/json.hpp>
 #include <tbb/info.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <deque>
+#include <memory>
 #include <vector>
 
 namespace mocap::bench {
@@ -45,9 +48,9 @@ struct Rate {
   std::int64_t evals;
 };
 
-Rate measure(ParticleEvaluator& ev, const Eigen::MatrixXd& poses, double min_seconds) {
+Rate measure(ParticleEvaluator& ev, const Eigen::MatrixXd& poses, double min_seconds, bool warm_up) {
   Eigen::VectorXd w;
-  ev.evaluate(poses, -1, w);  // warm-up: scratch, caches
+  if (warm_up) ev.evaluate(poses, -1, w);  // scratch, caches
   std::int64_t n = 0;
   const auto t0 = Clock::now();
   double dt = 0;
@@ -65,60 +68,102 @@ struct Result {
   double voxel_size;
   int threads;
   double evals_per_s, reference_evals_per_s, ns_per_voxel, mean_body_voxels;
+  double evals_per_s_worst;  // the slowest round's rate
   bool counts_match;
   std::int64_t checked;
 };
 
-}  // namespace
-
-void bench_body(const std::string& name, const BodyModel& body, const LikelihoodBenchOptions& o,
-                std::vector<Result>& results) {
-  const Eigen::VectorXd truth = pipeline::walking_pose(body);
-  const Eigen::MatrixXd poses = pipeline::perturbed_poses(body, truth, o.poses, 7);
-  const Eigen::MatrixXd ref_poses = poses.leftCols(std::min<Eigen::Index>(o.reference_poses, poses.cols()));
+// One body on one grid: its poses, the fast and the reference likelihood, and the checks.
+struct Case {
+  std::string name;
   int parts = 0;
-  for (const auto& l : body.links()) parts += l.shape.has_value();
-  const int max_threads = std::min(2, tbb::info::default_concurrency());
-  for (const double vs : {0.04, 0.02, 0.01}) {
-    const VoxelGrid Z = pipeline::person_grid(body, truth, vs, 2024);
-    likelihood::OverlapLikelihood fast(body, body.shbm());
-    fast.set_grid(&Z);
-    ReferenceLikelihood ref(fast);
-    // Counts of every reference pose against the fast path.
-    auto scratch = fast.make_scratch();
-    bool match = true;
-    for (Eigen::Index j = 0; j < ref_poses.cols(); ++j)
-      match = match &&
-              fast.counts(ref_poses.col(j).data(), -1, *scratch) == fast.reference_counts(ref_poses.col(j).data(), -1);
-    double body_voxels = 0;
-    for (Eigen::Index j = 0; j < poses.cols(); ++j)
-      body_voxels += double(fast.counts(poses.col(j).data(), -1, *scratch).body);
-    body_voxels /= double(poses.cols());
-    for (int threads = 1; threads <= max_threads; ++threads) {
-      if (!o.json)
-        std::fprintf(stderr, "likelihood: %s body, %.0f cm voxels, %d thread%s ...\n", name.c_str(), vs * 100, threads,
-                     threads > 1 ? "s" : "");
-      ParticleEvaluator ev(threads);
-      ev.set_likelihood(&fast);
-      const Rate f = measure(ev, poses, o.seconds);
-      ParticleEvaluator rev(threads);
-      rev.set_likelihood(&ref);
-      const Rate r = measure(rev, ref_poses, o.seconds);
-      results.push_back({name, parts, vs, threads, f.evals_per_s, r.evals_per_s,
-                         1e9 / f.evals_per_s / body_voxels * threads, body_voxels, match, ref_poses.cols()});
-    }
-  }
+  Eigen::MatrixXd poses, ref_poses;
+  VoxelGrid Z;
+  std::unique_ptr<likelihood::OverlapLikelihood> fast;
+  std::unique_ptr<ReferenceLikelihood> ref;
+  bool match = true;
+  double body_voxels = 0;
+};
+
+std::unique_ptr<Case> make_case(const std::string& name, const BodyModel& body, double vs,
+                                const LikelihoodBenchOptions& o) {
+  auto c = std::make_unique<Case>();
+  c->name = name;
+  for (const auto& l : body.links()) c->parts += l.shape.has_value();
+  const Eigen::VectorXd truth = pipeline::walking_pose(body);
+  c->poses = pipeline::perturbed_poses(body, truth, o.poses, 7);
+  c->ref_poses = c->poses.leftCols(std::min<Eigen::Index>(o.reference_poses, c->poses.cols()));
+  c->Z = pipeline::person_grid(body, truth, vs, 2024);
+  c->fast = std::make_unique<likelihood::OverlapLikelihood>(body, body.shbm());
+  c->fast->set_grid(&c->Z);
+  c->ref = std::make_unique<ReferenceLikelihood>(*c->fast);
+  // Counts of every reference pose against the fast path.
+  auto scratch = c->fast->make_scratch();
+  for (Eigen::Index j = 0; j < c->ref_poses.cols(); ++j)
+    c->match = c->match && c->fast->counts(c->ref_poses.col(j).data(), -1, *scratch) ==
+                               c->fast->reference_counts(c->ref_poses.col(j).data(), -1);
+  for (Eigen::Index j = 0; j < c->poses.cols(); ++j)
+    c->body_voxels += double(c->fast->counts(c->poses.col(j).data(), -1, *scratch).body);
+  c->body_voxels /= double(c->poses.cols());
+  return c;
 }
 
+}  // namespace
+
 int run_likelihood_bench(const LikelihoodBenchOptions& o) {
-  std::vector<Result> results;
+  std::deque<std::pair<std::string, BodyModel>> bodies;  // stable addresses: the likelihoods keep them
   for (const auto& file : o.body_files)
-    bench_body(std::filesystem::path(file).stem().string(), BodyModel::load(file), o, results);
+    bodies.emplace_back(std::filesystem::path(file).stem().string(), BodyModel::load(file));
   if (!o.bodytrack_dir.empty()) {
     const auto shape = std::filesystem::path(o.bodytrack_dir) / "BodyShapeParameters.txt";
     const BodyModel base = BodyModel::load(pipeline::config_dir() / "body" / "default.toml");
-    bench_body("bodytrack", bodytrack_body(shape, base), o, results);
+    bodies.emplace_back("bodytrack", bodytrack_body(shape, base));
   }
+  // For each voxel size and thread count, the bodies take turns in every round, and each
+  // body's rate is its best round: the machine's speed may drift between measurements, and
+  // turns keep the bodies' ratios (vs_<first>_body) from following the drift.
+  const int max_threads = std::min(2, tbb::info::default_concurrency());
+  const double per_round = o.seconds / o.rounds;
+  std::vector<Result> results;
+  for (const double vs : {0.04, 0.02, 0.01}) {
+    std::vector<std::unique_ptr<Case>> cases;
+    for (const auto& [name, body] : bodies) cases.push_back(make_case(name, body, vs, o));
+    for (int threads = 1; threads <= max_threads; ++threads) {
+      std::vector<std::unique_ptr<ParticleEvaluator>> fast_ev, ref_ev;
+      for (const auto& c : cases) {
+        fast_ev.push_back(std::make_unique<ParticleEvaluator>(threads));
+        fast_ev.back()->set_likelihood(c->fast.get());
+        ref_ev.push_back(std::make_unique<ParticleEvaluator>(threads));
+        ref_ev.back()->set_likelihood(c->ref.get());
+      }
+      std::vector<double> best(cases.size(), 0.0), worst(cases.size(), 1e300), ref_best(cases.size(), 0.0);
+      for (int round = 0; round < o.rounds; ++round) {
+        if (!o.json)
+          std::fprintf(stderr, "likelihood: %.0f cm voxels, %d thread%s, round %d of %d ...\n", vs * 100, threads,
+                       threads > 1 ? "s" : "", round + 1, o.rounds);
+        for (std::size_t b = 0; b < cases.size(); ++b) {
+          const Rate f = measure(*fast_ev[b], cases[b]->poses, per_round, round == 0);
+          const Rate r = measure(*ref_ev[b], cases[b]->ref_poses, per_round, round == 0);
+          best[b] = std::max(best[b], f.evals_per_s);
+          worst[b] = std::min(worst[b], f.evals_per_s);
+          ref_best[b] = std::max(ref_best[b], r.evals_per_s);
+        }
+      }
+      for (std::size_t b = 0; b < cases.size(); ++b) {
+        const Case& c = *cases[b];
+        results.push_back({c.name, c.parts, vs, threads, best[b], ref_best[b], 1e9 / best[b] / c.body_voxels * threads,
+                           c.body_voxels, worst[b], c.match, c.ref_poses.cols()});
+      }
+    }
+  }
+  // Listed body by body, as the bodies were given.
+  auto body_index = [&](const std::string& name) {
+    for (std::size_t i = 0; i < bodies.size(); ++i)
+      if (bodies[i].first == name) return i;
+    return bodies.size();
+  };
+  std::stable_sort(results.begin(), results.end(),
+                   [&](const Result& a, const Result& b) { return body_index(a.body) < body_index(b.body); });
   // Each body's rate beside the first body's at the same voxel size and threads.
   auto first_rate = [&](const Result& r) {
     for (const auto& f : results)
@@ -135,6 +180,7 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
                        {"voxel_size_m", r.voxel_size},
                        {"threads", r.threads},
                        {"evals_per_s", fixed(r.evals_per_s, 1)},
+                       {"evals_per_s_worst_round", fixed(r.evals_per_s_worst, 1)},
                        {"reference_evals_per_s", fixed(r.reference_evals_per_s, 2)},
                        {"speedup_vs_reference", fixed(r.evals_per_s / r.reference_evals_per_s, 1)},
                        {fmt::format("vs_{}_body", results.front().body), fixed(r.evals_per_s / first_rate(r), 3)},
@@ -142,17 +188,15 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
                        {"mean_covered_voxels", fixed(r.mean_body_voxels, 1)},
                        {"counts_match", r.counts_match},
                        {"poses_checked", r.checked}});
-    const nlohmann::ordered_json j = {{"benchmark", "likelihood"},
-                                      {"poses", o.poses},
-                                      {"reference_poses", o.reference_poses},
-                                      {"volume_m", {3, 3, 2}},
-                                      {"results", items}};
+    const nlohmann::ordered_json j = {
+        {"benchmark", "likelihood"}, {"poses", o.poses},      {"reference_poses", o.reference_poses},
+        {"rounds", o.rounds},        {"volume_m", {3, 3, 2}}, {"results", items}};
     fmt::print("{}\n", j.dump());
   } else {
     fmt::print(
-        "likelihood benchmark: {} poses ({} for the reference), volume 3 x 3 x 2 m; 'vs first': rate over the {} "
-        "body's\n",
-        o.poses, o.reference_poses, results.front().body);
+        "likelihood benchmark: {} poses ({} for the reference), volume 3 x 3 x 2 m; best of {} rounds, the bodies "
+        "taking turns; 'vs first': rate over the {} body's\n",
+        o.poses, o.reference_poses, o.rounds, results.front().body);
     fmt::print("{:>15} {:>7} {:>7} {:>12} {:>12} {:>9} {:>9} {:>9} {:>10} {:>7}\n", "body", "voxel", "threads",
                "evals/s", "reference/s", "speedup", "vs first", "ns/voxel", "|D| mean", "counts");
     for (const auto& r : results)

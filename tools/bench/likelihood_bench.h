@@ -13,7 +13,8 @@ struct LikelihoodBenchOptions {
   std::string bodytrack_dir;
   int poses = 4096;          // distinct particle poses scored by the fast implementation
   int reference_poses = 48;  // of which the reference scores the first ones
-  double seconds = 1.5;      // minimum timing per measurement
+  double seconds = 1.5;      // minimum timing per measurement, split over the rounds
+  int rounds = 3;            // rounds in which the bodies take turns; each rate is its body's best round
   bool json = false;
 };
 
