@@ -63,6 +63,7 @@ Rate measure(ParticleEvaluator& ev, const Eigen::MatrixXd& poses, double min_sec
 }
 
 struct Result {
+  std::size_t order;  // the body's place in the order given
   std::string body;
   int parts;
   double voxel_size;
@@ -151,24 +152,18 @@ int run_likelihood_bench(const LikelihoodBenchOptions& o) {
       }
       for (std::size_t b = 0; b < cases.size(); ++b) {
         const Case& c = *cases[b];
-        results.push_back({c.name, c.parts, vs, threads, best[b], ref_best[b], 1e9 / best[b] / c.body_voxels * threads,
-                           c.body_voxels, worst[b], c.match, c.ref_poses.cols()});
+        results.push_back({b, c.name, c.parts, vs, threads, best[b], ref_best[b],
+                           1e9 / best[b] / c.body_voxels * threads, c.body_voxels, worst[b], c.match,
+                           c.ref_poses.cols()});
       }
     }
   }
   // Listed body by body, as the bodies were given.
-  auto body_index = [&](const std::string& name) {
-    for (std::size_t i = 0; i < bodies.size(); ++i)
-      if (bodies[i].first == name) return i;
-    return bodies.size();
-  };
-  std::stable_sort(results.begin(), results.end(),
-                   [&](const Result& a, const Result& b) { return body_index(a.body) < body_index(b.body); });
+  std::stable_sort(results.begin(), results.end(), [](const Result& a, const Result& b) { return a.order < b.order; });
   // Each body's rate beside the first body's at the same voxel size and threads.
   auto first_rate = [&](const Result& r) {
     for (const auto& f : results)
-      if (f.body == results.front().body && f.voxel_size == r.voxel_size && f.threads == r.threads)
-        return f.evals_per_s;
+      if (f.order == 0 && f.voxel_size == r.voxel_size && f.threads == r.threads) return f.evals_per_s;
     return r.evals_per_s;
   };
   if (o.json) {
