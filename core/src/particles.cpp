@@ -29,18 +29,11 @@ Eigen::VectorXd normalized_weights(const Eigen::VectorXd& lw, double beta, bool*
     if (degenerate) *degenerate = true;
     return w;
   }
-  // The exponentials in parallel (in the caller's task arena: a filter's step runs in the
-  // evaluator's, ParticleEvaluator::run), each a function of its own weight; the sum in order,
-  // so the weights are the same bits on any number of threads.
-  auto exps = [&](Eigen::Index j0, Eigen::Index j1) {
-    for (Eigen::Index j = j0; j < j1; ++j) w[j] = std::isfinite(lw[j]) ? std::exp(beta * (lw[j] - mx)) : 0.0;
-  };
-  if (n >= 2048)
-    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 512),
-                      [&](const tbb::blocked_range<Eigen::Index>& r) { exps(r.begin(), r.end()); });
-  else exps(0, n);
   double sum = 0;
-  for (Eigen::Index j = 0; j < n; ++j) sum += w[j];
+  for (Eigen::Index j = 0; j < n; ++j) {
+    w[j] = std::isfinite(lw[j]) ? std::exp(beta * (lw[j] - mx)) : 0.0;
+    sum += w[j];
+  }
   w /= sum;  // the largest term is exp(0) = 1, so sum >= 1
   if (degenerate) *degenerate = false;
   return w;
