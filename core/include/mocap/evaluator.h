@@ -51,7 +51,8 @@ class ParticleEvaluator {
   }
 
   /// Runs fn on the evaluator's threads (its task arena), so that the parallel work of a
-  /// filter's step besides scoring (propagation, weights) uses as many threads as the scoring.
+  /// filter's step besides scoring (propagation, a plugin's own tbb::parallel_for) uses as many
+  /// threads as the scoring.
   void run(const std::function<void()>& fn);
 
   int threads() const;
