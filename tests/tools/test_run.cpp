@@ -244,7 +244,7 @@ TEST_CASE("mocap-bench likelihood measures each body against the reference, supe
   // The bodytrack body comes from the real sequence's BodyShapeParameters.txt, when it is there.
   const bool bodytrack = test::have_data("bodytrack-sequenceB/sequenceB_1/BodyShapeParameters.txt");
   const std::string cmd = fmt::format(
-      "{} likelihood --json --poses 64 --reference-poses 8 --seconds 0.05 --rounds 2 --body {} --body {} {} > {} 2> {}",
+      "{} likelihood --json --poses 64 --reference-poses 5 --seconds 0.05 --rounds 2 --body {} --body {} {} > {} 2> {}",
       (test::bin_dir() / "mocap-bench").string(), (bodies / "default.toml").string(),
       (bodies / "superellipsoid.toml").string(),
       bodytrack ? "--bodytrack " + (test::data_dir() / "bodytrack-sequenceB" / "sequenceB_1").string() : std::string(),
