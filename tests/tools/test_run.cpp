@@ -173,13 +173,21 @@ TEST_CASE("the real bodytrack frame: automatic initialisation and a fit; the mod
   const std::filesystem::path rel = "bodytrack-sequenceB/sequenceB_1";
   if (!test::have_data(rel / "CALIB" / "Camera1.cal")) return;
   const auto out = test::scratch_dir("run-bodytrack");
-  REQUIRE(run(fmt::format("--config {} --dataset {} --out {}", (test::config_dir() / "bodytrack" / "fit.toml").string(),
-                          (test::data_dir() / rel).string(), out.string()),
-              Calibration::as_default) == 0);  // as the config runs for a user: calibrated
+  // As the config runs for a user (the subject calibrated first), with one calibration round of
+  // the default three, for time: the rounds repeat the same track-then-fit.
+  REQUIRE(run(fmt::format("--config {} --dataset {} --set body.calibration_rounds=1 --out {}",
+                          (test::config_dir() / "bodytrack" / "fit.toml").string(), (test::data_dir() / rel).string(),
+                          out.string()),
+              Calibration::as_default) == 0);
   const std::string m = slurp(out / "metrics.json");
   const double iou = json_number(m, "mean_silhouette_iou");
   MESSAGE("bodytrack sequenceB_1, HS-APF fit: mean silhouette IoU " << iou);
   CHECK(iou >= 0.6);
+  // The calibration fitted the shapes to the real masks: the model explains them better after.
+  const auto j = nlohmann::json::parse(m);
+  REQUIRE(j.contains("calibration"));
+  CHECK(j["calibration"]["rounds"] == 1);
+  CHECK(j["calibration"]["iou_after"].get<double>() > j["calibration"]["iou_before"].get<double>() + 0.03);
   CHECK(!cv::imread((out / "overlays" / "00000_CAM3.png").string()).empty());
 }
 
