@@ -45,7 +45,7 @@ inline SuperBounds super_bounds(double e1, double e2) {
 }
 
 constexpr int kLevels = 5;       // heights of the inner boxes of a super-ellipsoid (not round)
-constexpr int kRoundLevels = 9;  // heights of the inner cylinders (round cross-sections)
+constexpr int kRoundLevels = 5;  // heights of the inner cylinders (round cross-sections)
 constexpr int kBoxes = 3;        // inner boxes per height (cross-sections that are not round)
 constexpr int kFacets = 10;      // outer slabs |u . q| <= h(u) beyond the box (not round)
 
@@ -85,9 +85,9 @@ struct SuperTables {
     // the cross-section's p-radius R equals the height, the rim; half of it; halfway to the
     // tip; two near the tip, for rows along the axis, which leave by the end caps), the boxes
     // with their corner on the p-circle of radius R: the square and two oblongs. Round: the
-    // cylinders rho <= R at nine heights, five of them between 0.4 and 0.93 of the rim's
-    // height, where a round part's side wall turns into its end cap (at 2 cm, nine heights
-    // leave 0.52 open ends a round row to the probes, five left 0.76; docs/likelihood.md).
+    // cylinders rho <= R at five heights, from 0.6 of the rim's height to near the tip (nine,
+    // five of them where the side wall turns into the end cap, left fewer ends open, but pass
+    // 3a settles most open ends for less than the four heights cost; docs/likelihood.md).
     bounds = super_bounds(e1, e2);
     const double rim = std::pow(0.5, 1.0 / s);
     const double ws[kLevels] = {0.5 * rim, rim, 0.5 * (1.0 + rim), 0.99, 0.999};
@@ -101,8 +101,7 @@ struct SuperTables {
         by[l][i] = bys[i] * (1 - 1e-6);
       }
     }
-    const double rws[kRoundLevels] = {0.4 * rim, 0.6 * rim,         0.75 * rim, 0.85 * rim, 0.93 * rim,
-                                      rim,       0.5 * (1.0 + rim), 0.99,       0.999};
+    const double rws[kRoundLevels] = {0.6 * rim, 0.85 * rim, rim, 0.5 * (1.0 + rim), 0.99};
     for (int l = 0; l < kRoundLevels; ++l) {
       const double R = std::pow(1.0 - std::pow(rws[l], s), 1.0 / s);
       rw[l] = rws[l] * (1 - 1e-6);
@@ -748,7 +747,33 @@ template <bool Round>
       hi[r] = probed ? m : hi[r];
       scan[r] = outer & !inner & !probed;
     }
-    // Pass 3: the ends the brackets leave open, each between a centre inside and one outside,
+    // Pass 3a: for every row at once (vectorised), the centre next to each end's one known
+    // inside is screened: inside, the end moves out to it; outside, the end is settled and the
+    // outer range cut to it. For most open ends that centre is the only one undecided; what is
+    // left open (wider gaps, centres the screen cannot tell) goes to the list of pass 3: on the
+    // bodytrack body, 1% of the rows at 4 cm and 7% at 2 cm (docs/likelihood.md, session 19).
+    int rest = 0;
+    {
+      std::int32_t* __restrict fl = b.end_probe;  // the screens of lo - 1 and hi + 1
+      std::int32_t* __restrict fh = b.end_screen;
+      for (int r = 0; r < n; ++r) {
+        const double tl = double(lo[r] - 1) - gz, th = double(hi[r] + 1) - gz;
+        fl[r] = screen<P2>(qx[r] + tl * n0, qy[r] + tl * n1, qz[r] + tl * n2, W, H);
+        fh[r] = screen<P2>(qx[r] + th * n0, qy[r] + th * n1, qz[r] + th * n2, W, H);
+      }
+      for (int r = 0; r < n; ++r) {
+        const bool live = (k0[r] <= k1[r]) & (lo[r] <= hi[r]);
+        const bool open_l = live & (lo[r] > k0[r]), open_h = live & (hi[r] < k1[r]);
+        const std::int32_t l = open_l & (fl[r] == 1) ? lo[r] - 1 : lo[r];
+        const std::int32_t h = open_h & (fh[r] == 1) ? hi[r] + 1 : hi[r];
+        k0[r] = open_l & (fl[r] == 0) ? l : k0[r];
+        k1[r] = open_h & (fh[r] == 0) ? h : k1[r];
+        lo[r] = l;
+        hi[r] = h;
+      }
+      for (int r = 0; r < n; ++r) rest += (k0[r] <= k1[r]) & (lo[r] <= hi[r]) & ((lo[r] > k0[r]) | (hi[r] < k1[r]));
+    }
+    // Pass 3: the ends pass 3a leaves open, each between a centre inside and one outside,
     // gathered into one list and narrowed a probe per round for the whole list at once
     // (vectorised): first the centre next to the inside one (most ends are there), then halves.
     std::int32_t* __restrict id = b.end_id;
@@ -757,8 +782,9 @@ template <bool Round>
     std::int32_t* __restrict probe = b.end_probe;
     std::int32_t* __restrict scr = b.end_screen;
     int open = 0;
-    for (int r = 0; r < n; ++r) {
+    for (int r = 0; r < n && rest > 0; ++r) {
       const bool live = (k0[r] <= k1[r]) & (lo[r] <= hi[r]);
+      if (!(live & ((lo[r] > k0[r]) | (hi[r] < k1[r])))) continue;
       for (int side = 0; side < 2; ++side) {
         id[open] = 2 * r + side;
         in_k[open] = side ? hi[r] : lo[r];
