@@ -13,21 +13,36 @@ namespace mocap::likelihood {
 // Rows of one shape gathered for the two passes.
 struct RowBatch {
   static constexpr int kSize = 2048;  // at least a grid's nx (checked by the rasterizer)
+  static constexpr int kLanes = 8;    // a batch is padded to a multiple of this (see pad())
+  static constexpr int kCap = kSize + kLanes;
   int n = 0;
-  alignas(64) double dx[kSize], dy[kSize];
-  alignas(64) std::int32_t k0[kSize], k1[kSize], flag[kSize];
-  std::size_t row[kSize];
+  alignas(64) double dx[kCap], dy[kCap];
+  alignas(64) std::int32_t k0[kCap], k1[kCap], flag[kCap];
+  std::size_t row[kCap];
   // Super-ellipsoids: each row's q at k = gz, its inner range, probe centre, and whether it is
   // left to a scan.
-  alignas(64) double q0x[kSize], q0y[kSize], q0z[kSize];
-  alignas(64) std::int32_t i0[kSize], i1[kSize], mid[kSize], scan[kSize];
+  alignas(64) double q0x[kCap], q0y[kCap], q0z[kCap];
+  alignas(64) std::int32_t i0[kCap], i1[kCap], mid[kCap], scan[kCap];
   // Super-ellipsoids: each row's outer and inner chord (t units) while the brackets are built.
-  alignas(64) double olo[kSize], ohi[kSize], ilo[kSize], ihi[kSize];
+  alignas(64) double olo[kCap], ohi[kCap], ilo[kCap], ihi[kCap];
   // Super-ellipsoids: the row ends not settled by the brackets, two per row at most: the end's
   // id (2 r for a row's low end, 2 r + 1 for its high end), its centre known inside and its
   // centre known outside, and the screen of the last probe.
-  alignas(64) std::int32_t end_id[2 * kSize], end_in[2 * kSize], end_out[2 * kSize], end_probe[2 * kSize],
-      end_screen[2 * kSize];
+  alignas(64) std::int32_t end_id[2 * kCap], end_in[2 * kCap], end_out[2 * kCap], end_probe[2 * kCap],
+      end_screen[2 * kCap];
+
+  // The row count rounded up to whole vectors of kLanes with rows that meet nothing (so far from
+  // the shape that its every chord is empty), so that the passes' loops run in full vectors
+  // only, without their narrower and scalar tails: a part at 4 cm has 20-odd rows.
+  int pad() {
+    int m = n;
+    for (; m % kLanes != 0; ++m) {
+      dx[m] = 1e9;
+      dy[m] = 1e9;
+      row[m] = 0;
+    }
+    return m;
+  }
 };
 
 // The balls |q| <= c_in inside and |q| <= c_out outside a super-ellipsoid (see rasterize_super_as).
@@ -305,7 +320,7 @@ struct Quadric {
   const Quadric q{m00, m01, m02, m11, m12, m22, inv_m22, gc.z()};
   RowBatch& b = *t.batch;
   auto flush = [&]() __attribute__((always_inline)) {
-    const int n = b.n;
+    const int n = b.pad();
     row_intervals(q, n, top, disc_eps, b.dx, b.dy, b.k0, b.k1, b.flag);
     // Pass 2: spans; the rare rows near a boundary are settled by the inside-outside function.
     for (int r = 0; r < n; ++r) {
@@ -720,7 +735,7 @@ template <bool Round>
   Tally c;
   RowBatch& b = *t.batch;
   auto flush = [&]() __attribute__((always_inline)) {
-    const int n = b.n;
+    const int n = b.pad();
     super_rows_base<Round>(rows, n, b.dx, b.dy, b.q0x, b.q0y, b.q0z, b.olo, b.ohi, b.ilo, b.ihi);
     if constexpr (!Round)
       for (int f = 0; f < kFacets; ++f) super_rows_facet(rows, f, n, b.q0x, b.q0y, b.q0z, b.olo, b.ohi);
