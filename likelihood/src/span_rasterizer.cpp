@@ -135,7 +135,7 @@ constexpr double kGuard = 1e-6;  // voxel units: closer than this to a boundary,
 
 struct Target {
   const VoxelGrid& Z;
-  std::int32_t* line_i0;  // per-line scratch, ny entries each
+  std::int32_t* line_i0;  // per-line scratch, ny + RowBatch::kLanes entries each (loops run in whole vectors)
   std::int32_t* line_i1;
   RowBatch* batch;
   const std::uint64_t* z;
@@ -225,7 +225,7 @@ struct Tally {
   const double inv_A2 = 1.0 / A2;
   std::int32_t* __restrict a_out = t.line_i0;
   std::int32_t* __restrict b_out = t.line_i1;
-  const int lines = j1 - j0 + 1;
+  const int lines = (j1 - j0 + RowBatch::kLanes) / RowBatch::kLanes * RowBatch::kLanes;  // whole vectors
   for (int l = 0; l < lines; ++l) {
     const double dy = (j0 + l) - gc.y();
     const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
@@ -437,7 +437,7 @@ template <bool Round>
   constexpr double g = 1 + 1e-5, widen = 1e-6;
   std::int32_t* __restrict a_out = t.line_i0;
   std::int32_t* __restrict b_out = t.line_i1;
-  const int lines = j1 - j0 + 1;
+  const int lines = (j1 - j0 + RowBatch::kLanes) / RowBatch::kLanes * RowBatch::kLanes;  // whole vectors
   const double top = double(t.Z.nx());
   auto cut = [&](int l, double xlo, double xhi) __attribute__((always_inline)) {
     const double lo = std::min(std::max(std::ceil(xlo + gc.x() - widen), -1.0), top);
@@ -894,8 +894,8 @@ __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) vo
 
 SpanRasterizer::SpanRasterizer(const VoxelGrid& like)
     : d_(like.words().size(), 0),
-      line_i0_(std::size_t(like.ny())),
-      line_i1_(std::size_t(like.ny())),
+      line_i0_(std::size_t(like.ny() + RowBatch::kLanes)),
+      line_i1_(std::size_t(like.ny() + RowBatch::kLanes)),
       batch_(std::make_unique<RowBatch>()) {
   row_epoch_.assign(std::size_t(like.nx()) * std::size_t(like.ny()), 0);
 }
@@ -909,9 +909,9 @@ OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedSha
   if (Z.words().size() != d_.size())
     throw Error(fmt::format("span rasterizer: grid of {} words, scratch made for {}", Z.words().size(), d_.size()));
 
-  if (int(line_i0_.size()) < Z.ny()) {
-    line_i0_.resize(std::size_t(Z.ny()));
-    line_i1_.resize(std::size_t(Z.ny()));
+  if (int(line_i0_.size()) < Z.ny() + RowBatch::kLanes) {
+    line_i0_.resize(std::size_t(Z.ny() + RowBatch::kLanes));
+    line_i1_.resize(std::size_t(Z.ny() + RowBatch::kLanes));
   }
   if (++epoch_ == 0) {  // wrapped: every row's words are stale
     std::fill(row_epoch_.begin(), row_epoch_.end(), 0);
