@@ -779,10 +779,10 @@ template <bool Round>
       for (int r = 0; r < n; ++r) {
         const bool live = (k0[r] <= k1[r]) & (lo[r] <= hi[r]);
         const bool open_l = live & (lo[r] > k0[r]), open_h = live & (hi[r] < k1[r]);
-        const std::int32_t l = open_l & (fl[r] == 1) ? lo[r] - 1 : lo[r];
-        const std::int32_t h = open_h & (fh[r] == 1) ? hi[r] + 1 : hi[r];
-        k0[r] = open_l & (fl[r] == 0) ? l : k0[r];
-        k1[r] = open_h & (fh[r] == 0) ? h : k1[r];
+        const std::int32_t l = (open_l & (fl[r] == 1)) ? lo[r] - 1 : lo[r];
+        const std::int32_t h = (open_h & (fh[r] == 1)) ? hi[r] + 1 : hi[r];
+        k0[r] = (open_l & (fl[r] == 0)) ? l : k0[r];
+        k1[r] = (open_h & (fh[r] == 0)) ? h : k1[r];
         lo[r] = l;
         hi[r] = h;
       }
