@@ -231,8 +231,8 @@ struct Tally {
     const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
     const double w = std::sqrt(E > 0.0 ? E : 0.0) * inv_A2;
     const double xc = gc.x() - A1 * dy * inv_A2;
-    a_out[l] = std::int32_t(std::max(std::ceil(xc - w - widen), lo));
-    b_out[l] = std::int32_t(std::min(std::floor(xc + w + widen), hi));
+    a_out[l] = std::int32_t(std::clamp(std::ceil(xc - w - widen), lo, hi + 1));  // an empty line stays empty
+    b_out[l] = std::int32_t(std::clamp(std::floor(xc + w + widen), lo - 1, hi));
   }
 }
 
@@ -293,8 +293,8 @@ struct Quadric {
     const double k0 = std::ceil(lo), k1 = std::floor(hi);
     const double margin = std::min(std::min(k0 - lo, lo - (k0 - 1)), std::min(hi - k1, (k1 + 1) - hi));
     const bool miss = (disc < -disc_eps) | (k1 < -1.0) | (k0 > top);
-    k0_out[r] = std::int32_t(std::max(k0, -2.0));
-    k1_out[r] = std::int32_t(std::min(k1, top + 1));
+    k0_out[r] = std::int32_t(std::clamp(k0, -2.0, top + 1));  // both sides: a padding row's are huge
+    k1_out[r] = std::int32_t(std::clamp(k1, -2.0, top + 1));
     flag_out[r] = miss ? 2 : (margin < kGuard ? 1 : 0);
   }
 }
