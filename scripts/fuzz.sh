@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses (the sanitize preset: clang, ASan + UBSan, in build-sanitize/)
 # and runs each for a bounded time with scripts/fuzz_target.sh, several at once. The test suite
-# of the sanitize preset already runs each for 15 s; this is for longer runs.
+# of the sanitize preset already runs each for 10 s; this is for longer runs.
 #
 #   bash scripts/fuzz.sh [SECONDS_PER_TARGET (60)] [TARGETS AT ONCE (the cores)]
 set -euo pipefail

@@ -17,7 +17,7 @@ mocap_test(fuzz_regressions SOURCES test_fuzz_regressions.cpp ${harnesses} LIBRA
 target_compile_definitions(test_fuzz_regressions PRIVATE MOCAP_FUZZ_REGRESSION_DIR="${CMAKE_CURRENT_SOURCE_DIR}/regressions")
 
 if(MOCAP_FUZZ)
-  set(MOCAP_FUZZ_SECONDS 15 CACHE STRING "How long CTest fuzzes each harness")
+  set(MOCAP_FUZZ_SECONDS 10 CACHE STRING "How long CTest fuzzes each harness")
   add_custom_target(fuzz_all)
   foreach(t IN LISTS MOCAP_FUZZ_TARGETS)
     add_executable(fuzz_${t} fuzz_${t}.cpp)

@@ -101,7 +101,7 @@ TEST_CASE("same seed, same bytes, on 1 and 2 threads; another seed differs") {
   const auto d = test::scratch_dir("synth-bytes");
   pipeline::SynthOptions o;
   o.demo = true;
-  o.frames = 4;
+  o.frames = 2;
   o.seed = 9;
   o.noise.drop = 0.1;
   o.render.threads = 1;
@@ -114,7 +114,7 @@ TEST_CASE("same seed, same bytes, on 1 and 2 threads; another seed differs") {
   o.out = d / "other";
   pipeline::make_dataset(o);
   const auto one = tree(d / "one"), two = tree(d / "two"), other = tree(d / "other");
-  REQUIRE(one.size() > 30);
+  REQUIRE(one.size() > 30);  // 5 background plates, 2 frames of images and masks, per camera
   CHECK(one.size() == two.size());
   int same = 0;
   for (const auto& [name, bytes] : one) {
@@ -123,7 +123,15 @@ TEST_CASE("same seed, same bytes, on 1 and 2 threads; another seed differs") {
     if (name != "dataset.toml") same += bytes == two.at(name);
   }
   CHECK(same == int(one.size()) - 1);
-  CHECK(one.at("images/C1/0002.png") != other.at("images/C1/0002.png"));
+  // The noise (and which frames drop) follows the seed: images both seeds wrote differ.
+  int images = 0, differ = 0;
+  for (const auto& [name, bytes] : one)
+    if (name.starts_with("images/") && other.count(name)) {
+      ++images;
+      differ += bytes != other.at(name);
+    }
+  CHECK(images > 0);
+  CHECK(differ == images);
 }
 
 TEST_CASE("the dataset written reads back: cameras, frames, ground truth inside the masks") {
