@@ -31,15 +31,18 @@ struct RowBatch {
   alignas(64) std::int32_t end_id[2 * kCap], end_in[2 * kCap], end_out[2 * kCap], end_probe[2 * kCap],
       end_screen[2 * kCap];
 
-  // The row count rounded up to whole vectors of kLanes with rows that meet nothing (so far from
-  // the shape that its every chord is empty), so that the passes' loops run in full vectors
-  // only, without their narrower and scalar tails: a part at 4 cm has 20-odd rows.
+  // A count rounded up to whole vectors of kLanes.
+  static constexpr int whole(int count) { return (count + kLanes - 1) / kLanes * kLanes; }
+
+  // The row count rounded up to whole vectors with rows that meet nothing (so far from the
+  // shape that its every chord is empty), so that the passes' loops run in full vectors only,
+  // without their narrower and scalar tails: a part at 4 cm has 20-odd rows.
   int pad() {
-    int m = n;
-    for (; m % kLanes != 0; ++m) {
-      dx[m] = 1e9;
-      dy[m] = 1e9;
-      row[m] = 0;
+    const int m = whole(n);
+    for (int r = n; r < m; ++r) {
+      dx[r] = 1e9;
+      dy[r] = 1e9;
+      row[r] = 0;
     }
     return m;
   }
@@ -135,7 +138,7 @@ constexpr double kGuard = 1e-6;  // voxel units: closer than this to a boundary,
 
 struct Target {
   const VoxelGrid& Z;
-  std::int32_t* line_i0;  // per-line scratch, ny + RowBatch::kLanes entries each (loops run in whole vectors)
+  std::int32_t* line_i0;  // per-line scratch, RowBatch::whole(ny) entries each (loops run in whole vectors)
   std::int32_t* line_i1;
   RowBatch* batch;
   const std::uint64_t* z;
@@ -225,7 +228,7 @@ struct Tally {
   const double inv_A2 = 1.0 / A2;
   std::int32_t* __restrict a_out = t.line_i0;
   std::int32_t* __restrict b_out = t.line_i1;
-  const int lines = (j1 - j0 + RowBatch::kLanes) / RowBatch::kLanes * RowBatch::kLanes;  // whole vectors
+  const int lines = RowBatch::whole(j1 - j0 + 1);
   for (int l = 0; l < lines; ++l) {
     const double dy = (j0 + l) - gc.y();
     const double E = A1 * A1 * dy * dy - A2 * (Ayy * dy * dy - m22);
@@ -437,7 +440,7 @@ template <bool Round>
   constexpr double g = 1 + 1e-5, widen = 1e-6;
   std::int32_t* __restrict a_out = t.line_i0;
   std::int32_t* __restrict b_out = t.line_i1;
-  const int lines = (j1 - j0 + RowBatch::kLanes) / RowBatch::kLanes * RowBatch::kLanes;  // whole vectors
+  const int lines = RowBatch::whole(j1 - j0 + 1);
   const double top = double(t.Z.nx());
   auto cut = [&](int l, double xlo, double xhi) __attribute__((always_inline)) {
     const double lo = std::min(std::max(std::ceil(xlo + gc.x() - widen), -1.0), top);
@@ -767,6 +770,10 @@ template <bool Round>
     // outer range cut to it. For most open ends that centre is the only one undecided; what is
     // left open (wider gaps, centres the screen cannot tell) goes to the list of pass 3: on the
     // bodytrack body, 1% of the rows at 4 cm and 7% at 2 cm (docs/likelihood.md, session 19).
+    // A row with a centre inside and an end still open (not next to a centre known outside).
+    auto unsettled = [&](int r) __attribute__((always_inline)) {
+      return (k0[r] <= k1[r]) & (lo[r] <= hi[r]) & ((lo[r] > k0[r]) | (hi[r] < k1[r]));
+    };
     int rest = 0;
     {
       std::int32_t* __restrict fl = b.end_probe;  // the screens of lo - 1 and hi + 1
@@ -786,7 +793,7 @@ template <bool Round>
         lo[r] = l;
         hi[r] = h;
       }
-      for (int r = 0; r < n; ++r) rest += (k0[r] <= k1[r]) & (lo[r] <= hi[r]) & ((lo[r] > k0[r]) | (hi[r] < k1[r]));
+      for (int r = 0; r < n; ++r) rest += unsettled(r);
     }
     // Pass 3: the ends pass 3a leaves open, each between a centre inside and one outside,
     // gathered into one list and narrowed a probe per round for the whole list at once
@@ -798,13 +805,12 @@ template <bool Round>
     std::int32_t* __restrict scr = b.end_screen;
     int open = 0;
     for (int r = 0; r < n && rest > 0; ++r) {
-      const bool live = (k0[r] <= k1[r]) & (lo[r] <= hi[r]);
-      if (!(live & ((lo[r] > k0[r]) | (hi[r] < k1[r])))) continue;
+      if (!unsettled(r)) continue;
       for (int side = 0; side < 2; ++side) {
         id[open] = 2 * r + side;
         in_k[open] = side ? hi[r] : lo[r];
         out_k[open] = side ? k1[r] + 1 : k0[r] - 1;
-        open += live & (side ? hi[r] < k1[r] : lo[r] > k0[r]);
+        open += side ? hi[r] < k1[r] : lo[r] > k0[r];
       }
     }
     // An end is settled when its two centres are neighbours; settled ends stay in the list
@@ -894,8 +900,8 @@ __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) vo
 
 SpanRasterizer::SpanRasterizer(const VoxelGrid& like)
     : d_(like.words().size(), 0),
-      line_i0_(std::size_t(like.ny() + RowBatch::kLanes)),
-      line_i1_(std::size_t(like.ny() + RowBatch::kLanes)),
+      line_i0_(std::size_t(RowBatch::whole(like.ny()))),
+      line_i1_(std::size_t(RowBatch::whole(like.ny()))),
       batch_(std::make_unique<RowBatch>()) {
   row_epoch_.assign(std::size_t(like.nx()) * std::size_t(like.ny()), 0);
 }
@@ -909,9 +915,9 @@ OverlapCounts SpanRasterizer::count(const VoxelGrid& Z, std::span<const PosedSha
   if (Z.words().size() != d_.size())
     throw Error(fmt::format("span rasterizer: grid of {} words, scratch made for {}", Z.words().size(), d_.size()));
 
-  if (int(line_i0_.size()) < Z.ny() + RowBatch::kLanes) {
-    line_i0_.resize(std::size_t(Z.ny() + RowBatch::kLanes));
-    line_i1_.resize(std::size_t(Z.ny() + RowBatch::kLanes));
+  if (int(line_i0_.size()) < RowBatch::whole(Z.ny())) {
+    line_i0_.resize(std::size_t(RowBatch::whole(Z.ny())));
+    line_i1_.resize(std::size_t(RowBatch::whole(Z.ny())));
   }
   if (++epoch_ == 0) {  // wrapped: every row's words are stale
     std::fill(row_epoch_.begin(), row_epoch_.end(), 0);
