@@ -754,48 +754,44 @@ template <bool Round>
     std::int32_t* __restrict hi = b.i1;      // the highest
     std::int32_t* __restrict scan = b.scan;  // rows left to a scan of their outer range
     const std::int32_t* __restrict mid = b.mid;
-    // Pass 2: rows with no inner range probe their middle centre; inside, it is their inner range.
-    for (int r = 0; r < n; ++r) {
-      const int m = std::max(mid[r], 0);
-      const double tt = double(m) - gz;
-      const int f = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
-      const bool outer = k0[r] <= k1[r], inner = lo[r] <= hi[r];
-      const bool probed = outer & !inner & (f == 1);
-      lo[r] = probed ? m : lo[r];
-      hi[r] = probed ? m : hi[r];
-      scan[r] = outer & !inner & !probed;
-    }
-    // Pass 3a: for every row at once (vectorised), the centre next to each end's one known
+    // Pass 2, for every row at once (vectorised): the centre next to each end's one known
     // inside is screened: inside, the end moves out to it; outside, the end is settled and the
     // outer range cut to it. For most open ends that centre is the only one undecided; what is
     // left open (wider gaps, centres the screen cannot tell) goes to the list of pass 3: on the
     // bodytrack body, 1% of the rows at 4 cm and 7% at 2 cm (docs/likelihood.md, session 19).
+    // A row with no inner range (4 to 8% of them) screens its middle centre instead: inside, it
+    // is the row's inner range, and the row's ends go to pass 3; else the row is left to a scan.
     // A row with a centre inside and an end still open (not next to a centre known outside).
     auto unsettled = [&](int r) __attribute__((always_inline)) {
       return (k0[r] <= k1[r]) & (lo[r] <= hi[r]) & ((lo[r] > k0[r]) | (hi[r] < k1[r]));
     };
     int rest = 0;
     {
-      std::int32_t* __restrict fl = b.end_probe;  // the screens of lo - 1 and hi + 1
+      std::int32_t* __restrict fl = b.end_probe;  // the screens of lo - 1 (or the middle) and hi + 1
       std::int32_t* __restrict fh = b.end_screen;
       for (int r = 0; r < n; ++r) {
-        const double tl = double(lo[r] - 1) - gz, th = double(hi[r] + 1) - gz;
+        const std::int32_t pl = lo[r] <= hi[r] ? lo[r] - 1 : std::max(mid[r], 0);
+        const double tl = double(pl) - gz, th = double(hi[r] + 1) - gz;
         fl[r] = screen<P2>(qx[r] + tl * n0, qy[r] + tl * n1, qz[r] + tl * n2, W, H);
         fh[r] = screen<P2>(qx[r] + th * n0, qy[r] + th * n1, qz[r] + th * n2, W, H);
       }
       for (int r = 0; r < n; ++r) {
-        const bool live = (k0[r] <= k1[r]) & (lo[r] <= hi[r]);
+        const bool outer = k0[r] <= k1[r], inner = lo[r] <= hi[r];
+        const bool live = outer & inner;
         const bool open_l = live & (lo[r] > k0[r]), open_h = live & (hi[r] < k1[r]);
-        const std::int32_t l = (open_l & (fl[r] == 1)) ? lo[r] - 1 : lo[r];
-        const std::int32_t h = (open_h & (fh[r] == 1)) ? hi[r] + 1 : hi[r];
+        const bool probed = outer & !inner & (fl[r] == 1);
+        const std::int32_t m = std::max(mid[r], 0);
+        const std::int32_t l = probed ? m : (open_l & (fl[r] == 1)) ? lo[r] - 1 : lo[r];
+        const std::int32_t h = probed ? m : (open_h & (fh[r] == 1)) ? hi[r] + 1 : hi[r];
         k0[r] = (open_l & (fl[r] == 0)) ? l : k0[r];
         k1[r] = (open_h & (fh[r] == 0)) ? h : k1[r];
         lo[r] = l;
         hi[r] = h;
+        scan[r] = outer & !inner & !probed;
       }
       for (int r = 0; r < n; ++r) rest += unsettled(r);
     }
-    // Pass 3: the ends pass 3a leaves open, each between a centre inside and one outside,
+    // Pass 3: the ends pass 2 leaves open, each between a centre inside and one outside,
     // gathered into one list and narrowed a probe per round for the whole list at once
     // (vectorised): first the centre next to the inside one (most ends are there), then halves.
     std::int32_t* __restrict id = b.end_id;
