@@ -36,7 +36,7 @@ add_subdirectory(plugins)
 mocap_test(core
   SOURCES core/test_camera.cpp core/test_body_model.cpp core/test_config.cpp core/test_plugin_host.cpp
           core/test_rng.cpp core/test_evaluator.cpp core/test_voxel_grid.cpp core/test_bvh.cpp core/test_particles.cpp core/test_dataset.cpp core/test_retarget.cpp core/test_trc.cpp core/test_calibration.cpp
-  LIBRARIES opencv_core opencv_calib3d fmt::fmt mocap_plugin_hold_static)
+  LIBRARIES opencv_core opencv_calib3d fmt::fmt TBB::tbb mocap_plugin_hold_static)
 add_dependencies(test_core mocap_plugin_hold test_plugins_bad)
 
 # Installs mocap into a scratch prefix, builds tests/outoftree against it with

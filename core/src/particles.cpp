@@ -44,8 +44,34 @@ double effective_sample_size(const Eigen::VectorXd& w) { return 1.0 / w.squaredN
 double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta_max) {
   if (!(survival > 0 && survival <= 1))
     throw Error(fmt::format("particles: survival rate {} must lie in (0, 1]", survival));
-  const double n = double(lw.size());
-  auto rate = [&](double b) { return effective_sample_size(normalized_weights(lw, b)) / n; };
+  const Eigen::Index n = lw.size();
+  double mx = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (std::isfinite(lw[j])) mx = std::max(mx, lw[j]);
+  // The rate of each trial beta is the effective sample size of normalized_weights(lw, beta),
+  // computed with the same operations in the same order (so the same bits), without its
+  // allocation and its search for the largest weight: the exponentials (the cost: 60 trials
+  // of n each) in parallel, each element on its own, and exp skipped where it is exactly 0.
+  // Degenerate cases (no particle, no finite weight, beta_max <= 0) go through
+  // normalized_weights itself.
+  const bool plain = n == 0 || !std::isfinite(mx) || !(beta_max > 0);
+  Eigen::VectorXd d(plain ? 0 : n), w(plain ? 0 : n);
+  if (!plain)
+    for (Eigen::Index j = 0; j < n; ++j)
+      d[j] = std::isfinite(lw[j]) ? lw[j] - mx : std::numeric_limits<double>::quiet_NaN();
+  auto rate = [&](double b) {
+    if (plain) return effective_sample_size(normalized_weights(lw, b)) / double(n);
+    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 512), [&](const tbb::blocked_range<Eigen::Index>& r) {
+      for (Eigen::Index j = r.begin(); j != r.end(); ++j) {
+        const double x = b * d[j];  // NaN for a weight that is not finite, whose term is 0
+        w[j] = std::isfinite(d[j]) && x >= -750.0 ? std::exp(x) : 0.0;  // exp(x < -745.2) is 0
+      }
+    });
+    double sum = 0;
+    for (Eigen::Index j = 0; j < n; ++j) sum += w[j];
+    w /= sum;
+    return effective_sample_size(w) / double(n);
+  };
   if (rate(beta_max) >= survival) return beta_max;
   double lo = 0, hi = beta_max;
   for (int it = 0; it < 60; ++it) {

@@ -5,6 +5,7 @@
 
 #include <doctest/doctest.h>
 #include <Eigen/Geometry>
+#include <tbb/task_arena.h>
 
 #include <numbers>
 
@@ -44,6 +45,36 @@ TEST_CASE("APF beta search hits the survival rate") {
   // Equal weights survive whatever beta: the largest allowed is returned.
   CHECK(beta_for_survival(Eigen::VectorXd::Constant(10, -0.3), 0.5, 100.0) == 100.0);
   CHECK_THROWS_AS(beta_for_survival(lw, 0.0), Error);
+}
+
+TEST_CASE("APF beta search: the same beta as a plain bisection on normalized_weights, on any thread count") {
+  // A plain reference: the bisection on the rate of normalized_weights itself.
+  auto plain = [](const Eigen::VectorXd& lw, double survival, double beta_max) {
+    auto rate = [&](double b) { return effective_sample_size(normalized_weights(lw, b)) / double(lw.size()); };
+    if (rate(beta_max) >= survival) return beta_max;
+    double lo = 0, hi = beta_max;
+    for (int it = 0; it < 60; ++it) (rate(0.5 * (lo + hi)) >= survival ? lo : hi) = 0.5 * (lo + hi);
+    return lo;
+  };
+  // Log weights spread over 10^4 (most terms underflow for the early trial betas), with some
+  // that are not finite (weight 0).
+  Eigen::VectorXd lw(4000);
+  for (int j = 0; j < 4000; ++j) lw[j] = -300.0 - 40.0 * std::sin(0.7 * j) - (j % 97 == 0 ? 1e4 : 0.0);
+  lw[5] = -std::numeric_limits<double>::infinity();
+  lw[17] = std::numeric_limits<double>::quiet_NaN();
+  for (const double survival : {0.5, 0.1, 0.9}) {
+    const double want = plain(lw, survival, 1e4);
+    CHECK(want > 0.0);
+    CHECK(want < 1e4);
+    for (const int threads : {1, 2}) {
+      tbb::task_arena arena(threads);
+      double got = 0;
+      arena.execute([&] { got = beta_for_survival(lw, survival); });
+      CHECK(got == want);  // bit for bit
+    }
+  }
+  // No finite weight: the plain path, whose weights are uniform (every beta survives).
+  CHECK(beta_for_survival(Eigen::VectorXd::Constant(6, -std::numeric_limits<double>::infinity()), 0.5, 7.0) == 7.0);
 }
 
 TEST_CASE("systematic resampling: counts within one of N w_j") {
