@@ -722,19 +722,22 @@ template <bool Round>
   rows.c_out2 = sb.c_out * sb.c_out;
   rows.gz = gz;
   rows.top = double(nz - 1);
-  for (int f = 0; f < kFacets; ++f) {
-    const double un = tab.ux[f] * n0 + tab.uy[f] * n1 + tab.uz[f] * n2;
-    rows.ux[f] = tab.ux[f];
-    rows.uy[f] = tab.uy[f];
-    rows.uz[f] = tab.uz[f];
-    rows.uh[f] = tab.uh[f];
-    rows.inv_un[f] = un != 0.0 ? 1.0 / un : kBig;
+  if constexpr (Round) {  // only what the round passes read (the facets' divisions were 3% at 4 cm)
+    std::copy_n(tab.rw, kRoundLevels, rows.rw);
+    std::copy_n(tab.r2, kRoundLevels, rows.r2);
+  } else {
+    for (int f = 0; f < kFacets; ++f) {
+      const double un = tab.ux[f] * n0 + tab.uy[f] * n1 + tab.uz[f] * n2;
+      rows.ux[f] = tab.ux[f];
+      rows.uy[f] = tab.uy[f];
+      rows.uz[f] = tab.uz[f];
+      rows.uh[f] = tab.uh[f];
+      rows.inv_un[f] = un != 0.0 ? 1.0 / un : kBig;
+    }
+    std::copy_n(tab.w, kLevels, rows.w);
+    std::copy_n(&tab.bx[0][0], kLevels * kBoxes, &rows.bx[0][0]);
+    std::copy_n(&tab.by[0][0], kLevels * kBoxes, &rows.by[0][0]);
   }
-  std::copy_n(tab.w, kLevels, rows.w);
-  std::copy_n(tab.rw, kRoundLevels, rows.rw);
-  std::copy_n(tab.r2, kRoundLevels, rows.r2);
-  std::copy_n(&tab.bx[0][0], kLevels * kBoxes, &rows.bx[0][0]);
-  std::copy_n(&tab.by[0][0], kLevels * kBoxes, &rows.by[0][0]);
   Tally c;
   RowBatch& b = *t.batch;
   auto flush = [&]() __attribute__((always_inline)) {
