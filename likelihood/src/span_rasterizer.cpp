@@ -255,11 +255,15 @@ template <class Flush>
     double* __restrict dx_out = b.dx + b.n;
     double* __restrict dy_out = b.dy + b.n;
     std::size_t* __restrict row_out = b.row + b.n;
-    for (int r = 0; r < n; ++r) {
-      dx_out[r] = (i0 + r) - gc.x();
-      dy_out[r] = dy;
-      row_out[r] = row0 + std::size_t(r);
-    }
+    // In whole vectors (a line has a few rows at 4 cm): the rows past n are overwritten by the
+    // next line's or by pad(), and fit in the batch (b.n + n <= kSize, kCap = kSize + kLanes).
+    for (int c = 0; c < n; c += RowBatch::kLanes)
+      for (int l = 0; l < RowBatch::kLanes; ++l) {
+        const int r = c + l;
+        dx_out[r] = (i0 + r) - gc.x();
+        dy_out[r] = dy;
+        row_out[r] = row0 + std::size_t(r);
+      }
     b.n += n;
   }
   flush();
