@@ -17,3 +17,7 @@ if(Random123_INCLUDE_DIR)
   target_include_directories(mocap_core SYSTEM PUBLIC $<INSTALL_INTERFACE:${Random123_INCLUDE_DIR}>)
 endif()
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/include/mocap/version.h" DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mocap)
+# The APF beta search's approximate exponential (particles.cpp) vectorises only when the
+# compiler may evaluate both sides of its selects; values are unchanged (IEEE results, no
+# reassociation: floating-point exceptions are not observed anywhere in mocap).
+set_source_files_properties(src/particles.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")

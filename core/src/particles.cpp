@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -41,6 +42,34 @@ Eigen::VectorXd normalized_weights(const Eigen::VectorXd& lw, double beta, bool*
 
 double effective_sample_size(const Eigen::VectorXd& w) { return 1.0 / w.squaredNorm(); }
 
+namespace {
+
+// e^x for -708 <= x <= 0 within 1e-12 relative (its Taylor polynomial of degree 10 in
+// Estrin's form after x = k ln 2 + r, |r| <= ln 2 / 2), and e^-708 (3e-308) below, into
+// e[0, n) for x = b d[j]; without branches, so that it vectorises (particles.cpp is built with
+// -fno-trapping-math for it, core/CMakeLists.txt), compiled for AVX2 too.
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void approx_exps(const double* __restrict d,
+                                                                             double* __restrict e, Eigen::Index n,
+                                                                             double b) {
+  constexpr double log2e = 1.4426950408889634, ln2_hi = 6.93147180369123816490e-01,
+                   ln2_lo = 1.90821492927058770002e-10;  // k ln2_hi is exact for |k| < 2^21
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double x = std::max(b * d[j], -708.0);
+    // k = x log2(e) rounded, by the magic number 1.5 2^52, in whose binade the low bits of the
+    // double are k itself (two's complement); 2^k is built from them.
+    const double t = x * log2e + 0x1.8p52;
+    const double kf = t - 0x1.8p52;
+    const double r = (x - kf * ln2_hi) - kf * ln2_lo;
+    const double r2 = r * r, r4 = r2 * r2;
+    const double a0 = 1.0 + r, a1 = 0.5 + r * (1.0 / 6), a2 = 1.0 / 24 + r * (1.0 / 120),
+                 a3 = 1.0 / 720 + r * (1.0 / 5040), a4 = 1.0 / 40320 + r * (1.0 / 362880), a5 = 1.0 / 3628800;
+    const double p = (a0 + a1 * r2) + (a2 + a3 * r2) * r4 + (a4 + a5 * r2) * (r4 * r4);
+    e[j] = p * std::bit_cast<double>((std::bit_cast<std::uint64_t>(t) + 1023) << 52);  // k >= -1021
+  }
+}
+
+}  // namespace
+
 double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta_max) {
   if (!(survival > 0 && survival <= 1))
     throw Error(fmt::format("particles: survival rate {} must lie in (0, 1]", survival));
@@ -48,17 +77,21 @@ double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta
   double mx = -std::numeric_limits<double>::infinity();
   for (Eigen::Index j = 0; j < n; ++j)
     if (std::isfinite(lw[j])) mx = std::max(mx, lw[j]);
-  // The rate of each trial beta is the effective sample size of normalized_weights(lw, beta),
-  // computed with the same operations in the same order (so the same bits), without its
-  // allocation and its search for the largest weight: the exponentials (the cost: 60 trials
-  // of n each) in parallel, each element on its own, and exp skipped where it is exactly 0.
-  // Degenerate cases (no particle, no finite weight, beta_max <= 0) go through
-  // normalized_weights itself.
+  // The bisection's decisions are those of the rate of normalized_weights(lw, beta), and so is
+  // the beta found, bit for bit. Each trial first takes the rate from approx_exp: where it is
+  // farther from `survival` than its error bound (far above its 1e-12 a term and the sums'
+  // rounding), that decides; only the trials near the answer (a fifth of the 60) compute the
+  // rate as normalized_weights does: the same operations in the same order, without its
+  // allocation and its search for the largest weight, the exponentials in parallel and
+  // skipped where they are exactly 0. Degenerate cases (no particle, no finite weight,
+  // beta_max <= 0) go through normalized_weights itself.
   const bool plain = n == 0 || !std::isfinite(mx) || !(beta_max > 0);
-  Eigen::VectorXd d(plain ? 0 : n), w(plain ? 0 : n);
+  Eigen::VectorXd d(plain ? 0 : n), dz(plain ? 0 : n), w(plain ? 0 : n);
   if (!plain)
-    for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index j = 0; j < n; ++j) {
       d[j] = std::isfinite(lw[j]) ? lw[j] - mx : std::numeric_limits<double>::quiet_NaN();
+      dz[j] = std::isfinite(lw[j]) ? lw[j] - mx : -1e308;  // its term is 0 for any beta > 0
+    }
   auto rate = [&](double b) {
     if (plain) return effective_sample_size(normalized_weights(lw, b)) / double(n);
     tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 512), [&](const tbb::blocked_range<Eigen::Index>& r) {
@@ -72,11 +105,25 @@ double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta
     w /= sum;
     return effective_sample_size(w) / double(n);
   };
-  if (rate(beta_max) >= survival) return beta_max;
+  // (sum w)^2 / (n sum w^2) from approx_exp; the sum of w is at least 1 (the largest term is e^0).
+  const double margin = 1e-9 + 16.0 * double(n) * 0x1p-53;  // relative
+  auto decided = [&](double b, bool& above) {
+    if (plain) return false;
+    approx_exps(dz.data(), w.data(), n, b);
+    const double t1 = w.sum(), t2 = w.squaredNorm();
+    const double r = t1 * t1 / (t2 * double(n));
+    above = r >= survival * (1 + margin);
+    return above || r < survival * (1 - margin);
+  };
+  auto survives = [&](double b) {
+    bool above = false;
+    return decided(b, above) ? above : rate(b) >= survival;
+  };
+  if (survives(beta_max)) return beta_max;
   double lo = 0, hi = beta_max;
   for (int it = 0; it < 60; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (rate(mid) >= survival ? lo : hi) = mid;
+    (survives(mid) ? lo : hi) = mid;
   }
   return lo;
 }

@@ -73,6 +73,15 @@ TEST_CASE("APF beta search: the same beta as a plain bisection on normalized_wei
       CHECK(got == want);  // bit for bit
     }
   }
+  // Random log weights of several spreads and counts (not all multiples of the vector width).
+  Rng rng(11, 0, 0, 0);
+  for (const int n : {1, 2, 7, 100, 1001, 4000, 20000})
+    for (const double spread : {0.01, 1.0, 30.0, 3000.0}) {
+      Eigen::VectorXd v(n);
+      for (int j = 0; j < n; ++j) v[j] = -spread * rng.uniform() * rng.uniform();
+      const double survival = 0.05 + 0.9 * rng.uniform();
+      CHECK(beta_for_survival(v, survival) == plain(v, survival, 1e4));
+    }
   // No finite weight: the plain path, whose weights are uniform (every beta survives).
   CHECK(beta_for_survival(Eigen::VectorXd::Constant(6, -std::numeric_limits<double>::infinity()), 0.5, 7.0) == 7.0);
 }
