@@ -413,7 +413,9 @@ double wrap(double a) { return std::remainder(a, 2 * std::numbers::pi); }
 Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& X, const Eigen::VectorXd& w, const BodyModel& body) {
   const int d = body.dof_count();
   Eigen::VectorXd m(d);
-  for (int i = 0; i < d; ++i) {
+  // Each DoF's mean on its own (in parallel: the angles' sines and cosines are most of the
+  // time), its sums in particle order, so the same on any number of threads.
+  tbb::parallel_for(0, d, [&](int i) {
     const Dof& dof = body.dofs()[std::size_t(i)];
     if (!dof.rotational()) {
       m[i] = X.row(i).dot(w);
@@ -425,7 +427,7 @@ Eigen::VectorXd weighted_mean(const Eigen::MatrixXd& X, const Eigen::VectorXd& w
       }
       m[i] = std::atan2(s, c);
     }
-  }
+  });
   // The root's orientation as a rotation: the principal eigenvector of sum w q q^T.
   std::vector<int> rot;
   for (const int i : body.links()[0].dofs)
