@@ -667,10 +667,33 @@ template <bool Round>
   return in ? 1 : (out ? 0 : 2);
 }
 
-template <bool P2>
+// For round cross-sections whose s = 2/e1 is an integer S in [3, 8] (see rasterize_super),
+// v^(S/2) for v >= 0 as v^m (m = S/2 in 1..4) times sqrt(v) for odd S, without branches: each
+// of the factors after the first is v or 1, as k v + (1 - k) with k = 1 or 0 (exact, v finite),
+// the same for every row.
+struct HalfPower {
+  double m2 = 0, m3 = 0, m4 = 0, odd = 0;  // 1 where m >= 2, 3, 4 and where S is odd
+};
+
+[[gnu::always_inline]] inline double half_power(const HalfPower h, double v) {
+  const double f2 = h.m2 * v + (1 - h.m2), f3 = h.m3 * v + (1 - h.m3), f4 = h.m4 * v + (1 - h.m4);
+  const double r = h.odd * std::sqrt(v) + (1 - h.odd);
+  return ((v * f2) * (f3 * f4)) * r;
+}
+
+// Direct (round cross-sections with an integer s, HalfPower): F itself,
+// (x^2 + y^2)^(s/2) + (z^2)^(s/2), without tables, decided where it is farther than 1e-11
+// from 1; that is far above both its rounding and the difference between q along a row and q
+// as the inside-outside function computes it (1e-14 or so; the table bounds allow 1e-13).
+template <bool P2, bool Direct>
 [[gnu::always_inline]] inline int screen(double qx, double qy, double qz, const double* __restrict W,
-                                         const double* __restrict H) {
-  if constexpr (P2) {
+                                         const double* __restrict H, const HalfPower hp) {
+  if constexpr (Direct) {
+    static_assert(P2);
+    const double F = half_power(hp, qx * qx + qy * qy) + half_power(hp, qz * qz);
+    const bool in = F<1 - 1e-11, out = F> 1 + 1e-11;  // both compared, so that it vectorises
+    return in ? 1 : (out ? 0 : 2);
+  } else if constexpr (P2) {
     // Round (p = 2): the same test on squares, rho^2 = x^2 + y^2 against V(a^2) = W(a)^2 (passed
     // as H), no root.
     const double r2 = qx * qx + qy * qy;
@@ -684,8 +707,8 @@ template <bool P2>
   return decide(M * H[iu + 1] * (1 + 1e-13), M * H[iu] * (1 - 1e-13), std::abs(qz), W);
 }
 
-template <bool Round>
-[[gnu::always_inline]] inline void rasterize_super_as(Target& t, const PosedShape& s) {
+template <bool Round, bool Direct>
+[[gnu::always_inline]] inline void rasterize_super_as(Target& t, const PosedShape& s, const HalfPower hp) {
   constexpr bool P2 = Round;
   const VoxelGrid& g = t.Z;
   const SuperEllipsoid& e = *s.shape;
@@ -779,8 +802,8 @@ template <bool Round>
       for (int r = 0; r < n; ++r) {
         const std::int32_t pl = lo[r] <= hi[r] ? lo[r] - 1 : std::max(mid[r], 0);
         const double tl = double(pl) - gz, th = double(hi[r] + 1) - gz;
-        fl[r] = screen<P2>(qx[r] + tl * n0, qy[r] + tl * n1, qz[r] + tl * n2, W, H);
-        fh[r] = screen<P2>(qx[r] + th * n0, qy[r] + th * n1, qz[r] + th * n2, W, H);
+        fl[r] = screen<P2, Direct>(qx[r] + tl * n0, qy[r] + tl * n1, qz[r] + tl * n2, W, H, hp);
+        fh[r] = screen<P2, Direct>(qx[r] + th * n0, qy[r] + th * n1, qz[r] + th * n2, W, H, hp);
       }
       for (int r = 0; r < n; ++r) {
         const bool outer = k0[r] <= k1[r], inner = lo[r] <= hi[r];
@@ -827,7 +850,7 @@ template <bool Round>
       for (int v = 0; v < open; ++v) {
         const double tt = double(probe[v]) - gz;
         const int r = id[v] >> 1;
-        scr[v] = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
+        scr[v] = screen<P2, Direct>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H, hp);
       }
       int undecided = 0, live = 0;
       for (int v = 0; v < open; ++v) {
@@ -862,7 +885,7 @@ template <bool Round>
       if (scan[r]) [[unlikely]] {
         auto in = [&](int k) {
           const double tt = double(k) - gz;
-          const int f = screen<P2>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H);
+          const int f = screen<P2, Direct>(qx[r] + tt * n0, qy[r] + tt * n1, qz[r] + tt * n2, W, H, hp);
           return f == 2 ? inside_row(t, s, b.row[r], k) : f == 1;
         };
         l = k0[r];
@@ -884,9 +907,19 @@ template <bool Round>
   commit(t, c);
 }
 
+// Round cross-sections whose s = 2/e1 is an integer in [3, 8] are screened without tables
+// (screen<true, true>): e1 = 2/3, 1/2, 2/5 (the bodytrack body's), 1/3, 2/7 and 1/4.
 [[gnu::always_inline]] inline void rasterize_super(Target& t, const PosedShape& s) {
-  if (s.shape->e2 == 1.0) rasterize_super_as<true>(t, s);
-  else rasterize_super_as<false>(t, s);
+  HalfPower hp;
+  if (s.shape->e2 != 1.0) return rasterize_super_as<false, false>(t, s, hp);
+  const double sv = 2.0 / s.shape->e1, si = std::round(sv);
+  if (!(std::abs(sv - si) <= 1e-13 * si && si >= 3 && si <= 8)) return rasterize_super_as<true, false>(t, s, hp);
+  const int S = int(si);
+  hp.m2 = S / 2 >= 2 ? 1 : 0;
+  hp.m3 = S / 2 >= 3 ? 1 : 0;
+  hp.m4 = S / 2 >= 4 ? 1 : 0;
+  hp.odd = S % 2 == 1 ? 1 : 0;
+  rasterize_super_as<true, true>(t, s, hp);
 }
 
 // One body of code, compiled for baseline x86-64 and for x86-64-v3 (popcnt, AVX2), chosen at

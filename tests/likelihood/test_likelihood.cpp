@@ -16,6 +16,9 @@
 #include <Eigen/Geometry>
 
 #include <fstream>
+#include <functional>
+#include <tuple>
+#include <utility>
 #include <numbers>
 #include <sstream>
 
@@ -116,28 +119,24 @@ TEST_CASE("exponents from 0.1 to 2: counts equal the reference for 1500 random p
     check_against_reference(body_with_random_exponents(seed), Z, test::kSanitized ? 50 : 500, seed + 10);
 }
 
-TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], degenerate cases included") {
-  // Shapes straight into the rasterizer and the plain reference: random orientation, size and
-  // place; every fourth shape axis-aligned on the voxel lattice (surfaces through centres,
-  // parts tangent to rows), a third of those tilted by a hair; very thin parts; parts partly
-  // or wholly outside the grid; pairs that overlap; exponents at the ends of the range.
+namespace {
+
+// Shapes straight into the rasterizer and the plain reference: random orientation, size and
+// place; every fourth shape axis-aligned on the voxel lattice (surfaces through centres, parts
+// tangent to rows), a third of those tilted by a hair; very thin parts; parts partly or wholly
+// outside the grid; pairs that overlap. `exponents` draws each shape's [e1, e2].
+void shape_fuzz(int total, std::uint64_t seed, const std::function<std::pair<double, double>(Rng&)>& exponents) {
   const VoxelGrid Z = noise_grid({-0.6, -0.5, -0.4}, {0.6, 0.7, 0.8}, 0.02, 21);
   SpanRasterizer raster(Z);
-  Rng rng(99, 0, 0, 0);
-  const double special[] = {0.1, 0.1, 0.25, 0.5, 1.0, 1.0, 1.5, 2.0};
-  auto exponent = [&]() {
-    return rng.uniform() < 0.4 ? special[int(rng.uniform() * 8) % 8] : 0.1 + 1.9 * rng.uniform();
-  };
+  Rng rng(seed, 0, 0, 0);
   std::vector<SuperEllipsoid> shapes(2);
   int mismatches = 0, nonempty = 0, cases = 0;
-  const int total = test::kSanitized ? 500 : 5000;  // the same kinds of case, fewer under the sanitizers
   for (int n = 0; n < total; ++n) {
     std::vector<PosedShape> posed;
     const int parts = n % 5 == 0 ? 2 : 1;
     for (int k = 0; k < parts; ++k) {
       SuperEllipsoid& e = shapes[std::size_t(k)];
-      e.e1 = exponent();
-      e.e2 = exponent();
+      std::tie(e.e1, e.e2) = exponents(rng);
       for (int a = 0; a < 3; ++a) {
         const double u = rng.uniform();
         e.semi_axes[a] = n % 7 == 3 && a == 0 ? 0.001 + 0.01 * u : 0.005 + 0.3 * u * u;  // thin ones too
@@ -185,6 +184,27 @@ TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], dege
   CHECK(cases == total);
   CHECK(mismatches == 0);
   CHECK(nonempty > total / 2);  // most cases put some body in the grid
+}
+
+}  // namespace
+
+TEST_CASE("super-ellipsoid fuzz: 5000 random shapes, exponents in [0.1, 2], degenerate cases included") {
+  // Exponents at the ends of the range and in between.
+  const double special[] = {0.1, 0.1, 0.25, 0.5, 1.0, 1.0, 1.5, 2.0};
+  shape_fuzz(test::kSanitized ? 500 : 5000, 99, [&](Rng& rng) {
+    auto one = [&] { return rng.uniform() < 0.4 ? special[int(rng.uniform() * 8) % 8] : 0.1 + 1.9 * rng.uniform(); };
+    const double e1 = one();
+    return std::pair{e1, one()};
+  });
+}
+
+TEST_CASE("round super-ellipsoids with an integer 2/e1 (screened without tables): 600 random shapes each") {
+  // e2 = 1 and s = 2/e1 = 3..8 (e1 = 2/3, 1/2, 2/5, 1/3, 2/7, 1/4), the exponents the rasterizer
+  // screens with F itself; the same kinds of case as the fuzz above.
+  for (int s = 3; s <= 8; ++s) {
+    CAPTURE(s);
+    shape_fuzz(test::kSanitized ? 60 : 600, 100 + std::uint64_t(s), [&](Rng&) { return std::pair{2.0 / s, 1.0}; });
+  }
 }
 
 TEST_CASE("odd voxel sizes and grid offsets, 1 cm and 3.3 cm") {
