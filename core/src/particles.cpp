@@ -44,10 +44,10 @@ double effective_sample_size(const Eigen::VectorXd& w) { return 1.0 / w.squaredN
 
 namespace {
 
-// e^x for -708 <= x <= 0 within 1e-12 relative (its Taylor polynomial of degree 10 in
-// Estrin's form after x = k ln 2 + r, |r| <= ln 2 / 2), and e^-708 (3e-308) below, into
-// e[0, n) for x = b d[j]; without branches, so that it vectorises (particles.cpp is built with
-// -fno-trapping-math for it, core/CMakeLists.txt), compiled for AVX2 too.
+// e^x for -708 <= x <= 0 within 1e-12 relative (3e-13 measured; its Taylor polynomial of
+// degree 10 in Estrin's form after x = k ln 2 + r, |r| <= ln 2 / 2), and e^-708 (3e-308)
+// below, into e[0, n) for x = b d[j]; without branches, so that it vectorises (particles.cpp
+// is built with -fno-trapping-math for it, core/CMakeLists.txt), compiled for AVX2 too.
 __attribute__((target_clones("arch=x86-64-v3", "default"))) void approx_exps(const double* __restrict d,
                                                                              double* __restrict e, Eigen::Index n,
                                                                              double b) {
@@ -78,19 +78,20 @@ double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta
   for (Eigen::Index j = 0; j < n; ++j)
     if (std::isfinite(lw[j])) mx = std::max(mx, lw[j]);
   // The bisection's decisions are those of the rate of normalized_weights(lw, beta), and so is
-  // the beta found, bit for bit. Each trial first takes the rate from approx_exp: where it is
-  // farther from `survival` than its error bound (far above its 1e-12 a term and the sums'
-  // rounding), that decides; only the trials near the answer (a fifth of the 60) compute the
-  // rate as normalized_weights does: the same operations in the same order, without its
-  // allocation and its search for the largest weight, the exponentials in parallel and
-  // skipped where they are exactly 0. Degenerate cases (no particle, no finite weight,
-  // beta_max <= 0) go through normalized_weights itself.
+  // the beta found, bit for bit. Each trial first takes the rate from approx_exps: where it is
+  // farther from `survival` than a margin far above its error (1e-12 a term, the sums'
+  // rounding, terms below e^-708 taken as e^-708 against a sum of at least 1), that decides.
+  // Only the trials near the answer (a fifth of the 60) compute the rate as normalized_weights
+  // does: the same operations in the same order, without its allocation and its search for
+  // the largest weight, the exponentials in parallel and skipped where they are exactly 0.
+  // Degenerate cases (no particle, no finite weight, beta_max <= 0) go through
+  // normalized_weights itself.
   const bool plain = n == 0 || !std::isfinite(mx) || !(beta_max > 0);
   Eigen::VectorXd d(plain ? 0 : n), dz(plain ? 0 : n), w(plain ? 0 : n);
   if (!plain)
     for (Eigen::Index j = 0; j < n; ++j) {
       d[j] = std::isfinite(lw[j]) ? lw[j] - mx : std::numeric_limits<double>::quiet_NaN();
-      dz[j] = std::isfinite(lw[j]) ? lw[j] - mx : -1e308;  // its term is 0 for any beta > 0
+      dz[j] = std::isfinite(lw[j]) ? lw[j] - mx : -1e308;  // its approximate term is at most e^-708
     }
   auto rate = [&](double b) {
     if (plain) return effective_sample_size(normalized_weights(lw, b)) / double(n);
