@@ -691,7 +691,8 @@ template <bool P2, bool Direct>
   if constexpr (Direct) {
     static_assert(P2);
     const double F = half_power(hp, qx * qx + qy * qy) + half_power(hp, qz * qz);
-    const bool in = F<1 - 1e-11, out = F> 1 + 1e-11;  // both compared, so that it vectorises
+    const bool in = F < 1 - 1e-11;  // both compared before the choice, so that it vectorises
+    const bool out = F > 1 + 1e-11;
     return in ? 1 : (out ? 0 : 2);
   } else if constexpr (P2) {
     // Round (p = 2): the same test on squares, rho^2 = x^2 + y^2 against V(a^2) = W(a)^2 (passed

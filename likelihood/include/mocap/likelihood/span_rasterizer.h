@@ -5,12 +5,13 @@
 // found in closed form: a quadratic per row, the footprint of rows from the projected ellipse.
 // For other super-ellipsoids the rows are those of the shadow of the outer cylinder or box, and
 // each row's interval is bracketed in closed form between chords of shapes known to lie inside
-// it (an inscribed ball, and boxes at five heights or cylinders at nine, with corners on the
-// surface) and outside it (a circumscribed ball cut by the bounding box or cylinder and by
-// support-function slabs); each end is then found from its inner bracket
-// outwards, screening centres with exact monotone bounds from tabulated profile functions, and
-// the rare centres the bounds cannot settle go to the inside-outside function
-// (docs/likelihood.md). Intervals are
+// it (an inscribed ball, and boxes or cylinders at five heights, with corners on the surface)
+// and outside it (a circumscribed ball cut by the bounding box or cylinder and by
+// support-function slabs); each end is then found from its inner bracket outwards, screening
+// centres with exact monotone bounds from tabulated profile functions (or, for round parts
+// whose 2/e1 is an integer from 3 to 8, with F itself, made of products and roots, and a margin
+// far above rounding), and the rare centres the screen cannot settle go to the inside-outside
+// function (docs/likelihood.md). Intervals are
 // OR-ed into a per-thread bit grid shaped like Z, so a voxel inside two shapes counts once,
 // and only the bits new to D are counted against Z (a row's first span in a call simply
 // overwrites its words, so the bit grid is never cleared). Voxel centres within 1e-6 voxel of an
