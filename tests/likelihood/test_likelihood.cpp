@@ -17,10 +17,10 @@
 
 #include <fstream>
 #include <functional>
-#include <tuple>
-#include <utility>
 #include <numbers>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 using namespace mocap;
 using namespace mocap::likelihood;
