@@ -87,18 +87,18 @@ double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta
   // Degenerate cases (no particle, no finite weight, beta_max <= 0) go through
   // normalized_weights itself.
   const bool plain = n == 0 || !std::isfinite(mx) || !(beta_max > 0);
-  Eigen::VectorXd d(plain ? 0 : n), dz(plain ? 0 : n), w(plain ? 0 : n);
+  // lw - max, and -inf for a weight that is not finite: every trial beta is > 0, so its x is
+  // -inf, its exact term 0 and its approximate one e^-708.
+  Eigen::VectorXd d(plain ? 0 : n), w(plain ? 0 : n);
   if (!plain)
-    for (Eigen::Index j = 0; j < n; ++j) {
-      d[j] = std::isfinite(lw[j]) ? lw[j] - mx : std::numeric_limits<double>::quiet_NaN();
-      dz[j] = std::isfinite(lw[j]) ? lw[j] - mx : -1e308;  // its approximate term is at most e^-708
-    }
+    for (Eigen::Index j = 0; j < n; ++j)
+      d[j] = std::isfinite(lw[j]) ? lw[j] - mx : -std::numeric_limits<double>::infinity();
   auto rate = [&](double b) {
     if (plain) return effective_sample_size(normalized_weights(lw, b)) / double(n);
     tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 512), [&](const tbb::blocked_range<Eigen::Index>& r) {
       for (Eigen::Index j = r.begin(); j != r.end(); ++j) {
-        const double x = b * d[j];  // NaN for a weight that is not finite, whose term is 0
-        w[j] = std::isfinite(d[j]) && x >= -750.0 ? std::exp(x) : 0.0;  // exp(x < -745.2) is 0
+        const double x = b * d[j];
+        w[j] = x >= -750.0 ? std::exp(x) : 0.0;  // exp(x < -745.2) is 0
       }
     });
     double sum = 0;
@@ -110,7 +110,7 @@ double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta
   const double margin = 1e-9 + 16.0 * double(n) * 0x1p-53;  // relative
   auto decided = [&](double b, bool& above) {
     if (plain) return false;
-    approx_exps(dz.data(), w.data(), n, b);
+    approx_exps(d.data(), w.data(), n, b);
     const double t1 = w.sum(), t2 = w.squaredNorm();
     const double r = t1 * t1 / (t2 * double(n));
     above = r >= survival * (1 + margin);
