@@ -62,7 +62,8 @@ double Tracking::likelihood_seconds() const {
   return evaluator_.seconds() + (coarse_ ? coarse_->evaluator.seconds() : 0.0);
 }
 
-Estimate Tracking::step(int f, const VoxelGrid& grid, const VoxelGrid* centre_grid) {
+std::optional<Estimate> Tracking::step(int f, const VoxelGrid& grid, const VoxelGrid* centre_grid,
+                                       const std::atomic<bool>* stop) {
   const auto t0 = Clock::now();
   lik_.set_grid(&grid);
   evaluator_.set_likelihood(&lik_);
@@ -85,17 +86,19 @@ Estimate Tracking::step(int f, const VoxelGrid& grid, const VoxelGrid* centre_gr
     coarse_->evaluator.set_likelihood(&coarse_->lik);
     coarse = &coarse_->evaluator;
   }
+  int done = 0;
   evaluator_.run([&] {
-    for (int k = 0; k < rc_.iterations; ++k) {
-      e = filter_.step({f * rc_.iterations + k, &evaluator_, coarse});
+    for (; done < rc_.iterations && !(stop && *stop); ++done) {
+      e = filter_.step({f * rc_.iterations + done, &evaluator_, coarse});
       limb_moves_ += e.limbs_moved;
     }
   });
   step_seconds_ += since(ts);
-  steps_ += rc_.iterations;
+  steps_ += done;
   step_evals_ += evaluations() - evals0;
   step_likelihood_ += likelihood_seconds() - lik0;
   seconds_ += since(t0);
+  if (done < rc_.iterations) return std::nullopt;
   return e;
 }
 
@@ -235,7 +238,9 @@ PipelineResult Pipeline::run_in(const std::filesystem::path& out, const std::ato
             co.init_tolerance, strict_volume, body_volume, co.tolerance));
       }
     }
-    Estimate e = tracking.step(f, grid, centre_grid);
+    std::optional<Estimate> stepped = tracking.step(f, grid, centre_grid, &stop);
+    if (!stepped) break;  // stopped during the frame's filter steps: the frame is not written
+    Estimate& e = *stepped;
     if (e.degenerate || !e.note.empty()) log_.warn(fmt::format("frame {}: {}", f, e.note));
     if (refiner) {
       // The estimate fitted to this frame's masks; with feedback, the filter goes on from it.

@@ -5,6 +5,7 @@
 #include "mocap/bvh.h"
 #include "mocap/camera.h"
 #include "mocap/dataset.h"
+#include "mocap/trc.h"
 #include "support/test_paths.h"
 #include "tools/run_fixture.h"
 
@@ -126,34 +127,47 @@ TEST_CASE("the same seed gives byte-identical outputs on 1 and 2 threads") {
   }
 }
 
-// Runs mocap-run with d/slow.toml into `out`, its log in d/log, and sends SIGINT after 1.5 s.
-// Returns the exit code.
-static int interrupted_run(const std::filesystem::path& d, const std::filesystem::path& out) {
+// Runs mocap-run with d/slow.toml into `out`, its log in d/log, and sends SIGINT once the file
+// `when` exists (polled every 50 ms; if the run ends first, no signal), or after 1.5 s when
+// `when` is empty. Returns the exit code.
+static int interrupted_run(const std::filesystem::path& d, const std::filesystem::path& out,
+                           const std::filesystem::path& when = {}) {
+  const std::string wait =
+      when.empty() ? std::string("sleep 1.5")
+                   : fmt::format("until [ -e {} ] || ! kill -0 $pid 2>/dev/null; do sleep 0.05; done", when.string());
   const std::string cmd = fmt::format(
-      "{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; sleep 1.5; "
-      "kill -INT $pid; wait $pid",
+      "{} --config {} --dataset {} --out {} --threads 1 > {} 2>&1 & pid=$!; {}; "
+      "kill -INT $pid 2>/dev/null; wait $pid",
       (test::bin_dir() / "mocap-run").string(), (d / "slow.toml").string(), dataset().string(), out.string(),
-      (d / "log").string());
+      (d / "log").string(), wait);
   const int rc = std::system(("bash -c '" + cmd + "'").c_str());
   REQUIRE(WIFEXITED(rc));
   return WEXITSTATUS(rc);
 }
 
-TEST_CASE("SIGINT stops a run cleanly: exit 130, every file valid for the frames done") {
+TEST_CASE("SIGINT stops a run within a filter step: exit 130, every file valid for the frames done") {
   const auto d = test::scratch_dir("run-sigint");
-  // A slow run: 400 filter steps on each frame (no subject calibration: the frames are stopped).
-  std::ofstream(d / "slow.toml") << "[run]\niterations = 400\n[filter]\ntype = \"hsapf\"\n[body]\ncalibrate = false\n";
+  // 100 filter steps on each frame (no subject calibration: the frames are stopped). The signal
+  // goes once frame 0's last overlay is written, so it reaches the run during frame 1 (or just
+  // before it), which then stops at its next filter step instead of finishing the frame.
+  constexpr int kSteps = 100;
+  std::ofstream(d / "slow.toml") << "[run]\niterations = " << kSteps
+                                 << "\n[filter]\ntype = \"hsapf\"\n[body]\ncalibrate = false\n";
   const auto out = d / "out";
-  CHECK(interrupted_run(d, out) == 130);
+  CHECK(interrupted_run(d, out, out / "overlays" / "00000_C4.png") == 130);
   const std::string m = slurp(out / "metrics.json");
   CHECK(m.find("\"interrupted\": true") != std::string::npos);
-  const int done = int(json_number(m, "frames"));
-  CHECK(done < kFrames);
-  CHECK(read_poses_csv(out / "poses.csv", body(), done).size() == std::size_t(done));
-  CHECK(read_joints_csv(out / "joints.csv", done).size() == std::size_t(done));
+  // Frame 0 done and written; frame 1 abandoned part-way (or before its first step), not written.
+  CHECK(json_number(m, "frames") == 1);
+  const double steps = json_number(m, "filter_steps");
+  CHECK(steps >= kSteps);
+  CHECK(steps < 2 * kSteps);
+  CHECK(read_poses_csv(out / "poses.csv", body(), 1).size() == 1);
+  CHECK(read_joints_csv(out / "joints.csv", 1).size() == 1);
   BvhReadOptions keep;
   keep.skip_tpose = false;
-  if (done > 0) CHECK(read_bvh(out / "motion.bvh", keep).frames() == done);
+  CHECK(read_bvh(out / "motion.bvh", keep).frames() == 1);
+  CHECK(read_trc(out / "joints.trc").frames() == 1);
   for (const auto& e : std::filesystem::recursive_directory_iterator(out))  // no temporary files left
     CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
 }

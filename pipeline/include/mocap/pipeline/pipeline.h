@@ -35,7 +35,10 @@ class Tracking {
   Tracking(const RunConfig& rc, const Dataset& dataset, const BodyModel& body, const Shbm& shbm, FilterHandle& filter);
   /// Frame 0's automatic initialisation (no initial pose in the dataset) centres the body on
   /// the largest blob of `centre_grid` when given, else of `grid`, and searches `grid`.
-  Estimate step(int frame, const VoxelGrid& grid, const VoxelGrid* centre_grid = nullptr);
+  /// `stop`, when given, is checked before each of the frame's filter steps ([run] iterations):
+  /// once it is true the frame is abandoned and nothing is returned.
+  std::optional<Estimate> step(int frame, const VoxelGrid& grid, const VoxelGrid* centre_grid = nullptr,
+                               const std::atomic<bool>* stop = nullptr);
   /// Adds the tracker's counts and times to `s`.
   /// The last estimate corrected to this pose (the [refine] feedback, Filter::correct).
   void correct(const Eigen::VectorXd& pose);
