@@ -111,7 +111,10 @@ TEST_CASE("silhouette calibration: incremental scores equal the whole body drawn
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
   auto pick = [&](std::size_t n) { return std::size_t(std::uniform_int_distribution<std::size_t>(0, n - 1)(rng)); };
   int checked = 0;
-  for (int op = 0; op < 24; ++op) {
+  // 12 calls under the sanitizers (each draws the body whole again, 2 s there); they still take
+  // every kind of call: several parts at once (ops 0, 7), new exponents (0, 11), a precision (5).
+  const int ops = test::kSanitized ? 12 : 24;
+  for (int op = 0; op < ops; ++op) {
     std::vector<SuperEllipsoid> cand = cur;
     const std::size_t changes = op % 7 == 0 ? 2 + pick(3) : 1;  // now and then several parts at once
     for (std::size_t k = 0; k < changes; ++k) {
@@ -138,7 +141,7 @@ TEST_CASE("silhouette calibration: incremental scores equal the whole body drawn
     }
     ++checked;
   }
-  CHECK(checked == 24);
+  CHECK(checked == ops);
   std::vector<double> out;
   CHECK_THROWS_AS(inc.per_frame(std::vector<SuperEllipsoid>(cur.begin(), cur.end() - 1), {}, out), Error);
   CHECK_THROWS_AS(inc.per_frame(cur, {sc.poses.size()}, out), Error);
