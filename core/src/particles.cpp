@@ -18,24 +18,54 @@
 
 namespace mocap {
 
+namespace {
+
+// The largest finite log weight (-inf if none).
+double finite_max(const Eigen::VectorXd& lw) {
+  double mx = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index j = 0; j < lw.size(); ++j)
+    if (std::isfinite(lw[j])) mx = std::max(mx, lw[j]);
+  return mx;
+}
+
+// lw - mx, and -inf for a weight that is not finite (mx finite).
+Eigen::VectorXd offsets(const Eigen::VectorXd& lw, double mx) {
+  Eigen::VectorXd d(lw.size());
+  for (Eigen::Index j = 0; j < lw.size(); ++j)
+    d[j] = std::isfinite(lw[j]) ? lw[j] - mx : -std::numeric_limits<double>::infinity();
+  return d;
+}
+
+// w = e^(beta d) / its sum, 0 where d = -inf and where beta d < -750 (e^x is 0 below -745.2);
+// the largest d is 0, so the sum is at least 1. The exponentials in parallel (each on its own),
+// the sum in particle order: the same bits on any number of threads.
+void exp_normalised(const Eigen::VectorXd& d, double beta, Eigen::VectorXd& w) {
+  const Eigen::Index n = d.size();
+  w.resize(n);
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 512), [&](const tbb::blocked_range<Eigen::Index>& r) {
+    for (Eigen::Index j = r.begin(); j != r.end(); ++j) {
+      const double x = beta * d[j];
+      w[j] = d[j] > -std::numeric_limits<double>::infinity() && x >= -750.0 ? std::exp(x) : 0.0;
+    }
+  });
+  double sum = 0;
+  for (Eigen::Index j = 0; j < n; ++j) sum += w[j];
+  w /= sum;
+}
+
+}  // namespace
+
 Eigen::VectorXd normalized_weights(const Eigen::VectorXd& lw, double beta, bool* degenerate) {
   const Eigen::Index n = lw.size();
   if (n == 0) throw Error("particles: no particles to weigh");
-  double mx = -std::numeric_limits<double>::infinity();
-  for (Eigen::Index j = 0; j < n; ++j)
-    if (std::isfinite(lw[j])) mx = std::max(mx, lw[j]);
+  const double mx = finite_max(lw);
   Eigen::VectorXd w(n);
   if (!std::isfinite(mx)) {
     w.setConstant(1.0 / double(n));
     if (degenerate) *degenerate = true;
     return w;
   }
-  double sum = 0;
-  for (Eigen::Index j = 0; j < n; ++j) {
-    w[j] = std::isfinite(lw[j]) ? std::exp(beta * (lw[j] - mx)) : 0.0;
-    sum += w[j];
-  }
-  w /= sum;  // the largest term is exp(0) = 1, so sum >= 1
+  exp_normalised(offsets(lw, mx), beta, w);
   if (degenerate) *degenerate = false;
   return w;
 }
@@ -74,36 +104,23 @@ double beta_for_survival(const Eigen::VectorXd& lw, double survival, double beta
   if (!(survival > 0 && survival <= 1))
     throw Error(fmt::format("particles: survival rate {} must lie in (0, 1]", survival));
   const Eigen::Index n = lw.size();
-  double mx = -std::numeric_limits<double>::infinity();
-  for (Eigen::Index j = 0; j < n; ++j)
-    if (std::isfinite(lw[j])) mx = std::max(mx, lw[j]);
+  const double mx = finite_max(lw);
   // The bisection's decisions are those of the rate of normalized_weights(lw, beta), and so is
   // the beta found, bit for bit. Each trial first takes the rate from approx_exps: where it is
   // farther from `survival` than a margin far above its error (1e-12 a term, the sums'
   // rounding, terms below e^-708 taken as e^-708 against a sum of at least 1), that decides.
   // Only the trials near the answer (a fifth of the 60) compute the rate as normalized_weights
-  // does: the same operations in the same order, without its allocation and its search for
-  // the largest weight, the exponentials in parallel and skipped where they are exactly 0.
+  // does (exp_normalised), without its allocations and its search for the largest weight.
   // Degenerate cases (no particle, no finite weight, beta_max <= 0) go through
   // normalized_weights itself.
   const bool plain = n == 0 || !std::isfinite(mx) || !(beta_max > 0);
-  // lw - max, and -inf for a weight that is not finite: every trial beta is > 0, so its x is
-  // -inf, its exact term 0 and its approximate one e^-708.
-  Eigen::VectorXd d(plain ? 0 : n), w(plain ? 0 : n);
-  if (!plain)
-    for (Eigen::Index j = 0; j < n; ++j)
-      d[j] = std::isfinite(lw[j]) ? lw[j] - mx : -std::numeric_limits<double>::infinity();
+  // lw - max, and -inf for a weight that is not finite: every trial beta is > 0, so its exact
+  // term is 0 and its approximate one e^-708.
+  const Eigen::VectorXd d = plain ? Eigen::VectorXd() : offsets(lw, mx);
+  Eigen::VectorXd w(plain ? 0 : n);
   auto rate = [&](double b) {
     if (plain) return effective_sample_size(normalized_weights(lw, b)) / double(n);
-    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, 512), [&](const tbb::blocked_range<Eigen::Index>& r) {
-      for (Eigen::Index j = r.begin(); j != r.end(); ++j) {
-        const double x = b * d[j];
-        w[j] = x >= -750.0 ? std::exp(x) : 0.0;  // exp(x < -745.2) is 0
-      }
-    });
-    double sum = 0;
-    for (Eigen::Index j = 0; j < n; ++j) sum += w[j];
-    w /= sum;
+    exp_normalised(d, b, w);
     return effective_sample_size(w) / double(n);
   };
   // (sum w)^2 / (n sum w^2) from approx_exp; the sum of w is at least 1 (the largest term is e^0).
