@@ -67,9 +67,18 @@ constexpr int kRoundLevels = 5;  // heights of the inner cylinders (round cross-
 constexpr int kBoxes = 3;        // inner boxes per height (cross-sections that are not round)
 constexpr int kFacets = 10;      // outer slabs |u . q| <= h(u) beyond the box (not round)
 
+// For round cross-sections whose s = 2/e1 is an integer S in [3, 8] (SuperTables::direct),
+// v^(S/2) for v >= 0 as v^m (m = S/2 in 1..4) times sqrt(v) for odd S, without branches: each
+// of the factors after the first is v or 1, as k v + (1 - k) with k = 1 or 0 (exact, v finite),
+// the same for every row.
+struct HalfPower {
+  double m2 = 0, m3 = 0, m4 = 0, odd = 0;  // 1 where m >= 2, 3, 4 and where S is odd
+};
+
 // What depends on a super-ellipsoid's exponents only, made once per exponent pair and thread
 // and shared by every link that has them: its profile functions at kTable + 1 points (see
-// screen()), its inner shapes and its outer slabs (see rasterize_super_as()).
+// screen()), its inner shapes and its outer slabs (see rasterize_super_as()), and whether it is
+// screened with F itself (direct).
 struct SuperTables {
   static constexpr int kTable = 2048;
   double e1, e2;
@@ -107,6 +116,17 @@ struct SuperTables {
     // five of them where the side wall turns into the end cap, left fewer ends open, but pass
     // 3a settles most open ends for less than the four heights cost; docs/likelihood.md).
     bounds = super_bounds(e1, e2);
+    // Round with an integer s in [3, 8] (e1 = 2/3, 1/2, 2/5, the bodytrack body's, 1/3, 2/7,
+    // 1/4): screened with F itself, not the tables (screen<true, true>).
+    const double si = std::round(s);
+    direct = e2 == 1.0 && std::abs(s - si) <= 1e-13 * si && si >= 3 && si <= 8;
+    if (direct) {
+      const int S = int(si);
+      hp.m2 = S / 2 >= 2 ? 1 : 0;
+      hp.m3 = S / 2 >= 3 ? 1 : 0;
+      hp.m4 = S / 2 >= 4 ? 1 : 0;
+      hp.odd = S % 2 == 1 ? 1 : 0;
+    }
     const double rim = std::pow(0.5, 1.0 / s);
     const double ws[kLevels] = {0.5 * rim, rim, 0.5 * (1.0 + rim), 0.99, 0.999};
     for (int l = 0; l < kLevels; ++l) {
@@ -126,7 +146,9 @@ struct SuperTables {
       r2[l] = R * R * (1 - 2e-6);
     }
   }
-  SuperBounds bounds;  // the inner and outer balls
+  SuperBounds bounds;   // the inner and outer balls
+  bool direct = false;  // screened with F itself: round, s an integer in [3, 8]
+  HalfPower hp;         // its powers, when direct
   double ux[kFacets], uy[kFacets], uz[kFacets], uh[kFacets];
   double w[kLevels], bx[kLevels][kBoxes], by[kLevels][kBoxes];
   double rw[kRoundLevels], r2[kRoundLevels];
@@ -667,14 +689,6 @@ template <bool Round>
   return in ? 1 : (out ? 0 : 2);
 }
 
-// For round cross-sections whose s = 2/e1 is an integer S in [3, 8] (see rasterize_super),
-// v^(S/2) for v >= 0 as v^m (m = S/2 in 1..4) times sqrt(v) for odd S, without branches: each
-// of the factors after the first is v or 1, as k v + (1 - k) with k = 1 or 0 (exact, v finite),
-// the same for every row.
-struct HalfPower {
-  double m2 = 0, m3 = 0, m4 = 0, odd = 0;  // 1 where m >= 2, 3, 4 and where S is odd
-};
-
 [[gnu::always_inline]] inline double half_power(const HalfPower h, double v) {
   const double f2 = h.m2 * v + (1 - h.m2), f3 = h.m3 * v + (1 - h.m3), f4 = h.m4 * v + (1 - h.m4);
   const double r = h.odd * std::sqrt(v) + (1 - h.odd);
@@ -709,15 +723,15 @@ template <bool P2, bool Direct>
 }
 
 template <bool Round, bool Direct>
-[[gnu::always_inline]] inline void rasterize_super_as(Target& t, const PosedShape& s, const HalfPower hp) {
+[[gnu::always_inline]] inline void rasterize_super_as(Target& t, const PosedShape& s, const SuperTables& tab) {
   constexpr bool P2 = Round;
   const VoxelGrid& g = t.Z;
   const SuperEllipsoid& e = *s.shape;
   const double vs = g.voxel_size();
   // q = N (idx - gc), N = diag(vs / a) Rt; along a row, q = q0(i, j) + (k - gz) N.col(2), where
   // q0 is q at k = gz.
-  const SuperTables& tab = t.tables_for(e);
   const SuperBounds sb = tab.bounds;
+  const HalfPower hp = tab.hp;
   const Eigen::Matrix3d N = (vs * e.semi_axes.cwiseInverse()).asDiagonal() * s.Rt;
   const Eigen::Vector3d gc = (s.c - g.origin()) / vs - Eigen::Vector3d::Constant(0.5);
   const Eigen::Vector3d ext = s.half_extent() / vs;  // the local box's world AABB, index units
@@ -908,19 +922,11 @@ template <bool Round, bool Direct>
   commit(t, c);
 }
 
-// Round cross-sections whose s = 2/e1 is an integer in [3, 8] are screened without tables
-// (screen<true, true>): e1 = 2/3, 1/2, 2/5 (the bodytrack body's), 1/3, 2/7 and 1/4.
 [[gnu::always_inline]] inline void rasterize_super(Target& t, const PosedShape& s) {
-  HalfPower hp;
-  if (s.shape->e2 != 1.0) return rasterize_super_as<false, false>(t, s, hp);
-  const double sv = 2.0 / s.shape->e1, si = std::round(sv);
-  if (!(std::abs(sv - si) <= 1e-13 * si && si >= 3 && si <= 8)) return rasterize_super_as<true, false>(t, s, hp);
-  const int S = int(si);
-  hp.m2 = S / 2 >= 2 ? 1 : 0;
-  hp.m3 = S / 2 >= 3 ? 1 : 0;
-  hp.m4 = S / 2 >= 4 ? 1 : 0;
-  hp.odd = S % 2 == 1 ? 1 : 0;
-  rasterize_super_as<true, true>(t, s, hp);
+  const SuperTables& tab = t.tables_for(*s.shape);
+  if (s.shape->e2 != 1.0) rasterize_super_as<false, false>(t, s, tab);
+  else if (tab.direct) rasterize_super_as<true, true>(t, s, tab);
+  else rasterize_super_as<true, false>(t, s, tab);
 }
 
 // One body of code, compiled for baseline x86-64 and for x86-64-v3 (popcnt, AVX2), chosen at
